@@ -1,0 +1,1 @@
+# ablate::devices — tool devices producing plain ToolState values (see devices/README.md).

@@ -1,0 +1,123 @@
+#pragma once
+// Energy deposition (paper section 3, equations (1)–(6)), on the two-volume state:
+// the tissue classes (derived from V_O and labels, never changed) and the energy volume V_E.
+//
+// One deposition step marches every ray through the grid. Each sample at the midpoint of a
+// step of length Δs splats the ray's energy E onto a voxel neighbourhood with weights w_i
+// summing to one over voxels inside the grid; voxel i absorbs
+//     ΔE_i = min(w_i · E · α_i, E_th,i − E_i),   α_i = 1 − exp(−μ_i · Δs),
+// and the ray continues with E − Σ ΔE_i until it leaves the grid (escaped) or falls below
+// cutoffFraction of its starting energy (cut off).
+//
+// Determinism: the result of a step is, bit for bit, that of processing the rays one after
+// another in the order given. With several threads, rays are grouped into waves so that no
+// two rays of one wave can touch a common 8³ brick and every ray runs after each earlier
+// ray whose brick footprint it shares; the waves run one after another, the rays inside a
+// wave in parallel. Disjoint rays commute exactly, so the outcome matches the sequential
+// order for any thread count. Ledger sums are reduced in ray order.
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "ablate/beam.hpp"
+#include "ablate/tissue.hpp"
+
+namespace ablate {
+
+enum class SplatKernelType { Trilinear, Gaussian };
+struct SplatKernel {
+  SplatKernelType type = SplatKernelType::Trilinear;
+  double sigmaVoxels = 0.6;  // Gaussian only
+  int radiusVoxels = 1;      // Gaussian only: the box of (2r+1)³ voxels around the nearest one
+};
+
+enum class EnergyPrecision { Float, Double };
+
+struct DepositionSettings {
+  SplatKernel kernel;
+  double stepMm = 0.0;            // 0: the grid's smallest spacing
+  double cutoffFraction = 1e-6;   // stop a ray below this fraction of its starting energy
+  int threads = 1;                // >= 1; results do not depend on it
+  void validate(const std::string& where = "deposition") const;
+};
+
+// Energy accounting in J, in double. emitted = absorbed + escaped + cutoff, to rounding.
+struct Ledger {
+  double emittedJ = 0.0;
+  double absorbedJ = 0.0;
+  double escapedJ = 0.0;  // rays that left or missed the grid
+  double cutoffJ = 0.0;   // what stopped rays still carried
+  std::uint64_t rays = 0;
+  std::uint64_t raySteps = 0;  // samples splatted
+  [[nodiscard]] double imbalanceJ() const { return emittedJ - absorbedJ - escapedJ - cutoffJ; }
+  Ledger& operator+=(const Ledger& o);
+};
+
+class AblationState {
+ public:
+  static constexpr int kBrickLog2 = 3;  // 8³-voxel bricks for scheduling and dirty tracking
+
+  AblationState(ClassVolume tissueClass, TissueTable table,
+                EnergyPrecision precision = EnergyPrecision::Float);
+
+  [[nodiscard]] const Grid& grid() const { return classes_.grid(); }
+  [[nodiscard]] const ClassVolume& tissueClass() const { return classes_; }
+  [[nodiscard]] const TissueTable& tissues() const { return table_; }
+  [[nodiscard]] EnergyPrecision precision() const { return precision_; }
+
+  [[nodiscard]] double energyJ(std::size_t voxel) const {
+    return precision_ == EnergyPrecision::Float ? double(energyF_[voxel]) : energyD_[voxel];
+  }
+  [[nodiscard]] double thresholdJ(std::size_t voxel) const {
+    return double(thresholdJ_[classes_[voxel]]);
+  }
+  // A voxel is ablated once its energy has reached its threshold (exactly reaching counts).
+  // Tissue with threshold 0 (air) or marked as a heat sink is never ablated.
+  [[nodiscard]] bool ablated(std::size_t voxel) const {
+    const std::uint8_t c = classes_[voxel];
+    return ablatable_[c] && energyJ(voxel) >= double(thresholdJ_[c]);
+  }
+  // Fraction of the latent energy taken up, in [0, 1] (1 where the threshold is 0).
+  [[nodiscard]] double fill(std::size_t voxel) const;
+
+  // The energy volume as float32 J per voxel (a copy in double precision mode).
+  [[nodiscard]] Volume<float> energyVolume() const;
+  [[nodiscard]] std::span<const float> energyFloat() const { return energyF_; }
+  [[nodiscard]] std::span<const double> energyDouble() const { return energyD_; }
+
+  // One deposition step with the given rays. Returns the step's ledger (also accumulated).
+  Ledger deposit(std::span<const Ray> rays, const DepositionSettings& settings);
+  [[nodiscard]] const Ledger& total() const { return total_; }
+
+  [[nodiscard]] std::size_t ablatedCount() const;
+  [[nodiscard]] double totalEnergyJ() const;  // sum over voxels, in double
+  [[nodiscard]] bool allFinite() const;
+  // FNV-1a 64 over the energy volume's bytes: equal states, equal hashes.
+  [[nodiscard]] std::uint64_t stateHash() const;
+
+  // Bricks whose voxels changed since the last clearDirty(); index bx + nbx*(by + nby*bz).
+  [[nodiscard]] glm::ivec3 brickCounts() const { return bricks_; }
+  [[nodiscard]] const std::vector<std::uint8_t>& dirtyBricks() const { return dirty_; }
+  void clearDirty();
+
+  // Bytes of per-voxel state this object holds (tissue class + energy + dirty flags).
+  [[nodiscard]] std::size_t stateBytes() const;
+
+ private:
+  template <class T>
+  Ledger depositImpl(std::span<const Ray> rays, const DepositionSettings& s, T* energy);
+
+  ClassVolume classes_;
+  TissueTable table_;
+  EnergyPrecision precision_;
+  std::vector<float> energyF_;
+  std::vector<double> energyD_;
+  std::vector<double> muPerMm_;     // per class
+  std::vector<float> thresholdJ_;   // per class, J per voxel
+  std::vector<bool> ablatable_;     // per class
+  glm::ivec3 bricks_{0};
+  std::vector<std::uint8_t> dirty_;
+  Ledger total_;
+};
+
+}  // namespace ablate

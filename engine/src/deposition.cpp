@@ -1,0 +1,507 @@
+#include "ablate/deposition.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <string>
+
+#include <glm/glm.hpp>
+
+#include "ablate/error.hpp"
+
+namespace ablate {
+
+Ledger& Ledger::operator+=(const Ledger& o) {
+  emittedJ += o.emittedJ;
+  absorbedJ += o.absorbedJ;
+  escapedJ += o.escapedJ;
+  cutoffJ += o.cutoffJ;
+  rays += o.rays;
+  raySteps += o.raySteps;
+  return *this;
+}
+
+void DepositionSettings::validate(const std::string& where) const {
+  if (!(stepMm >= 0.0) || !std::isfinite(stepMm))
+    throw InputError(where + ".stepMm", "must be finite and >= 0 mm (0: smallest voxel spacing), got " +
+                                            std::to_string(stepMm));
+  if (!(cutoffFraction >= 0.0 && cutoffFraction < 1.0))
+    throw InputError(where + ".cutoffFraction",
+                     "must lie in [0, 1), got " + std::to_string(cutoffFraction));
+  if (threads < 1)
+    throw InputError(where + ".threads", "must be >= 1, got " + std::to_string(threads));
+  if (kernel.type == SplatKernelType::Gaussian) {
+    if (!(kernel.sigmaVoxels > 0.0) || !std::isfinite(kernel.sigmaVoxels))
+      throw InputError(where + ".kernel.sigmaVoxels", "must be finite and > 0 voxels");
+    if (kernel.radiusVoxels < 1 || kernel.radiusVoxels > 4)
+      throw InputError(where + ".kernel.radiusVoxels", "must lie in [1, 4] voxels, got " +
+                                                           std::to_string(kernel.radiusVoxels));
+  }
+}
+
+AblationState::AblationState(ClassVolume tissueClass, TissueTable table, EnergyPrecision precision)
+    : classes_(std::move(tissueClass)), table_(std::move(table)), precision_(precision) {
+  classes_.grid().validate("grid");
+  table_.validate("tissues");
+  const double voxelMl = classes_.grid().voxelVolumeMl();
+  muPerMm_.assign(256, 0.0);
+  thresholdJ_.assign(256, 0.0F);
+  ablatable_.assign(256, false);
+  for (std::size_t c = 0; c < table_.tissues.size(); ++c) {
+    const Tissue& t = table_.tissues[c];
+    muPerMm_[c] = t.attenuationPerMm;
+    const double thrJ = t.thresholdJPerMl * voxelMl;
+    if (thrJ > double(std::numeric_limits<float>::max()))
+      throw InputError("tissues[" + std::to_string(c) + "].thresholdJPerMl",
+                       "threshold per voxel exceeds the float range");
+    thresholdJ_[c] = float(thrJ);
+    ablatable_[c] = thrJ > 0.0 && !t.heatSink;
+  }
+  for (std::uint8_t c : classes_.values())
+    if (std::size_t(c) >= table_.tissues.size())
+      throw InputError("tissueClass", "voxel refers to tissue class " + std::to_string(c) +
+                                          " but only " + std::to_string(table_.tissues.size()) +
+                                          " tissues are defined");
+  if (precision_ == EnergyPrecision::Float)
+    energyF_.assign(classes_.size(), 0.0F);
+  else
+    energyD_.assign(classes_.size(), 0.0);
+  const glm::ivec3 n = classes_.grid().size;
+  bricks_ = (n + ((1 << kBrickLog2) - 1)) >> kBrickLog2;
+  dirty_.assign(std::size_t(bricks_.x) * std::size_t(bricks_.y) * std::size_t(bricks_.z), 0);
+}
+
+double AblationState::fill(std::size_t voxel) const {
+  const double t = thresholdJ(voxel);
+  if (!(t > 0.0)) return 1.0;
+  return std::min(1.0, energyJ(voxel) / t);
+}
+
+Volume<float> AblationState::energyVolume() const {
+  if (precision_ == EnergyPrecision::Float) return Volume<float>(grid(), energyF_);
+  std::vector<float> v(energyD_.size());
+  std::transform(energyD_.begin(), energyD_.end(), v.begin(), [](double e) { return float(e); });
+  return Volume<float>(grid(), std::move(v));
+}
+
+std::size_t AblationState::ablatedCount() const {
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < classes_.size(); ++i) n += ablated(i) ? 1 : 0;
+  return n;
+}
+
+double AblationState::totalEnergyJ() const {
+  double s = 0.0;
+  if (precision_ == EnergyPrecision::Float)
+    for (float e : energyF_) s += double(e);
+  else
+    for (double e : energyD_) s += e;
+  return s;
+}
+
+bool AblationState::allFinite() const {
+  if (precision_ == EnergyPrecision::Float)
+    return std::all_of(energyF_.begin(), energyF_.end(), [](float e) { return std::isfinite(e); });
+  return std::all_of(energyD_.begin(), energyD_.end(), [](double e) { return std::isfinite(e); });
+}
+
+std::uint64_t AblationState::stateHash() const {
+  std::uint64_t h = 1469598103934665603ULL;
+  auto eat = [&h](const void* p, std::size_t n) {
+    const auto* b = static_cast<const unsigned char*>(p);
+    for (std::size_t i = 0; i < n; ++i) {
+      h ^= b[i];
+      h *= 1099511628211ULL;
+    }
+  };
+  if (precision_ == EnergyPrecision::Float)
+    eat(energyF_.data(), energyF_.size() * sizeof(float));
+  else
+    eat(energyD_.data(), energyD_.size() * sizeof(double));
+  return h;
+}
+
+void AblationState::clearDirty() { std::fill(dirty_.begin(), dirty_.end(), std::uint8_t{0}); }
+
+std::size_t AblationState::stateBytes() const {
+  return classes_.size() * sizeof(std::uint8_t) + energyF_.size() * sizeof(float) +
+         energyD_.size() * sizeof(double) + dirty_.size();
+}
+
+namespace {
+
+struct RayResult {
+  double absorbedJ = 0.0;
+  double escapedJ = 0.0;
+  double cutoffJ = 0.0;
+  std::uint64_t steps = 0;
+};
+
+// The part of a ray inside the grid, in index space: p(t) = p0 + t·dir, t in mm along the ray.
+struct Clipped {
+  glm::dvec3 p0;
+  glm::dvec3 dir;
+  double tEnter = 0.0;
+  double tExit = -1.0;
+  [[nodiscard]] bool hit() const { return tExit > tEnter; }
+};
+
+Clipped clip(const Grid& g, const glm::dmat3& w2i, const Ray& ray) {
+  Clipped c;
+  c.p0 = w2i * (ray.originMm - g.originMm);
+  c.dir = w2i * ray.direction;
+  double t0 = 0.0;  // rays start at their origin
+  double t1 = INFINITY;
+  for (int a = 0; a < 3; ++a) {
+    const double lo = -0.5;
+    const double hi = double(g.size[a]) - 0.5;
+    if (c.dir[a] == 0.0) {
+      if (c.p0[a] < lo || c.p0[a] > hi) return c;  // parallel to the slab and outside it
+      continue;
+    }
+    double ta = (lo - c.p0[a]) / c.dir[a];
+    double tb = (hi - c.p0[a]) / c.dir[a];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  c.tEnter = t0;
+  c.tExit = t1;
+  return c;
+}
+
+// Splat neighbourhood along one axis for trilinear weights: voxels i0 and i0+1 with weights
+// 1−f and f. Positions outside [0, n−1] are clamped, which is the same as renormalising the
+// weights over the voxels inside the grid.
+inline void trilinearAxis(double p, int n, int& i0, double& f) {
+  if (n == 1) {
+    i0 = 0;
+    f = 0.0;
+    return;
+  }
+  p = std::clamp(p, 0.0, double(n - 1));
+  i0 = std::min(int(p), n - 2);
+  f = p - double(i0);
+}
+
+template <class T>
+struct Marcher {
+  const Grid& grid;
+  glm::ivec3 n;
+  std::size_t sy, sz;
+  const std::uint8_t* cls;
+  T* energy;
+  const double* mu;
+  const float* thr;
+  const double* alphaFull;  // per class, for a full step
+  std::uint8_t* dirty;
+  glm::ivec3 bricks;
+  SplatKernel kernel;
+  double stepMm;
+  double cutoffFraction;
+
+  void markDirty(glm::ivec3 lo, glm::ivec3 hi) const {
+    lo >>= AblationState::kBrickLog2;
+    hi >>= AblationState::kBrickLog2;
+    for (int z = lo.z; z <= hi.z; ++z)
+      for (int y = lo.y; y <= hi.y; ++y)
+        for (int x = lo.x; x <= hi.x; ++x)
+          dirty[std::size_t(x) + std::size_t(bricks.x) * (std::size_t(y) + std::size_t(bricks.y) * std::size_t(z))] = 1;
+  }
+
+  // Equation (6) for one voxel; returns the energy the voxel took up, which is exactly the
+  // change in its stored value (so the ledger matches the state in float and double).
+  template <class AlphaOf>
+  inline double absorb(std::size_t idx, double receivedJ, const AlphaOf& alphaOf) const {
+    const std::uint8_t c = cls[idx];
+    const T cap = T(thr[c]);
+    const T e = energy[idx];
+    if (!(e < cap)) return 0.0;  // saturated, or a zero threshold: absorbs nothing
+    const double want = receivedJ * alphaOf(c);
+    if (!(want > 0.0)) return 0.0;
+    const double room = double(cap) - double(e);
+    if (want >= room) {
+      energy[idx] = cap;
+      return room;
+    }
+    T next = T(double(e) + want);
+    if (next >= cap) {
+      energy[idx] = cap;
+      return room;
+    }
+    const double took = double(next) - double(e);
+    energy[idx] = next;
+    return took;
+  }
+
+  template <class AlphaOf>
+  inline double splatTrilinear(const glm::dvec3& p, double eRay, const AlphaOf& alphaOf) const {
+    int i0, j0, k0;
+    double fx, fy, fz;
+    trilinearAxis(p.x, n.x, i0, fx);
+    trilinearAxis(p.y, n.y, j0, fy);
+    trilinearAxis(p.z, n.z, k0, fz);
+    const std::size_t base = std::size_t(i0) + std::size_t(j0) * sy + std::size_t(k0) * sz;
+    const double wx[2] = {1.0 - fx, fx};
+    const double wy[2] = {1.0 - fy, fy};
+    const double wz[2] = {1.0 - fz, fz};
+    const std::size_t ox = n.x > 1 ? 1 : 0;
+    const std::size_t oy = n.y > 1 ? sy : 0;
+    const std::size_t oz = n.z > 1 ? sz : 0;
+    double took = 0.0;
+    for (int c = 0; c < 8; ++c) {
+      const double w = wx[c & 1] * wy[(c >> 1) & 1] * wz[c >> 2];
+      if (w == 0.0) continue;
+      const std::size_t idx = base + ((c & 1) ? ox : 0) + ((c & 2) ? oy : 0) + ((c & 4) ? oz : 0);
+      took += absorb(idx, w * eRay, alphaOf);
+    }
+    if (took > 0.0)
+      markDirty({i0, j0, k0}, {std::min(i0 + 1, n.x - 1), std::min(j0 + 1, n.y - 1),
+                              std::min(k0 + 1, n.z - 1)});
+    return took;
+  }
+
+  static void gaussAxis(double p, int n, int r, double sigma, int& lo, int& hi, double* g,
+                        double& sum) {
+    const int c = std::clamp(int(std::floor(p + 0.5)), 0, n - 1);
+    lo = std::max(0, c - r);
+    hi = std::min(n - 1, c + r);
+    sum = 0.0;
+    for (int i = lo; i <= hi; ++i) {
+      const double d = double(i) - p;
+      g[i - lo] = std::exp(-d * d / (2.0 * sigma * sigma));
+      sum += g[i - lo];
+    }
+  }
+
+  template <class AlphaOf>
+  inline double splatGaussian(const glm::dvec3& p, double eRay, const AlphaOf& alphaOf) const {
+    double gx[9], gy[9], gz[9];
+    glm::ivec3 lo(0), hi(0);
+    double sx = 0.0, sY = 0.0, sZ = 0.0;
+    gaussAxis(p.x, n.x, kernel.radiusVoxels, kernel.sigmaVoxels, lo.x, hi.x, gx, sx);
+    gaussAxis(p.y, n.y, kernel.radiusVoxels, kernel.sigmaVoxels, lo.y, hi.y, gy, sY);
+    gaussAxis(p.z, n.z, kernel.radiusVoxels, kernel.sigmaVoxels, lo.z, hi.z, gz, sZ);
+    const double norm = eRay / (sx * sY * sZ);  // weights normalised over in-grid voxels
+    double took = 0.0;
+    for (int k = lo.z; k <= hi.z; ++k) {
+      const double wz = gz[k - lo.z] * norm;
+      for (int j = lo.y; j <= hi.y; ++j) {
+        const double wzy = wz * gy[j - lo.y];
+        const std::size_t row = std::size_t(j) * sy + std::size_t(k) * sz;
+        for (int i = lo.x; i <= hi.x; ++i)
+          took += absorb(row + std::size_t(i), wzy * gx[i - lo.x], alphaOf);
+      }
+    }
+    if (took > 0.0) markDirty(lo, hi);
+    return took;
+  }
+
+  template <class AlphaOf>
+  inline double splat(const glm::dvec3& p, double eRay, const AlphaOf& alphaOf) const {
+    return kernel.type == SplatKernelType::Trilinear ? splatTrilinear(p, eRay, alphaOf)
+                                                     : splatGaussian(p, eRay, alphaOf);
+  }
+
+  // Step layout along a clipped ray: nFull steps of stepMm, then one shorter step of remMm.
+  struct Steps {
+    std::int64_t full = 0;
+    double remMm = 0.0;
+  };
+  [[nodiscard]] Steps stepsOf(const Clipped& c) const {
+    const double len = c.tExit - c.tEnter;
+    Steps s;
+    s.full = std::int64_t(std::floor(len / stepMm));
+    s.remMm = len - double(s.full) * stepMm;
+    if (s.remMm < 1e-9 * stepMm) {
+      s.remMm = 0.0;
+    } else if (stepMm - s.remMm < 1e-9 * stepMm) {
+      ++s.full;
+      s.remMm = 0.0;
+    }
+    return s;
+  }
+
+  RayResult march(const Ray& ray) const {
+    RayResult r;
+    const double e0 = ray.energyJ;
+    if (!(e0 > 0.0)) return r;
+    const Clipped c = clip(grid, grid.worldToIndexMatrix(), ray);
+    if (!c.hit()) {
+      r.escapedJ = e0;
+      return r;
+    }
+    const Steps s = stepsOf(c);
+    const double stopBelow = cutoffFraction * e0;
+    double e = e0;
+    auto full = [this](std::uint8_t cl) { return alphaFull[cl]; };
+    for (std::int64_t k = 0; k < s.full; ++k) {
+      const double t = c.tEnter + (double(k) + 0.5) * stepMm;
+      const double took = splat(c.p0 + t * c.dir, e, full);
+      r.absorbedJ += took;
+      e -= took;
+      ++r.steps;
+      if (e < stopBelow || e <= 0.0) {
+        r.cutoffJ = e;  // may be a rounding residue of a few ulp below zero; kept so the ledger closes
+        return r;
+      }
+    }
+    if (s.remMm > 0.0) {
+      const double rem = s.remMm;
+      auto partial = [this, rem](std::uint8_t cl) { return -std::expm1(-mu[cl] * rem); };
+      const double t = c.tEnter + double(s.full) * stepMm + 0.5 * rem;
+      const double took = splat(c.p0 + t * c.dir, e, partial);
+      r.absorbedJ += took;
+      e -= took;
+      ++r.steps;
+      if (e < stopBelow || e <= 0.0) {
+        r.cutoffJ = e;
+        return r;
+      }
+    }
+    r.escapedJ = e;
+    return r;
+  }
+
+  // Bricks every splat of this ray could touch (whatever the energy does), appended to out.
+  void footprint(const Ray& ray, std::vector<std::uint32_t>& out) const {
+    if (!(ray.energyJ > 0.0)) return;
+    const Clipped c = clip(grid, grid.worldToIndexMatrix(), ray);
+    if (!c.hit()) return;
+    const Steps s = stepsOf(c);
+    glm::ivec3 lastLo(-1), lastHi(-1);
+    const std::int64_t total = s.full + (s.remMm > 0.0 ? 1 : 0);
+    for (std::int64_t k = 0; k < total; ++k) {
+      const double t = k < s.full ? c.tEnter + (double(k) + 0.5) * stepMm
+                                  : c.tEnter + double(s.full) * stepMm + 0.5 * s.remMm;
+      const glm::dvec3 p = c.p0 + t * c.dir;
+      glm::ivec3 lo(0), hi(0);
+      if (kernel.type == SplatKernelType::Trilinear) {
+        double f;
+        for (int a = 0; a < 3; ++a) {
+          trilinearAxis(p[a], n[a], lo[a], f);
+          hi[a] = std::min(lo[a] + 1, n[a] - 1);
+        }
+      } else {
+        for (int a = 0; a < 3; ++a) {
+          const int ctr = std::clamp(int(std::floor(p[a] + 0.5)), 0, n[a] - 1);
+          lo[a] = std::max(0, ctr - kernel.radiusVoxels);
+          hi[a] = std::min(n[a] - 1, ctr + kernel.radiusVoxels);
+        }
+      }
+      lo >>= AblationState::kBrickLog2;
+      hi >>= AblationState::kBrickLog2;
+      if (lo == lastLo && hi == lastHi) continue;
+      lastLo = lo;
+      lastHi = hi;
+      for (int z = lo.z; z <= hi.z; ++z)
+        for (int y = lo.y; y <= hi.y; ++y)
+          for (int x = lo.x; x <= hi.x; ++x)
+            out.push_back(std::uint32_t(x + bricks.x * (y + bricks.y * z)));
+    }
+  }
+};
+
+}  // namespace
+
+Ledger AblationState::deposit(std::span<const Ray> rays, const DepositionSettings& settings) {
+  settings.validate();
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    const Ray& r = rays[i];
+    if (!(r.energyJ >= 0.0) || !std::isfinite(r.energyJ))
+      throw InputError("rays[" + std::to_string(i) + "].energyJ",
+                       "must be finite and >= 0 J, got " + std::to_string(r.energyJ));
+    const double len = glm::length(r.direction);
+    if (!std::isfinite(len) || std::abs(len - 1.0) > 1e-6)
+      throw InputError("rays[" + std::to_string(i) + "].direction", "must be a unit vector");
+    for (int a = 0; a < 3; ++a)
+      if (!std::isfinite(r.originMm[a]))
+        throw InputError("rays[" + std::to_string(i) + "].originMm", "must be finite");
+  }
+  const Ledger step = precision_ == EnergyPrecision::Float
+                          ? depositImpl(rays, settings, energyF_.data())
+                          : depositImpl(rays, settings, energyD_.data());
+  total_ += step;
+#ifdef ABLATE_CHECK_STATE_EVERY_STEP
+  ABLATE_CHECK(allFinite());
+  ABLATE_CHECK(std::isfinite(total_.imbalanceJ()));
+#endif
+  return step;
+}
+
+template <class T>
+Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSettings& s,
+                                  T* energy) {
+  const Grid& g = grid();
+  const double stepMm = s.stepMm > 0.0 ? s.stepMm : g.minSpacingMm();
+  if (stepMm < 1e-3 * g.minSpacingMm())
+    throw InputError("deposition.stepMm", "must be at least 1/1000 of the smallest voxel spacing");
+  std::vector<double> alphaFull(256);
+  for (std::size_t c = 0; c < 256; ++c) alphaFull[c] = -std::expm1(-muPerMm_[c] * stepMm);
+
+  const Marcher<T> m{g,
+                     g.size,
+                     std::size_t(g.size.x),
+                     std::size_t(g.size.x) * std::size_t(g.size.y),
+                     classes_.data(),
+                     energy,
+                     muPerMm_.data(),
+                     thresholdJ_.data(),
+                     alphaFull.data(),
+                     dirty_.data(),
+                     bricks_,
+                     s.kernel,
+                     stepMm,
+                     s.cutoffFraction};
+
+  const std::size_t nRays = rays.size();
+  std::vector<RayResult> results(nRays);
+  if (s.threads == 1 || nRays < 2) {
+    for (std::size_t i = 0; i < nRays; ++i) results[i] = m.march(rays[i]);
+  } else {
+    // Footprints (parallel), then waves: wave(r) = 1 + max wave of earlier rays sharing a brick.
+    std::vector<std::vector<std::uint32_t>> fp(nRays);
+#pragma omp parallel for num_threads(s.threads) schedule(dynamic, 16)
+    for (std::size_t i = 0; i < nRays; ++i) m.footprint(rays[i], fp[i]);
+    std::vector<std::uint32_t> lastWave(dirty_.size(), 0);
+    std::vector<std::uint32_t> wave(nRays, 0);
+    std::uint32_t nWaves = 0;
+    for (std::size_t i = 0; i < nRays; ++i) {
+      std::uint32_t w = 0;
+      for (std::uint32_t b : fp[i]) w = std::max(w, lastWave[b]);
+      ++w;
+      for (std::uint32_t b : fp[i]) lastWave[b] = w;
+      wave[i] = w;
+      nWaves = std::max(nWaves, w);
+    }
+    // Rays grouped by wave, in ray order inside each wave (counting sort).
+    std::vector<std::size_t> start(std::size_t(nWaves) + 2, 0);
+    for (std::size_t i = 0; i < nRays; ++i) ++start[wave[i] + 1];
+    for (std::size_t w = 1; w < start.size(); ++w) start[w] += start[w - 1];
+    std::vector<std::size_t> order(nRays);
+    {
+      std::vector<std::size_t> fillPos(start.begin(), start.end() - 1);
+      for (std::size_t i = 0; i < nRays; ++i) order[fillPos[wave[i]]++] = i;
+    }
+#pragma omp parallel num_threads(s.threads)
+    for (std::uint32_t w = 1; w <= nWaves; ++w) {
+      const auto b = std::ptrdiff_t(start[w]);
+      const auto e = std::ptrdiff_t(start[w + 1]);
+#pragma omp for schedule(dynamic, 4)
+      for (std::ptrdiff_t k = b; k < e; ++k) results[order[std::size_t(k)]] = m.march(rays[order[std::size_t(k)]]);
+    }
+  }
+
+  Ledger l;
+  for (std::size_t i = 0; i < nRays; ++i) {
+    l.emittedJ += rays[i].energyJ;
+    l.absorbedJ += results[i].absorbedJ;
+    l.escapedJ += results[i].escapedJ;
+    l.cutoffJ += results[i].cutoffJ;
+    l.raySteps += results[i].steps;
+  }
+  l.rays = nRays;
+  return l;
+}
+
+}  // namespace ablate
