@@ -1,1 +1,2 @@
-# ablate::devices — tool devices producing plain ToolState values (see devices/README.md).
+# ablate::devices — tool devices producing plain ToolState values. Sees the engine only
+# through ablate::tool_state.

@@ -3,6 +3,12 @@
 find_package(glm CONFIG REQUIRED)
 find_package(OpenMP REQUIRED)
 
+# ablate::tool_state — the plain value that crosses the device boundary (header only).
+add_library(ablate_tool_state INTERFACE)
+add_library(ablate::tool_state ALIAS ablate_tool_state)
+target_include_directories(ablate_tool_state INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/tool_state/include)
+target_link_libraries(ablate_tool_state INTERFACE glm::glm)
+
 add_library(ablate_engine STATIC
   src/grid.cpp
   src/tissue.cpp
@@ -12,6 +18,14 @@ add_library(ablate_engine STATIC
 add_library(ablate::engine ALIAS ablate_engine)
 target_include_directories(ablate_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ablate_engine
-  PUBLIC glm::glm
+  PUBLIC glm::glm ablate_tool_state
   PRIVATE ablate_defaults OpenMP::OpenMP_CXX)
 target_compile_definitions(ablate_engine PUBLIC $<$<CONFIG:Debug>:ABLATE_CHECK_STATE_EVERY_STEP=1>)
+
+# Parts that keep their heavy dependencies private (each adds sources to ablate_engine, or
+# defines its own target, from its own CMakeLists.txt).
+foreach(part io scoring render)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+    add_subdirectory(${part})
+  endif()
+endforeach()

@@ -2,16 +2,23 @@ find_package(GTest CONFIG REQUIRED)
 include(GoogleTest)
 
 # ablate_add_test(NAME SOURCES... [LIBS ...] [LABELS ...])
+# Tests that read ../shared/ carry the label `shared-data` and use tests/support/shared_data.hpp.
 function(ablate_add_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
-  target_link_libraries(${name} PRIVATE ${T_LIBS} ablate_defaults GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+  target_link_libraries(${name} PRIVATE ${T_LIBS} ablate_defaults GTest::gtest GTest::gmock GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE ABLATE_SHARED_DIR="${ABLATE_SHARED_DIR}"
-                                             ABLATE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}")
+                                             ABLATE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                             ABLATE_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES LABELS "${T_LABELS}")
 endfunction()
 
-add_subdirectory(engine)
+foreach(part engine io scoring render devices scenarios app)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+    add_subdirectory(${part})
+  endif()
+endforeach()
 if(ABLATE_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()

@@ -5,10 +5,8 @@
 #include <string>
 
 #include <glm/glm.hpp>
-#include <glm/gtc/quaternion.hpp>
 
 #include "ablate/error.hpp"
-#include "ablate/tool_state.hpp"
 
 namespace ablate {
 
@@ -69,17 +67,5 @@ std::array<glm::dvec3, 2> Grid::worldBounds() const {
 }
 
 glm::dvec3 Grid::centerMm() const { return indexToWorld(glm::dvec3(size - 1) * 0.5); }
-
-glm::dquat orientationFromDirection(const glm::dvec3& direction) {
-  const double len = glm::length(direction);
-  if (!(len > 0.0) || !std::isfinite(len))
-    throw InputError("direction", "must be a finite, non-zero vector");
-  const glm::dvec3 d = direction / len;
-  const glm::dvec3 z(0.0, 0.0, 1.0);
-  const double c = glm::dot(z, d);
-  if (c > 1.0 - 1e-15) return {1.0, 0.0, 0.0, 0.0};
-  if (c < -1.0 + 1e-15) return {0.0, 1.0, 0.0, 0.0};  // 180° about x
-  return glm::angleAxis(std::acos(std::clamp(c, -1.0, 1.0)), glm::normalize(glm::cross(z, d)));
-}
 
 }  // namespace ablate

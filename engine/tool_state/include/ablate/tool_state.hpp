@@ -1,8 +1,12 @@
 #pragma once
 // The one value that crosses the device boundary (STYLE.md habit 2). Devices produce it, the
 // simulation consumes it; neither side sees the other's objects.
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <stdexcept>
 
+#include <glm/geometric.hpp>
 #include <glm/gtc/quaternion.hpp>
 #include <glm/vec3.hpp>
 
@@ -21,7 +25,18 @@ struct ToolState {
   friend bool operator==(const ToolState&, const ToolState&) = default;
 };
 
-// Orientation that rotates +z onto `direction` (need not be unit length, must not be zero).
-glm::dquat orientationFromDirection(const glm::dvec3& direction);
+// Orientation that rotates +z onto `direction` (need not be unit length; throws
+// std::invalid_argument when it is zero or not finite).
+inline glm::dquat orientationFromDirection(const glm::dvec3& direction) {
+  const double len = glm::length(direction);
+  if (!(len > 0.0) || !std::isfinite(len))
+    throw std::invalid_argument("direction must be a finite, non-zero vector");
+  const glm::dvec3 d = direction / len;
+  const glm::dvec3 z(0.0, 0.0, 1.0);
+  const double c = glm::dot(z, d);
+  if (c > 1.0 - 1e-15) return {1.0, 0.0, 0.0, 0.0};
+  if (c < -1.0 + 1e-15) return {0.0, 1.0, 0.0, 0.0};  // half a turn about x
+  return glm::angleAxis(std::acos(std::clamp(c, -1.0, 1.0)), glm::normalize(glm::cross(z, d)));
+}
 
 }  // namespace ablate
