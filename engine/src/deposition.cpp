@@ -68,7 +68,7 @@ AblationState::AblationState(ClassVolume tissueClass, TissueTable table, EnergyP
     energyD_.assign(classes_.size(), 0.0);
   const glm::ivec3 n = classes_.grid().size;
   bricks_ = (n + ((1 << kBrickLog2) - 1)) >> kBrickLog2;
-  dirty_.assign(std::size_t(bricks_.x) * std::size_t(bricks_.y) * std::size_t(bricks_.z), 0);
+  brickVersion_.assign(std::size_t(bricks_.x) * std::size_t(bricks_.y) * std::size_t(bricks_.z), 0);
 }
 
 double AblationState::fill(std::size_t voxel) const {
@@ -121,11 +121,10 @@ std::uint64_t AblationState::stateHash() const {
   return h;
 }
 
-void AblationState::clearDirty() { std::fill(dirty_.begin(), dirty_.end(), std::uint8_t{0}); }
-
 std::size_t AblationState::stateBytes() const {
   return classes_.size() * sizeof(std::uint8_t) + energyF_.size() * sizeof(float) +
-         energyD_.size() * sizeof(double) + dirty_.size();
+         energyD_.size() * sizeof(double) +
+         brickVersion_.size() * sizeof(std::uint32_t);
 }
 
 namespace {
@@ -194,19 +193,20 @@ struct Marcher {
   const double* mu;
   const float* thr;
   const double* alphaFull;  // per class, for a full step
-  std::uint8_t* dirty;
+  std::uint32_t* brickVersion;
+  std::uint32_t version;
   glm::ivec3 bricks;
   SplatKernel kernel;
   double stepMm;
   double cutoffFraction;
 
-  void markDirty(glm::ivec3 lo, glm::ivec3 hi) const {
+  void markChanged(glm::ivec3 lo, glm::ivec3 hi) const {
     lo >>= AblationState::kBrickLog2;
     hi >>= AblationState::kBrickLog2;
     for (int z = lo.z; z <= hi.z; ++z)
       for (int y = lo.y; y <= hi.y; ++y)
         for (int x = lo.x; x <= hi.x; ++x)
-          dirty[std::size_t(x) + std::size_t(bricks.x) * (std::size_t(y) + std::size_t(bricks.y) * std::size_t(z))] = 1;
+          brickVersion[std::size_t(x) + std::size_t(bricks.x) * (std::size_t(y) + std::size_t(bricks.y) * std::size_t(z))] = version;
   }
 
   // Equation (6) for one voxel; returns the energy the voxel took up, which is exactly the
@@ -256,7 +256,7 @@ struct Marcher {
       took += absorb(idx, w * eRay, alphaOf);
     }
     if (took > 0.0)
-      markDirty({i0, j0, k0}, {std::min(i0 + 1, n.x - 1), std::min(j0 + 1, n.y - 1),
+      markChanged({i0, j0, k0}, {std::min(i0 + 1, n.x - 1), std::min(j0 + 1, n.y - 1),
                               std::min(k0 + 1, n.z - 1)});
     return took;
   }
@@ -293,7 +293,7 @@ struct Marcher {
           took += absorb(row + std::size_t(i), wzy * gx[i - lo.x], alphaOf);
       }
     }
-    if (took > 0.0) markDirty(lo, hi);
+    if (took > 0.0) markChanged(lo, hi);
     return took;
   }
 
@@ -422,6 +422,7 @@ Ledger AblationState::deposit(std::span<const Ray> rays, const DepositionSetting
                           ? depositImpl(rays, settings, energyF_.data())
                           : depositImpl(rays, settings, energyD_.data());
   total_ += step;
+  ++version_;
 #ifdef ABLATE_CHECK_STATE_EVERY_STEP
   ABLATE_CHECK(allFinite());
   ABLATE_CHECK(std::isfinite(total_.imbalanceJ()));
@@ -448,7 +449,8 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
                      muPerMm_.data(),
                      thresholdJ_.data(),
                      alphaFull.data(),
-                     dirty_.data(),
+                     brickVersion_.data(),
+                     version_ + 1,
                      bricks_,
                      s.kernel,
                      stepMm,
@@ -463,7 +465,7 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
     std::vector<std::vector<std::uint32_t>> fp(nRays);
 #pragma omp parallel for num_threads(s.threads) schedule(dynamic, 16)
     for (std::size_t i = 0; i < nRays; ++i) m.footprint(rays[i], fp[i]);
-    std::vector<std::uint32_t> lastWave(dirty_.size(), 0);
+    std::vector<std::uint32_t> lastWave(brickVersion_.size(), 0);
     std::vector<std::uint32_t> wave(nRays, 0);
     std::uint32_t nWaves = 0;
     for (std::size_t i = 0; i < nRays; ++i) {

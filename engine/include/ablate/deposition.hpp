@@ -95,12 +95,14 @@ class AblationState {
   // FNV-1a 64 over the energy volume's bytes: equal states, equal hashes.
   [[nodiscard]] std::uint64_t stateHash() const;
 
-  // Bricks whose voxels changed since the last clearDirty(); index bx + nbx*(by + nby*bz).
+  // Change tracking for consumers (renderer, viewer), each keeping its own last-seen version:
+  // version() counts deposition steps; brickVersion()[b] is the version of the last step that
+  // changed a voxel of brick b (index bx + nbx*(by + nby*bz), bricks of 2^kBrickLog2 voxels).
   [[nodiscard]] glm::ivec3 brickCounts() const { return bricks_; }
-  [[nodiscard]] const std::vector<std::uint8_t>& dirtyBricks() const { return dirty_; }
-  void clearDirty();
+  [[nodiscard]] std::uint32_t version() const { return version_; }
+  [[nodiscard]] const std::vector<std::uint32_t>& brickVersion() const { return brickVersion_; }
 
-  // Bytes of per-voxel state this object holds (tissue class + energy + dirty flags).
+  // Bytes of per-voxel state this object holds (tissue class + energy + brick versions).
   [[nodiscard]] std::size_t stateBytes() const;
 
  private:
@@ -116,7 +118,8 @@ class AblationState {
   std::vector<float> thresholdJ_;   // per class, J per voxel
   std::vector<bool> ablatable_;     // per class
   glm::ivec3 bricks_{0};
-  std::vector<std::uint8_t> dirty_;
+  std::uint32_t version_ = 0;
+  std::vector<std::uint32_t> brickVersion_;
   Ledger total_;
 };
 
