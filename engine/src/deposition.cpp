@@ -129,6 +129,8 @@ std::size_t AblationState::stateBytes() const {
 
 namespace {
 
+constexpr double kReachTolerance = 1e-12;
+
 struct RayResult {
   double absorbedJ = 0.0;
   double escapedJ = 0.0;
@@ -220,7 +222,9 @@ struct Marcher {
     const double want = receivedJ * alphaOf(c);
     if (!(want > 0.0)) return 0.0;
     const double room = double(cap) - double(e);
-    if (want >= room) {
+    // Reaching the threshold to within kReachTolerance (relative) counts as reaching it, so
+    // exact ties do not depend on the last bit of α; the voxel takes `room`, the ledger agrees.
+    if (want >= room * (1.0 - kReachTolerance)) {
       energy[idx] = cap;
       return room;
     }

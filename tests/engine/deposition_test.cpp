@@ -1,1 +1,449 @@
+#include "ablate/deposition.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include <glm/glm.hpp>
 #include <gtest/gtest.h>
+
+#include "ablate/error.hpp"
+#include "engine_test_util.hpp"
+
+using namespace ablate;
+using ablate::testing::homogeneousState;
+using ablate::testing::poseAt;
+
+namespace {
+
+// One ray along +x through the centres of a chain of N voxels of 10 mm (1 mL each), so a
+// threshold of T J/mL is T J per voxel and one step (10 mm) absorbs α = 1 − exp(−10 μ).
+struct Chain {
+  int n;
+  double alpha;
+  double thresholdJ;
+  AblationState state;
+  Chain(int voxels, double a, double t, EnergyPrecision p = EnergyPrecision::Double)
+      : n(voxels),
+        alpha(a),
+        thresholdJ(t),
+        state(homogeneousState({voxels, 1, 1}, 10.0, a >= 1.0 ? 1e3 : -std::log1p(-a) / 10.0, t, p)) {}
+  Ledger shoot(double q, int pulses = 1) {
+    Ray r;
+    r.originMm = {-30.0, 0.0, 0.0};
+    r.direction = {1.0, 0.0, 0.0};
+    r.energyJ = q / pulses;
+    DepositionSettings s;
+    s.cutoffFraction = 0.0;
+    Ledger total;
+    for (int i = 0; i < pulses; ++i) total += state.deposit(std::span(&r, 1), s);
+    return total;
+  }
+  [[nodiscard]] int ablated() const { return int(state.ablatedCount()); }
+};
+
+int expectedAblated(double q, double t, double a) {
+  if (a * q < t) return 0;
+  return int(std::floor(q / t - 1.0 / a)) + 1;
+}
+
+}  // namespace
+
+TEST(Chain, AblatedCountFollowsTheClosedForm) {
+  for (double a : {0.1, 0.25, 0.5, 0.9}) {
+    for (double q : {0.5, 3.0, 5.3, 12.7, 40.0}) {
+      Chain c(64, a, 1.0);
+      c.shoot(q);
+      EXPECT_EQ(c.ablated(), std::max(0, std::min(64, expectedAblated(q, 1.0, a))))
+          << "alpha " << a << " Q " << q;
+    }
+  }
+}
+
+TEST(Chain, TailDecaysGeometricallyBehindTheAblatedVoxels) {
+  const double a = 0.5, t = 1.0, q = 5.3;
+  Chain c(40, a, t);
+  c.shoot(q);
+  const int n = expectedAblated(q, t, a);
+  ASSERT_EQ(n, 4);
+  for (int i = 0; i < n; ++i) EXPECT_EQ(c.state.energyJ(std::size_t(i)), t);
+  for (int j = 0; n + j < 40; ++j) {
+    const double expected = a * (q - n * t) * std::pow(1.0 - a, j);
+    EXPECT_NEAR(c.state.energyJ(std::size_t(n + j)), expected, 1e-12 * q) << "j " << j;
+  }
+  // What leaves the chain: (Q − nT)(1 − α)^(N−n).
+  EXPECT_NEAR(c.state.total().escapedJ, (q - n * t) * std::pow(1.0 - a, 40 - n), 1e-12);
+}
+
+TEST(Chain, NothingAblatesBelowAlphaQEqualsT) {
+  Chain c(16, 0.25, 1.0);
+  c.shoot(3.99);  // αQ < T
+  EXPECT_EQ(c.ablated(), 0);
+  EXPECT_NEAR(c.state.energyJ(0), 0.25 * 3.99, 1e-15);
+}
+
+TEST(Chain, ReachingTheThresholdExactlyCountsAsAblated) {
+  // α = 1/2, T = 1, Q = 3: voxel 1 takes 1, voxel 2 receives exactly 2·α = 1 = T.
+  Chain c(8, 0.5, 1.0, EnergyPrecision::Float);
+  c.shoot(3.0);
+  EXPECT_EQ(c.state.energyJ(1), 1.0);
+  EXPECT_TRUE(c.state.ablated(1));
+  EXPECT_EQ(c.ablated(), 2);
+}
+
+TEST(Chain, FullAbsorptionStopsWithExactlyZeroEnergy) {
+  Chain c(16, 1.0, 1.0);
+  const Ledger l = c.shoot(5.75);
+  EXPECT_EQ(c.ablated(), 5);  // ⌊Q/T⌋
+  EXPECT_EQ(c.state.energyJ(5), 0.75);
+  EXPECT_EQ(c.state.energyJ(6), 0.0);
+  EXPECT_EQ(l.escapedJ, 0.0);
+  EXPECT_EQ(l.cutoffJ, 0.0);
+  EXPECT_EQ(l.absorbedJ, 5.75);
+}
+
+TEST(Chain, SplittingIntoPulsesChangesNothing) {
+  for (double a : {0.3, 0.5, 0.8}) {
+    Chain one(48, a, 2.0), many(48, a, 2.0);
+    one.shoot(23.0, 1);
+    many.shoot(23.0, 64);
+    EXPECT_EQ(one.ablated(), many.ablated());
+    for (int i = 0; i < 48; ++i)
+      EXPECT_NEAR(one.state.energyJ(std::size_t(i)), many.state.energyJ(std::size_t(i)), 1e-12)
+          << "voxel " << i << " alpha " << a;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Continuum laws
+
+namespace {
+// Uniform parallel beam of fluence F (J/mm²) normally into a W×W×D mm half-space block; the
+// aperture tiles the block's cross-section exactly. Returns the mean ablated depth in mm.
+double halfSpaceDepth(double h, double raySpacingFactor, double stepFactor, double fluence,
+                      double mu, double eth) {
+  const double w = 4.0;
+  const double depth = 14.0;
+  const glm::ivec3 n(int(std::lround(w / h)), int(std::lround(w / h)), int(std::lround(depth / h)));
+  AblationState st = homogeneousState(n, h, mu, eth * 1000.0);  // J/mm³ -> J/mL
+  const int m = int(std::lround(w / (raySpacingFactor * h)));
+  const double s = w / m;
+  BeamSpec b;
+  b.shape = ParallelBeam{ApertureShape::Square, 0.5 * (m - 1) * s + 1e-9};
+  b.raySpacingMm = s;
+  // Block spans [-h/2, W - h/2] laterally; aperture centred on it, 1 mm above the top face.
+  const double c = 0.5 * w - 0.5 * h;
+  const auto rays = castRays(b, poseAt({c, c, -0.5 * h - 1.0}, {0, 0, 1}), fluence * w * w);
+  EXPECT_EQ(rays.size(), std::size_t(m) * std::size_t(m));
+  DepositionSettings ds;
+  ds.stepMm = stepFactor * h;
+  ds.cutoffFraction = 0.0;
+  st.deposit(rays, ds);
+  return double(st.ablatedCount()) * h * h * h / (w * w);
+}
+}  // namespace
+
+TEST(Continuum, HalfSpaceDepthConvergesToFOverEthMinusOneOverMu) {
+  // d = F/e_th − 1/μ = 8 mm. Voxel counts quantise the depth to h, so each resolution averages
+  // eight fluences spread over one quantisation period (F + k·e_th·h/8): the mean error then
+  // measures the model's convergence, not where the front happens to fall inside a voxel.
+  // Rays lie between voxel centres and are refined faster than the voxels: at a fixed ratio
+  // of ray spacing to voxel size, trilinear splats of incommensurate rays alias the fluence
+  // over voxel columns, a bias that does not vanish with h alone.
+  const double fluence = 10.0, mu = 0.5, eth = 1.0;
+  double prev = INFINITY;
+  for (const auto& [h, rayFactor] : {std::pair{1.0, 0.7}, std::pair{0.5, 0.35}, std::pair{0.25, 0.175}}) {
+    double err = 0.0;
+    for (int k = 0; k < 8; ++k) {
+      const double f = fluence + k * eth * h / 8.0;
+      err += (halfSpaceDepth(h, rayFactor, 0.5, f, mu, eth) - (f / eth - 1.0 / mu)) / 8.0;
+    }
+    err = std::abs(err);
+    RecordProperty("depth_error_h" + std::to_string(h), std::to_string(err));
+    EXPECT_LT(err, prev) << "h " << h;
+    prev = err;
+  }
+  EXPECT_LT(prev, 0.01);
+}
+
+TEST(Continuum, BelowThresholdFluenceAblatesNothing) {
+  // Rays through voxel centres: the discrete threshold fluence e_th·h/α exceeds e_th/μ = 2.
+  EXPECT_EQ(halfSpaceDepth(0.5, 1.0, 1.0, 1.99, 0.5, 1.0), 0.0);
+  // Rays between voxel centres spread unevenly over voxel columns; still nothing well below.
+  EXPECT_EQ(halfSpaceDepth(0.5, 0.7, 0.5, 1.5, 0.5, 1.0), 0.0);
+}
+
+namespace {
+double gaussianBeamVolumeMm3(double incidenceDeg) {
+  const double h = 0.5, sigma = 2.0, f0 = 10.0, mu = 0.5, eth = 1.0;
+  const glm::ivec3 n(48, 48, 24);
+  AblationState st = homogeneousState(n, h, mu, eth * 1000.0);
+  BeamSpec b;
+  b.shape = ParallelBeam{ApertureShape::Disk, 4.5 * sigma};
+  b.profile = Profile::Gaussian;
+  b.sigmaMm = sigma;
+  b.raySpacingMm = 0.25;
+  const double q = 2.0 * std::numbers::pi * sigma * sigma * f0;
+  const double th = incidenceDeg * std::numbers::pi / 180.0;
+  const glm::dvec3 dir(std::sin(th), 0.0, std::cos(th));
+  // Aim at the centre of the top face; the tip sits 5 mm back along the beam.
+  const glm::dvec3 entry(0.5 * (n.x - 1) * h - 0.25 * 8.0 * std::tan(th), 0.5 * (n.y - 1) * h, -0.5 * h);
+  const auto rays = castRays(b, poseAt(entry - 5.0 * dir, dir), q);
+  DepositionSettings ds;
+  ds.stepMm = 0.5 * h;
+  ds.cutoffFraction = 0.0;
+  st.deposit(rays, ds);
+  return double(st.ablatedCount()) * h * h * h;
+}
+}  // namespace
+
+TEST(Continuum, GaussianBeamVolumeMatchesClosedFormAtAnyIncidence) {
+  const double sigma = 2.0, f0 = 10.0, mu = 0.5, eth = 1.0;
+  const double q = 2.0 * std::numbers::pi * sigma * sigma * f0;
+  const double exact =
+      q / eth - (2.0 * std::numbers::pi * sigma * sigma / mu) * (1.0 + std::log(f0 * mu / eth));
+  for (double deg : {0.0, 30.0}) {
+    const double v = gaussianBeamVolumeMm3(deg);
+    RecordProperty("volume_ratio_" + std::to_string(int(deg)), std::to_string(v / exact));
+    EXPECT_NEAR(v / exact, 1.0, 0.05) << "incidence " << deg << "° volume " << v << " exact " << exact;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Ledger, symmetry, hard cases, determinism
+
+namespace {
+std::vector<std::pair<std::string, BeamSpec>> beamsForLedger() {
+  std::vector<std::pair<std::string, BeamSpec>> v;
+  BeamSpec p;
+  p.shape = ParallelBeam{ApertureShape::Disk, 3.0};
+  p.raySpacingMm = 1.3;
+  v.emplace_back("parallel", p);
+  BeamSpec c;
+  c.shape = ConeBeam{1.5, 20.0};
+  c.raySpacingMm = 1.0;
+  c.profile = Profile::Gaussian;
+  c.sigmaMm = 1.0;
+  v.emplace_back("cone", c);
+  BeamSpec f;
+  f.shape = FocusedBeam{6.0, 10.0};
+  f.raySpacingMm = 1.5;
+  v.emplace_back("focused", f);
+  BeamSpec n;
+  n.shape = NeedleBeam{4.0};
+  n.rays = 24;
+  v.emplace_back("needle", n);
+  return v;
+}
+}  // namespace
+
+TEST(Ledger, ClosesForEveryBeamAndKernelOver1000Steps) {
+  for (const auto& [name, beam] : beamsForLedger()) {
+    for (SplatKernelType k : {SplatKernelType::Trilinear, SplatKernelType::Gaussian}) {
+      AblationState st = homogeneousState({20, 20, 20}, 1.0, 0.05, 30.0);
+      DepositionSettings ds;
+      ds.kernel.type = k;
+      const bool needle = std::holds_alternative<NeedleBeam>(beam.shape);
+      const ToolState pose = needle ? poseAt({9.5, 9.5, 12.0}, {0, 0, 1}) : poseAt({9.5, 9.5, -3.0}, {0.1, 0.05, 1});
+      const auto rays = castRays(beam, pose, 0.5);
+      for (int i = 0; i < 1000; ++i) {
+        const Ledger l = st.deposit(rays, ds);
+        ASSERT_NEAR(l.imbalanceJ(), 0.0, 1e-9 * l.emittedJ) << name << " step " << i;
+      }
+      const Ledger& t = st.total();
+      EXPECT_NEAR(t.emittedJ, 500.0, 1e-9);
+      EXPECT_NEAR(t.imbalanceJ(), 0.0, 1e-9 * t.emittedJ) << name;
+      // The state holds exactly what the ledger says was absorbed.
+      EXPECT_NEAR(st.totalEnergyJ(), t.absorbedJ, 1e-9 * t.emittedJ) << name;
+      EXPECT_GT(t.absorbedJ, 0.0) << name;
+    }
+  }
+}
+
+namespace {
+// Index permutation mapping a beam along +z onto each signed axis in an N³ cube.
+glm::ivec3 mapIndex(glm::ivec3 p, int axis, bool negative, int n) {
+  glm::ivec3 q = p;
+  if (negative) q.z = n - 1 - q.z;
+  if (axis == 0) return {q.z, q.x, q.y};
+  if (axis == 1) return {q.y, q.z, q.x};
+  return q;
+}
+
+AblationState shootAlong(int axis, bool negative, const BeamSpec& b, double energy) {
+  const int n = 16;
+  AblationState st = homogeneousState({n, n, n}, 1.0, 0.3, 20.0);
+  glm::dvec3 dir(0.0);
+  dir[axis] = negative ? -1.0 : 1.0;
+  const glm::dvec3 c(7.5);
+  const auto rays = castRays(b, poseAt(c - (8.0 + 2.0) * dir, dir), energy);
+  DepositionSettings ds;
+  st.deposit(rays, ds);
+  return st;
+}
+}  // namespace
+
+TEST(Symmetry, BeamsAlongEachAxisAgreeUpToIndexPermutation) {
+  BeamSpec aligned;  // rays through voxel centres: no two rays share a voxel, results exact
+  aligned.shape = ParallelBeam{ApertureShape::Square, 2.0};
+  aligned.raySpacingMm = 1.0;
+  BeamSpec mixed;  // overlapping splats: equal to float rounding
+  mixed.shape = ParallelBeam{ApertureShape::Disk, 3.0};
+  mixed.raySpacingMm = 0.7;
+  for (const auto& [b, tol] : {std::pair{aligned, 0.0}, std::pair{mixed, 2e-5}}) {
+    const AblationState ref = shootAlong(2, false, b, 200.0);
+    for (int axis = 0; axis < 3; ++axis) {
+      for (bool neg : {false, true}) {
+        const AblationState st = shootAlong(axis, neg, b, 200.0);
+        EXPECT_EQ(st.ablatedCount(), ref.ablatedCount()) << axis << neg;
+        double worst = 0.0;
+        for (int k = 0; k < 16; ++k)
+          for (int j = 0; j < 16; ++j)
+            for (int i = 0; i < 16; ++i) {
+              const glm::ivec3 q = mapIndex({i, j, k}, axis, neg, 16);
+              const double a = ref.energyJ(ref.grid().linear(i, j, k));
+              const double e = st.energyJ(st.grid().linear(q.x, q.y, q.z));
+              worst = std::max(worst, std::abs(a - e) / 0.02);  // relative to the threshold
+            }
+        EXPECT_LE(worst, tol) << "axis " << axis << " negative " << neg;
+      }
+    }
+  }
+}
+
+TEST(HardCases, VanishingAttenuationNeitherCreatesEnergyNorHangs) {
+  AblationState st = homogeneousState({32, 32, 32}, 1.0, 1e-9, 10.0);
+  BeamSpec b;
+  b.shape = ParallelBeam{ApertureShape::Disk, 5.0};
+  const auto rays = castRays(b, poseAt({15.5, 15.5, -2.0}, {0.3, 0.1, 1.0}), 10.0);
+  const Ledger l = st.deposit(rays, {});
+  EXPECT_NEAR(l.imbalanceJ(), 0.0, 1e-15 * l.emittedJ);
+  EXPECT_GT(l.absorbedJ, 0.0);
+  EXPECT_LT(l.absorbedJ, 1e-6 * l.emittedJ);  // ~ μ·path
+  EXPECT_LE(st.totalEnergyJ(), l.emittedJ);
+}
+
+TEST(HardCases, ZeroThresholdAbsorbsNothing) {
+  AblationState st = homogeneousState({16, 16, 16}, 1.0, 0.5, 0.0);
+  BeamSpec b;
+  b.shape = ParallelBeam{ApertureShape::Disk, 4.0};
+  const Ledger l = st.deposit(castRays(b, poseAt({7.5, 7.5, -1.0}, {0, 0, 1}), 5.0), {});
+  EXPECT_EQ(l.absorbedJ, 0.0);
+  EXPECT_EQ(l.escapedJ, l.emittedJ);
+  EXPECT_EQ(st.totalEnergyJ(), 0.0);
+  EXPECT_EQ(st.ablatedCount(), 0u);  // zero-threshold tissue (air) never counts as ablated
+}
+
+TEST(HardCases, GrazingAndMissingRaysKeepTheLedgerClosed) {
+  AblationState st = homogeneousState({8, 8, 8}, 1.0, 0.2, 50.0);
+  std::vector<Ray> rays;
+  auto add = [&](glm::dvec3 o, glm::dvec3 d) { rays.push_back({o, glm::normalize(d), 1.0}); };
+  add({3.5, 3.0, -5.0}, {0, 0, 1});    // along a voxel face plane (between two voxel rows)
+  add({-0.5, 3.0, -5.0}, {0, 0, 1});   // along the grid's boundary face
+  add({-0.5, -0.5, -5.0}, {0, 0, 1});  // along a boundary edge
+  add({20.0, 3.0, 3.0}, {0, 0, 1});    // misses the grid entirely
+  add({-5.0, -5.0, -5.0}, {1, 1, 1});  // through opposite corners
+  add({3.0, 3.0, 3.0}, {1, 0, 0});     // starts inside
+  add({-1.0, 3.0, 3.0}, {0, 1, 0});    // parallel to the grid, outside it
+  const Ledger l = st.deposit(rays, {});
+  EXPECT_NEAR(l.imbalanceJ(), 0.0, 1e-14);
+  EXPECT_TRUE(st.allFinite());
+  EXPECT_GT(l.absorbedJ, 0.0);
+  EXPECT_GE(l.escapedJ, 2.0);  // the two rays that miss escape whole
+}
+
+TEST(HardCases, HugeAndTinyEnergiesStayFiniteAndClosed) {
+  for (double e : {1e30, 1e-30}) {
+    AblationState st = homogeneousState({12, 12, 12}, 1.0, 0.3, 1e3);
+    BeamSpec b;
+    b.shape = ParallelBeam{ApertureShape::Disk, 3.0};
+    const Ledger l = st.deposit(castRays(b, poseAt({5.5, 5.5, -1.0}, {0, 0.2, 1}), e), {});
+    EXPECT_TRUE(std::isfinite(l.absorbedJ) && std::isfinite(l.escapedJ) && std::isfinite(l.cutoffJ));
+    EXPECT_NEAR(l.imbalanceJ(), 0.0, 1e-12 * e) << e;
+    EXPECT_TRUE(st.allFinite());
+  }
+}
+
+TEST(Determinism, StateIsBitIdenticalForOneTwoAndFourThreads) {
+  for (const auto& [name, beam] : beamsForLedger()) {
+    for (SplatKernelType k : {SplatKernelType::Trilinear, SplatKernelType::Gaussian}) {
+      std::uint64_t ref = 0;
+      Ledger refLedger;
+      for (int threads : {1, 2, 4}) {
+        AblationState st = homogeneousState({24, 24, 24}, 1.0, 0.15, 5.0);
+        DepositionSettings ds;
+        ds.threads = threads;
+        ds.kernel.type = k;
+        const bool needle = std::holds_alternative<NeedleBeam>(beam.shape);
+        const ToolState pose = needle ? poseAt({11.5, 11.5, 14.0}, {0, 0, 1}) : poseAt({11.5, 11.5, -3.0}, {0.1, 0.05, 1});
+        const auto rays = castRays(beam, pose, 3.0);
+        for (int s = 0; s < 20; ++s) st.deposit(rays, ds);
+        if (threads == 1) {
+          ref = st.stateHash();
+          refLedger = st.total();
+        } else {
+          EXPECT_EQ(st.stateHash(), ref) << name << " threads " << threads;
+          EXPECT_EQ(st.total().absorbedJ, refLedger.absorbedJ) << name;
+          EXPECT_EQ(st.total().escapedJ, refLedger.escapedJ) << name;
+        }
+      }
+    }
+  }
+}
+
+TEST(Determinism, RepeatedRunsGiveTheSameHash) {
+  auto run = [] {
+    AblationState st = homogeneousState({16, 16, 16}, 1.0, 0.2, 8.0);
+    BeamSpec b;
+    b.shape = ConeBeam{0.0, 30.0};
+    b.rays = 64;
+    for (int s = 0; s < 10; ++s) st.deposit(castRays(b, poseAt({7.5, 7.5, -1}, {0, 0, 1}), 2.0), {});
+    return st.stateHash();
+  };
+  EXPECT_EQ(run(), run());
+}
+
+TEST(Validation, BadParametersAreRejectedNotClamped) {
+  EXPECT_THROW(homogeneousState({4, 4, 4}, 0.0, 0.1, 1.0), InputError);
+  EXPECT_THROW(homogeneousState({4, 4, 4}, -1.0, 0.1, 1.0), InputError);
+  try {
+    (void)homogeneousState({4, 4, 4}, 1.0, -0.1, 1.0);
+    ADD_FAILURE() << "negative μ accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(e.where().find("attenuationPerMm"), std::string::npos);
+  }
+  try {
+    (void)homogeneousState({4, 4, 4}, 1.0, 0.1, -1.0);
+    ADD_FAILURE() << "negative threshold accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(e.where().find("thresholdJPerMl"), std::string::npos);
+  }
+  AblationState st = homogeneousState({4, 4, 4}, 1.0, 0.1, 1.0);
+  Ray r{{0, 0, -1}, {0, 0, 1}, NAN};
+  EXPECT_THROW(st.deposit(std::span(&r, 1), {}), InputError);
+  r.energyJ = -1.0;
+  EXPECT_THROW(st.deposit(std::span(&r, 1), {}), InputError);
+  r.energyJ = 1.0;
+  r.direction = {0, 0, 2};
+  EXPECT_THROW(st.deposit(std::span(&r, 1), {}), InputError);
+  r.direction = {0, 0, 1};
+  DepositionSettings ds;
+  ds.threads = 0;
+  EXPECT_THROW(st.deposit(std::span(&r, 1), ds), InputError);
+  ds = {};
+  ds.stepMm = -1.0;
+  EXPECT_THROW(st.deposit(std::span(&r, 1), ds), InputError);
+  EXPECT_EQ(st.total().emittedJ, 0.0);  // rejected steps leave no trace
+}
+
+TEST(ChangeTracking, OnlyBricksTheBeamTouchedAreMarked) {
+  AblationState st = homogeneousState({64, 64, 64}, 1.0, 0.3, 100.0);
+  BeamSpec b;
+  b.shape = ParallelBeam{ApertureShape::Disk, 2.0};
+  st.deposit(castRays(b, poseAt({4.0, 4.0, -1.0}, {0, 0, 1}), 5.0), {});
+  EXPECT_EQ(st.version(), 1u);
+  std::size_t changed = 0;
+  for (std::uint32_t v : st.brickVersion()) changed += v == 1 ? 1 : 0;
+  EXPECT_GT(changed, 0u);
+  EXPECT_LT(changed, 40u);  // a 4 mm wide beam in one corner column of 8×8×8 bricks
+  EXPECT_LE(st.stateBytes(), 8 * st.grid().voxelCount());
+}

@@ -6,6 +6,7 @@
 // step of length Δs splats the ray's energy E onto a voxel neighbourhood with weights w_i
 // summing to one over voxels inside the grid; voxel i absorbs
 //     ΔE_i = min(w_i · E · α_i, E_th,i − E_i),   α_i = 1 − exp(−μ_i · Δs),
+// (a voxel within a relative 1e-12 of its threshold is taken to reach it exactly),
 // and the ray continues with E − Σ ΔE_i until it leaves the grid (escaped) or falls below
 // cutoffFraction of its starting energy (cut off).
 //
