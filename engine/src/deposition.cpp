@@ -1,6 +1,9 @@
 #include "ablate/deposition.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <memory>
+#include <thread>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -201,10 +204,17 @@ struct Marcher {
   SplatKernel kernel;
   double stepMm;
   double cutoffFraction;
+  // Per ray (a Marcher is copied for each ray): the brick box marked last.
+  mutable glm::ivec3 lastMarkedLo{-1};
+  mutable glm::ivec3 lastMarkedHi{-1};
 
   void markChanged(glm::ivec3 lo, glm::ivec3 hi) const {
+    hi = glm::min(hi, n - 1);
     lo >>= AblationState::kBrickLog2;
     hi >>= AblationState::kBrickLog2;
+    if (lo == lastMarkedLo && hi == lastMarkedHi) return;
+    lastMarkedLo = lo;
+    lastMarkedHi = hi;
     for (int z = lo.z; z <= hi.z; ++z)
       for (int y = lo.y; y <= hi.y; ++y)
         for (int x = lo.x; x <= hi.x; ++x)
@@ -220,7 +230,6 @@ struct Marcher {
     const T e = energy[idx];
     if (!(e < cap)) return 0.0;  // saturated, or a zero threshold: absorbs nothing
     const double want = receivedJ * alphaOf(c);
-    if (!(want > 0.0)) return 0.0;
     const double room = double(cap) - double(e);
     // Reaching the threshold to within kReachTolerance (relative) counts as reaching it, so
     // exact ties do not depend on the last bit of α; the voxel takes `room`, the ledger agrees.
@@ -228,40 +237,60 @@ struct Marcher {
       energy[idx] = cap;
       return room;
     }
-    T next = T(double(e) + want);
-    if (next >= cap) {
+    const T next = T(double(e) + want);
+    if (next >= cap) {  // rounded up onto the threshold
       energy[idx] = cap;
       return room;
     }
-    const double took = double(next) - double(e);
     energy[idx] = next;
-    return took;
+    return double(next) - double(e);
   }
 
   template <class AlphaOf>
   inline double splatTrilinear(const glm::dvec3& p, double eRay, const AlphaOf& alphaOf) const {
     int i0, j0, k0;
     double fx, fy, fz;
-    trilinearAxis(p.x, n.x, i0, fx);
-    trilinearAxis(p.y, n.y, j0, fy);
-    trilinearAxis(p.z, n.z, k0, fz);
+    if (p.x >= 0.0 && p.y >= 0.0 && p.z >= 0.0 && p.x < double(n.x - 1) &&
+        p.y < double(n.y - 1) && p.z < double(n.z - 1)) {
+      i0 = int(p.x);  // interior: all eight neighbours exist (the common case)
+      j0 = int(p.y);
+      k0 = int(p.z);
+      fx = p.x - double(i0);
+      fy = p.y - double(j0);
+      fz = p.z - double(k0);
+    } else {
+      trilinearAxis(p.x, n.x, i0, fx);
+      trilinearAxis(p.y, n.y, j0, fy);
+      trilinearAxis(p.z, n.z, k0, fz);
+    }
     const std::size_t base = std::size_t(i0) + std::size_t(j0) * sy + std::size_t(k0) * sz;
-    const double wx[2] = {1.0 - fx, fx};
-    const double wy[2] = {1.0 - fy, fy};
-    const double wz[2] = {1.0 - fz, fz};
+    // On a one-voxel axis the second neighbour has weight 0; point it at the first.
     const std::size_t ox = n.x > 1 ? 1 : 0;
     const std::size_t oy = n.y > 1 ? sy : 0;
     const std::size_t oz = n.z > 1 ? sz : 0;
-    double took = 0.0;
-    for (int c = 0; c < 8; ++c) {
-      const double w = wx[c & 1] * wy[(c >> 1) & 1] * wz[c >> 2];
-      if (w == 0.0) continue;
-      const std::size_t idx = base + ((c & 1) ? ox : 0) + ((c & 2) ? oy : 0) + ((c & 4) ? oz : 0);
-      took += absorb(idx, w * eRay, alphaOf);
+    // Zero weights absorb nothing (want = 0 < room), so the eight updates run unconditionally.
+    const double ex0 = (1.0 - fx) * eRay, ex1 = fx * eRay;
+    const double wy0z0 = (1.0 - fy) * (1.0 - fz), wy1z0 = fy * (1.0 - fz);
+    const double wy0z1 = (1.0 - fy) * fz, wy1z1 = fy * fz;
+    double took = absorb(base, wy0z0 * ex0, alphaOf);
+    took += absorb(base + ox, wy0z0 * ex1, alphaOf);
+    took += absorb(base + oy, wy1z0 * ex0, alphaOf);
+    took += absorb(base + oy + ox, wy1z0 * ex1, alphaOf);
+    took += absorb(base + oz, wy0z1 * ex0, alphaOf);
+    took += absorb(base + oz + ox, wy0z1 * ex1, alphaOf);
+    took += absorb(base + oz + oy, wy1z1 * ex0, alphaOf);
+    took += absorb(base + oz + oy + ox, wy1z1 * ex1, alphaOf);
+    if (took > 0.0) {
+      const int bx = i0 >> AblationState::kBrickLog2, by = j0 >> AblationState::kBrickLog2,
+                bz = k0 >> AblationState::kBrickLog2;
+      const int bx1 = std::min(i0 + 1, n.x - 1) >> AblationState::kBrickLog2;
+      const int by1 = std::min(j0 + 1, n.y - 1) >> AblationState::kBrickLog2;
+      const int bz1 = std::min(k0 + 1, n.z - 1) >> AblationState::kBrickLog2;
+      if ((bx ^ bx1) | (by ^ by1) | (bz ^ bz1))
+        markChanged({i0, j0, k0}, {i0 + 1, j0 + 1, k0 + 1});
+      else  // one brick: the common case
+        brickVersion[std::size_t(bx) + std::size_t(bricks.x) * (std::size_t(by) + std::size_t(bricks.y) * std::size_t(bz))] = version;
     }
-    if (took > 0.0)
-      markChanged({i0, j0, k0}, {std::min(i0 + 1, n.x - 1), std::min(j0 + 1, n.y - 1),
-                              std::min(k0 + 1, n.z - 1)});
     return took;
   }
 
@@ -326,7 +355,8 @@ struct Marcher {
     return s;
   }
 
-  RayResult march(const Ray& ray) const {
+  // Marches one ray; call on a per-ray copy (it caches the last marked brick box).
+  RayResult march(const Ray& ray) {
     RayResult r;
     const double e0 = ray.energyJ;
     if (!(e0 > 0.0)) return r;
@@ -367,34 +397,30 @@ struct Marcher {
     return r;
   }
 
-  // Bricks every splat of this ray could touch (whatever the energy does), appended to out.
+  // A superset of the bricks this ray's splats can touch (whatever its energy does), appended
+  // to out. Coarse points every few voxels along the clipped segment; each covers the samples
+  // within half a coarse step of it, dilated by the splat kernel's reach. A superset is all
+  // the scheduler needs: a larger footprint only adds waiting, never a wrong order.
   void footprint(const Ray& ray, std::vector<std::uint32_t>& out) const {
     if (!(ray.energyJ > 0.0)) return;
     const Clipped c = clip(grid, grid.worldToIndexMatrix(), ray);
     if (!c.hit()) return;
-    const Steps s = stepsOf(c);
+    const double maxComp = std::max({std::abs(c.dir.x), std::abs(c.dir.y), std::abs(c.dir.z)});
+    const double coarseT = 4.0 / maxComp;  // at most 4 voxels per axis between coarse points
+    const double len = c.tExit - c.tEnter;
+    const auto nCoarse = std::int64_t(std::ceil(len / coarseT));
+    const double reach = kernel.type == SplatKernelType::Trilinear ? 1.0 : double(kernel.radiusVoxels) + 0.5;
+    glm::dvec3 half;
+    for (int a = 0; a < 3; ++a) half[a] = std::abs(c.dir[a]) * 0.5 * coarseT + reach + 1e-9;
     glm::ivec3 lastLo(-1), lastHi(-1);
-    const std::int64_t total = s.full + (s.remMm > 0.0 ? 1 : 0);
-    for (std::int64_t k = 0; k < total; ++k) {
-      const double t = k < s.full ? c.tEnter + (double(k) + 0.5) * stepMm
-                                  : c.tEnter + double(s.full) * stepMm + 0.5 * s.remMm;
+    for (std::int64_t k = 0; k <= nCoarse; ++k) {
+      const double t = std::min(c.tEnter + double(k) * coarseT, c.tExit);
       const glm::dvec3 p = c.p0 + t * c.dir;
-      glm::ivec3 lo(0), hi(0);
-      if (kernel.type == SplatKernelType::Trilinear) {
-        double f;
-        for (int a = 0; a < 3; ++a) {
-          trilinearAxis(p[a], n[a], lo[a], f);
-          hi[a] = std::min(lo[a] + 1, n[a] - 1);
-        }
-      } else {
-        for (int a = 0; a < 3; ++a) {
-          const int ctr = std::clamp(int(std::floor(p[a] + 0.5)), 0, n[a] - 1);
-          lo[a] = std::max(0, ctr - kernel.radiusVoxels);
-          hi[a] = std::min(n[a] - 1, ctr + kernel.radiusVoxels);
-        }
+      glm::ivec3 lo, hi;
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::clamp(int(std::floor(p[a] - half[a])), 0, n[a] - 1) >> AblationState::kBrickLog2;
+        hi[a] = std::clamp(int(std::floor(p[a] + half[a])) + 1, 0, n[a] - 1) >> AblationState::kBrickLog2;
       }
-      lo >>= AblationState::kBrickLog2;
-      hi >>= AblationState::kBrickLog2;
       if (lo == lastLo && hi == lastHi) continue;
       lastLo = lo;
       lastHi = hi;
@@ -463,38 +489,61 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
   const std::size_t nRays = rays.size();
   std::vector<RayResult> results(nRays);
   if (s.threads == 1 || nRays < 2) {
-    for (std::size_t i = 0; i < nRays; ++i) results[i] = m.march(rays[i]);
+    for (std::size_t i = 0; i < nRays; ++i) results[i] = Marcher<T>(m).march(rays[i]);
   } else {
-    // Footprints (parallel), then waves: wave(r) = 1 + max wave of earlier rays sharing a brick.
+    // Footprints (parallel). Then, in ray order, each ray's predecessors: for every brick it
+    // may touch, the last earlier ray that may touch it. A ray runs only once they are done;
+    // since each of them waited for its own predecessors, every earlier ray sharing a brick
+    // is done, which is all the sequential order requires.
     std::vector<std::vector<std::uint32_t>> fp(nRays);
 #pragma omp parallel for num_threads(s.threads) schedule(dynamic, 16)
     for (std::size_t i = 0; i < nRays; ++i) m.footprint(rays[i], fp[i]);
+    constexpr std::uint32_t kNone = ~std::uint32_t{0};
+    std::vector<std::uint32_t> lastRay(brickVersion_.size(), kNone);
     std::vector<std::uint32_t> lastWave(brickVersion_.size(), 0);
     std::vector<std::uint32_t> wave(nRays, 0);
+    std::vector<std::size_t> predStart(nRays + 1, 0);
+    std::vector<std::uint32_t> preds;
     std::uint32_t nWaves = 0;
     for (std::size_t i = 0; i < nRays; ++i) {
       std::uint32_t w = 0;
-      for (std::uint32_t b : fp[i]) w = std::max(w, lastWave[b]);
+      const std::size_t first = preds.size();
+      for (std::uint32_t b : fp[i]) {
+        w = std::max(w, lastWave[b]);
+        if (lastRay[b] != kNone) preds.push_back(lastRay[b]);
+      }
+      std::sort(preds.begin() + std::ptrdiff_t(first), preds.end());
+      preds.erase(std::unique(preds.begin() + std::ptrdiff_t(first), preds.end()), preds.end());
+      predStart[i + 1] = preds.size();
       ++w;
-      for (std::uint32_t b : fp[i]) lastWave[b] = w;
+      for (std::uint32_t b : fp[i]) {
+        lastWave[b] = w;
+        lastRay[b] = std::uint32_t(i);
+      }
       wave[i] = w;
       nWaves = std::max(nWaves, w);
     }
-    // Rays grouped by wave, in ray order inside each wave (counting sort).
+    // Claim rays wave by wave (ray order inside a wave) so that predecessors are usually done.
     std::vector<std::size_t> start(std::size_t(nWaves) + 2, 0);
     for (std::size_t i = 0; i < nRays; ++i) ++start[wave[i] + 1];
     for (std::size_t w = 1; w < start.size(); ++w) start[w] += start[w - 1];
     std::vector<std::size_t> order(nRays);
-    {
-      std::vector<std::size_t> fillPos(start.begin(), start.end() - 1);
-      for (std::size_t i = 0; i < nRays; ++i) order[fillPos[wave[i]]++] = i;
-    }
+    for (std::size_t i = 0; i < nRays; ++i) order[start[wave[i]]++] = i;
+    std::unique_ptr<std::atomic<bool>[]> done(new std::atomic<bool>[nRays]);
+    for (std::size_t i = 0; i < nRays; ++i) done[i].store(false, std::memory_order_relaxed);
+    std::atomic<std::size_t> next{0};
 #pragma omp parallel num_threads(s.threads)
-    for (std::uint32_t w = 1; w <= nWaves; ++w) {
-      const auto b = std::ptrdiff_t(start[w]);
-      const auto e = std::ptrdiff_t(start[w + 1]);
-#pragma omp for schedule(dynamic, 4)
-      for (std::ptrdiff_t k = b; k < e; ++k) results[order[std::size_t(k)]] = m.march(rays[order[std::size_t(k)]]);
+    {
+      for (std::size_t k = next.fetch_add(1); k < nRays; k = next.fetch_add(1)) {
+        const std::size_t r = order[k];
+        for (std::size_t q = predStart[r]; q < predStart[r + 1]; ++q) {
+          // Claimed earlier by a running thread: progress is guaranteed, so wait for it.
+          for (int spin = 0; !done[preds[q]].load(std::memory_order_acquire); ++spin)
+            if (spin > 64) std::this_thread::yield();
+        }
+        results[r] = Marcher<T>(m).march(rays[r]);
+        done[r].store(true, std::memory_order_release);
+      }
     }
   }
 
