@@ -1,7 +1,25 @@
-# The `ablate` command line (and, when GLFW is found, the viewer).
+# app/ joins the engine and the devices: the scenario runner (ablate_app, also used by the
+# tests) and the `ablate` command line.
 find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(OpenImageIO CONFIG REQUIRED)
+
+add_library(ablate_app STATIC
+  json_reader.cpp
+  scenario.cpp
+  session.cpp
+  hid_factory.cpp
+  plot.cpp
+)
+target_include_directories(ablate_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(ablate_app PRIVATE ABLATE_PRESETS_DIR="${PROJECT_SOURCE_DIR}/scenarios/presets")
+target_link_libraries(ablate_app
+  PUBLIC ablate::engine ablate::devices ablate::images nlohmann_json::nlohmann_json
+  PRIVATE ablate_defaults OpenImageIO::OpenImageIO)
+
 add_executable(ablate
   main.cpp
   cmd_demo.cpp
+  cmd_run.cpp
 )
-target_link_libraries(ablate PRIVATE ablate::engine ablate_defaults CLI11::CLI11)
+target_link_libraries(ablate PRIVATE ablate_app ablate_defaults CLI11::CLI11)

@@ -11,4 +11,7 @@ using CommandRunner = std::function<int()>;
 using CommandRegistrar = CommandRunner (*)(CLI::App& app);
 
 CommandRunner registerDemo(CLI::App& app);
+CommandRunner registerRun(CLI::App& app);
+CommandRunner registerValidate(CLI::App& app);
+CommandRunner registerRecord(CLI::App& app);
 }  // namespace ablate::app

@@ -11,7 +11,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Ablate: practise tumour ablation on real CT"};
   app.require_subcommand(1);
   const std::vector<CommandRegistrar> registrars = {
-      registerDemo,
+      registerRun, registerValidate, registerRecord, registerDemo,
   };
   std::vector<CommandRunner> runners;
   for (auto reg : registrars) runners.push_back(reg(app));

@@ -1,0 +1,16 @@
+// device.type "hid": a live device through the devices layer's opener (hidapi when built).
+#include "ablate/devices/open.hpp"
+#include "session.hpp"
+
+namespace ablate::app {
+
+std::unique_ptr<devices::ToolDevice> makeHidDevice(const Scenario& s) {
+  const std::string spec = s.device.path.empty() ? "hid" : "hid:" + s.device.path.string();
+  try {
+    return devices::openDevice(spec);
+  } catch (const InputError& e) {
+    throw InputError(s.file.string() + ": device", e.what());
+  }
+}
+
+}  // namespace ablate::app

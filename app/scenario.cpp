@@ -1,0 +1,316 @@
+#include "scenario.hpp"
+
+#include <cstdlib>
+
+#include "ablate/devices/scripted.hpp"
+#include "json_reader.hpp"
+
+namespace ablate::app {
+namespace fs = std::filesystem;
+
+glm::dvec3 Scenario::toWorld(const std::array<double, 3>& p) const {
+  // RAS (3D Slicer's display convention) flips the first two axes of LPS.
+  if (space == "RAS") return {-p[0], -p[1], p[2]};
+  return {p[0], p[1], p[2]};
+}
+
+fs::path presetPath(const std::string& name) {
+  if (const char* dir = std::getenv("ABLATE_PRESETS_DIR"); dir != nullptr && *dir != 0)
+    return fs::path(dir) / (name + ".json");
+  return fs::path(ABLATE_PRESETS_DIR) / (name + ".json");
+}
+
+namespace {
+
+std::string fileLabel(const fs::path& file) { return file.string(); }
+
+fs::path resolve(const fs::path& scenarioFile, const std::string& p) {
+  const fs::path path(p);
+  if (path.is_absolute()) return path;
+  return (scenarioFile.parent_path() / path).lexically_normal();
+}
+
+glm::vec3 color3(JsonObject& o, const std::string& key, glm::vec3 fallback) {
+  if (!o.has(key)) return fallback;
+  const auto v = o.vec3(key);
+  for (double c : v)
+    if (c < 0.0 || c > 1.0) o.fail(key, "colour components must lie in [0, 1]");
+  return {float(v[0]), float(v[1]), float(v[2])};
+}
+
+TissueRule parseRule(JsonObject o) {
+  TissueRule r;
+  r.jsonPath = o.path();
+  r.name = o.string("name");
+  if (o.has("label")) r.label = o.string("label");
+  if (o.has("huRange")) {
+    const auto v = o.numbers("huRange", 2);
+    if (v.size() != 2 || !(v[0] <= v[1])) o.fail("huRange", "expected [lo, hi] with lo <= hi");
+    r.huRange = std::array<double, 2>{v[0], v[1]};
+  }
+  if (!r.label && !r.huRange) o.fail("", "a tissue rule needs \"label\" or \"huRange\"");
+  r.tissue.name = r.name;
+  r.tissue.attenuationPerMm = o.number("attenuationPerMm", std::nullopt, 0.0, 1e6);
+  r.tissue.thresholdJPerMl = o.number("thresholdJPerMl", std::nullopt, 0.0, 1e15);
+  r.tissue.color = color3(o, "color", glm::vec3(0.8F));
+  r.tissue.opacity = float(o.number("opacity", 1.0, 0.0, 1e6));
+  r.tissue.heatSink = o.boolean("heatSink", false);
+  if (o.has("source")) (void)o.string("source");  // documentation only
+  o.finish();
+  return r;
+}
+
+void parseVolume(JsonObject o, Scenario& s) {
+  if (o.has("path") == o.has("phantom")) o.fail("", "needs exactly one of \"path\" or \"phantom\"");
+  if (o.has("path")) {
+    s.volume.path = resolve(s.file, o.string("path"));
+    s.volume.seriesUid = o.string("seriesUid", "");
+    if (!fs::exists(*s.volume.path))
+      o.fail("path", "file or folder not found: " + s.volume.path->string() +
+                         (s.volume.path->extension() == ".inv3" ? " (run cmake/setup-debian.sh to fetch Debian's head CT)" : ""));
+  } else {
+    s.volume.phantom = o.choice("phantom", {"layered-sphere", "hard-cube", "liver", "slab"});
+    s.volume.sizeVoxels = o.integer("sizeVoxels", 0, 8, 1024);
+    s.volume.spacingMm = o.number("spacingMm", 0.0, 0.0, 100.0);
+  }
+  o.finish();
+}
+
+void parseLabels(JsonObject o, Scenario& s) {
+  LabelsSource l;
+  l.path = resolve(s.file, o.string("path"));
+  if (!fs::exists(l.path)) o.fail("path", "file not found: " + l.path.string());
+  if (o.has("names")) {
+    JsonObject names = o.object("names");
+    const auto& raw = o.raw("names");
+    for (const auto& [k, v] : raw.items()) {
+      int value = -1;
+      try {
+        std::size_t used = 0;
+        value = std::stoi(k, &used);
+        if (used != k.size()) value = -1;
+      } catch (const std::exception&) {
+        value = -1;
+      }
+      if (value < 1 || value > 255) names.fail(k, "label values are integers in 1..255");
+      l.names[value] = names.string(k);
+    }
+    names.finish();
+  }
+  o.finish();
+  s.labels = l;
+}
+
+void parseLesions(const nlohmann::json& arr, const std::string& file, Scenario& s) {
+  if (!arr.is_array()) throw InputError(file + ": lesions", "expected an array of lesions");
+  for (std::size_t i = 0; i < arr.size(); ++i) {
+    JsonObject o(arr[i], file, indexPath("lesions", i));
+    LesionEntry e;
+    e.name = o.string("name", "tumour");
+    e.label = o.integer("label", 0, 0, 255);
+    e.centerMm = o.vec3("centerMm");
+    e.radiiMm = o.vec3("radiiMm");
+    for (double r : e.radiiMm)
+      if (!(r > 0.0)) o.fail("radiiMm", "radii must be > 0 mm");
+    e.lobulation = o.number("lobulation", 0.0, 0.0, 0.5);
+    e.seed = std::uint64_t(o.integer("seed", 1, 0, 2147483647));
+    e.contrastHu = o.number("contrastHu", -40.0, -1000.0, 1000.0);
+    e.edgeMm = o.number("edgeMm", 1.5, 0.0, 50.0);
+    o.finish();
+    s.lesions.push_back(e);
+  }
+}
+
+void parseTissues(const nlohmann::json& j, const std::string& file, Scenario& s) {
+  auto parseRules = [&](const nlohmann::json& arr, const std::string& path) {
+    if (!arr.is_array()) throw InputError(file + ": " + path, "expected an array of tissue rules");
+    for (std::size_t i = 0; i < arr.size(); ++i)
+      s.rules.push_back(parseRule(JsonObject(arr[i], file, indexPath(path, i))));
+  };
+  if (j.is_array()) {
+    parseRules(j, "tissues");
+    return;
+  }
+  JsonObject o(j, file, "tissues");
+  if (o.has("preset")) {
+    s.preset = o.string("preset");
+    if (!fs::exists(presetPath(s.preset)))
+      o.fail("preset", "unknown preset \"" + s.preset + "\" (no " + presetPath(s.preset).string() + ")");
+  }
+  if (o.has("rules")) parseRules(o.raw("rules"), "tissues.rules");
+  if (s.preset.empty() && s.rules.empty()) o.fail("", "needs \"preset\" and/or \"rules\"");
+  o.finish();
+}
+
+void parseBeam(JsonObject o, Scenario& s) {
+  const std::string type = o.choice("type", {"parallel", "cone", "focused", "needle"});
+  BeamSpec& b = s.beam;
+  const std::string profile = o.choice("profile", {"uniform", "gaussian"}, "uniform");
+  b.profile = profile == "gaussian" ? Profile::Gaussian : Profile::Uniform;
+  if (type == "parallel") {
+    ParallelBeam p;
+    p.aperture = o.choice("aperture", {"disk", "square"}, "disk") == "square" ? ApertureShape::Square
+                                                                             : ApertureShape::Disk;
+    p.radiusMm = o.number("radiusMm", std::nullopt, 0.0, 1e4, true);
+    b.shape = p;
+  } else if (type == "cone") {
+    ConeBeam c;
+    c.radiusMm = o.number("radiusMm", 0.0, 0.0, 1e4);
+    c.halfAngleDeg = o.number("halfAngleDeg", std::nullopt, 0.0, 89.9, true);
+    b.shape = c;
+  } else if (type == "focused") {
+    FocusedBeam f;
+    f.radiusMm = o.number("radiusMm", std::nullopt, 0.0, 1e4, true);
+    f.focusDepthMm = o.number("focusDepthMm", std::nullopt, 0.0, 1e4, true);
+    b.shape = f;
+  } else {
+    NeedleBeam n;
+    n.tipLengthMm = o.number("tipLengthMm", std::nullopt, 0.0, 1e3);
+    b.shape = n;
+  }
+  const bool countRays = type == "needle" || (type == "cone" && std::get<ConeBeam>(b.shape).radiusMm == 0.0);
+  if (countRays) {
+    b.rays = o.integer("rays", std::nullopt, 1, 10000000);
+    if (b.profile == Profile::Gaussian) b.sigmaDeg = o.number("sigmaDeg", std::nullopt, 0.0, 360.0, true);
+  } else {
+    b.raySpacingMm = o.number("raySpacingMm", 0.5, 0.0, 1e3, true);
+    if (b.profile == Profile::Gaussian) b.sigmaMm = o.number("sigmaMm", std::nullopt, 0.0, 1e4, true);
+  }
+  s.deposition.stepMm = o.number("stepMm", 0.0, 0.0, 1e3);
+  const std::string kernel = o.choice("kernel", {"trilinear", "gaussian"}, "trilinear");
+  if (kernel == "gaussian") {
+    s.deposition.kernel.type = SplatKernelType::Gaussian;
+    s.deposition.kernel.sigmaVoxels = o.number("kernelSigmaVoxels", 0.6, 0.0, 4.0, true);
+    s.deposition.kernel.radiusVoxels = o.integer("kernelRadiusVoxels", 1, 1, 4);
+  }
+  o.finish();
+  try {
+    b.validate("beam");
+  } catch (const InputError& e) {
+    throw InputError(fileLabel(s.file) + ": " + e.where(), e.problem());
+  }
+}
+
+void parseDevice(JsonObject o, Scenario& s) {
+  DeviceSource& d = s.device;
+  d.type = o.choice("type", {"scripted", "recording", "hid"});
+  d.staleAfterS = o.number("staleAfterMs", 200.0, 0.0, 1e7, true) / 1000.0;
+  if (d.type == "scripted") {
+    d.keyframes = o.raw("keyframes");
+    try {
+      (void)devices::parseKeyframes(d.keyframes, "device.keyframes");
+    } catch (const InputError& e) {
+      throw InputError(fileLabel(s.file) + ": " + e.where(), e.problem());
+    }
+  } else if (d.type == "recording") {
+    d.path = resolve(s.file, o.string("path"));
+    if (!fs::exists(d.path)) o.fail("path", "recording not found: " + d.path.string());
+  } else {
+    d.path = o.has("path") ? fs::path(o.string("path")) : fs::path();
+  }
+  o.finish();
+}
+
+void parseRender(JsonObject o, Scenario& s) {
+  RenderSpec& r = s.render;
+  r.widthPx = o.integer("widthPx", 384, 8, 8192);
+  r.heightPx = o.integer("heightPx", r.widthPx, 8, 8192);
+  r.transfer = o.choice("transfer", {"opaque", "semi-transparent"}, "opaque");
+  if (o.has("framesAtS")) {
+    r.framesAtS = o.numbers("framesAtS");
+    for (std::size_t i = 0; i < r.framesAtS.size(); ++i) {
+      if (r.framesAtS[i] < 0.0) o.fail("framesAtS", "times must be >= 0 s");
+      if (i > 0 && !(r.framesAtS[i] > r.framesAtS[i - 1])) o.fail("framesAtS", "times must increase");
+    }
+  }
+  r.slices = o.boolean("slices", true);
+  r.windowHu = o.number("windowHu", 400.0, 1.0, 1e5);
+  r.levelHu = o.number("levelHu", 40.0, -1e5, 1e5);
+  r.gradientMix = o.boolean("gradientMix", true);
+  r.charring = o.boolean("charring", true);
+  if (o.has("camera")) {
+    JsonObject c = o.object("camera");
+    CameraSpec& cam = r.camera;
+    cam.projection = c.choice("projection", {"perspective", "orthographic"}, "perspective");
+    cam.fovDeg = c.number("fovDeg", 30.0, 1.0, 170.0);
+    cam.up = c.vec3("up", std::array<double, 3>{0.0, 0.0, 1.0});
+    if (c.has("eyeMm")) {
+      cam.framing = false;
+      cam.eyeMm = c.vec3("eyeMm");
+      cam.targetMm = c.vec3("targetMm");
+      cam.heightMm = c.number("heightMm", 200.0, 0.0, 1e5, true);
+    } else {
+      cam.viewDir = c.vec3("viewDir", std::array<double, 3>{0.0, 1.0, 0.0});
+    }
+    c.finish();
+  }
+  o.finish();
+}
+
+void parseScore(JsonObject o, Scenario& s) {
+  s.score.tumour = o.string("tumour", "");
+  if (o.has("critical")) {
+    const auto& arr = o.raw("critical");
+    if (!arr.is_array()) o.fail("critical", "expected an array of label names");
+    for (std::size_t i = 0; i < arr.size(); ++i) {
+      if (!arr[i].is_string()) throw InputError(fileLabel(s.file) + ": " + indexPath("score.critical", i), "expected a label name");
+      s.score.critical.push_back(arr[i].get<std::string>());
+    }
+  }
+  s.score.marginMm = o.number("marginMm", 5.0, 0.0, 100.0, true);
+  o.finish();
+}
+
+}  // namespace
+
+Scenario parseScenario(const fs::path& file) {
+  return parseScenario(readJsonFile(file.string()), file);
+}
+
+Scenario parseScenario(const nlohmann::json& json, const fs::path& file) {
+  Scenario s;
+  s.file = file;
+  const std::string f = fileLabel(file);
+  JsonObject root(json, f, "");
+  const int version = root.integer("version", 1, 1, 1);
+  (void)version;
+  s.name = root.string("name", file.stem().string());
+  s.description = root.string("description", "");
+  s.space = root.choice("space", {"LPS", "RAS"}, "LPS");
+  parseVolume(root.object("volume"), s);
+  if (root.has("labels")) parseLabels(root.object("labels"), s);
+  if (root.has("lesions")) parseLesions(root.raw("lesions"), f, s);
+  parseTissues(root.raw("tissues"), f, s);
+  parseBeam(root.object("beam"), s);
+  parseDevice(root.object("device"), s);
+  JsonObject sim = root.object("simulation");
+  s.dtS = sim.number("dtS", 1.0, 0.0, 3600.0, true);
+  s.durationS = sim.number("durationS", std::nullopt, 0.0, 1e6, true);
+  s.deposition.cutoffFraction = sim.number("cutoffFraction", 1e-6, 0.0, 0.5);
+  s.precision = sim.choice("precision", {"float", "double"}, "float") == "double" ? EnergyPrecision::Double
+                                                                                   : EnergyPrecision::Float;
+  sim.finish();
+  if (root.has("render")) parseRender(root.object("render"), s);
+  if (root.has("score")) parseScore(root.object("score"), s);
+  root.finish();
+  return s;
+}
+
+std::vector<TissueRule> readPreset(const fs::path& file) {
+  const nlohmann::json j = readJsonFile(file.string());
+  JsonObject o(j, file.string(), "");
+  (void)o.string("preset");
+  (void)o.string("description", "");
+  if (o.has("modality")) (void)o.string("modality");
+  if (o.has("frequencyMHz")) (void)o.number("frequencyMHz");
+  if (o.has("notes")) (void)o.raw("notes");
+  const auto& arr = o.raw("tissues");
+  if (!arr.is_array() || arr.empty()) o.fail("tissues", "expected a non-empty array of tissue rules");
+  std::vector<TissueRule> rules;
+  for (std::size_t i = 0; i < arr.size(); ++i)
+    rules.push_back(parseRule(JsonObject(arr[i], file.string(), indexPath("tissues", i))));
+  o.finish();
+  return rules;
+}
+
+}  // namespace ablate::app

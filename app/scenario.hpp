@@ -1,0 +1,120 @@
+#pragma once
+// Scenario format v1 (documented in scenarios/README.md, schema in
+// scenarios/scenario.schema.json): what a practice case is made of, parsed and checked
+// without touching any volume. Every error names the file and the JSON path.
+#include <array>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "ablate/beam.hpp"
+#include "ablate/deposition.hpp"
+
+namespace ablate::app {
+
+struct VolumeSource {
+  std::optional<std::filesystem::path> path;  // resolved against the scenario's folder
+  std::string seriesUid;                      // DICOM folders with several series
+  std::string phantom;                        // "layered-sphere", "hard-cube", "liver", "slab"
+  int sizeVoxels = 0;                         // phantom size (0: the phantom's default)
+  double spacingMm = 0.0;                     // phantom spacing (0: default)
+};
+
+struct LabelsSource {
+  std::filesystem::path path;
+  std::map<int, std::string> names;  // value -> name, added to (and overriding) the file's
+};
+
+struct LesionEntry {
+  std::string name = "tumour";
+  int label = 0;  // 0: the next free label value
+  std::array<double, 3> centerMm{};
+  std::array<double, 3> radiiMm{};
+  double lobulation = 0.0;
+  std::uint64_t seed = 1;
+  double contrastHu = -40.0;
+  double edgeMm = 1.5;
+};
+
+struct TissueRule {
+  std::string name;
+  std::optional<std::string> label;             // label name (label rules win)
+  std::optional<std::array<double, 2>> huRange;  // inclusive HU range
+  Tissue tissue;                                 // attenuation, threshold, colour, opacity, heat sink
+  std::string jsonPath;                          // where it came from, for errors
+};
+
+struct DeviceSource {
+  std::string type = "scripted";  // "scripted", "recording", "hid"
+  nlohmann::json keyframes;       // scripted: parsed by ablate::devices::parseKeyframes
+  std::filesystem::path path;     // recording file, or hidraw node for "hid" (may be empty)
+  double staleAfterS = 0.2;       // safety interlock
+  std::string jsonPath = "device";
+};
+
+struct CameraSpec {
+  bool framing = true;                       // no explicit eye: frame the grid from `viewDir`
+  std::string projection = "perspective";
+  std::array<double, 3> eyeMm{};
+  std::array<double, 3> targetMm{};
+  std::array<double, 3> up{0.0, 0.0, 1.0};
+  std::array<double, 3> viewDir{0.0, 1.0, 0.0};  // framing: looking along this world direction
+  double fovDeg = 30.0;
+  double heightMm = 0.0;  // orthographic
+};
+
+struct RenderSpec {
+  int widthPx = 384;
+  int heightPx = 384;
+  CameraSpec camera;
+  std::string transfer = "opaque";  // "opaque", "semi-transparent"
+  std::vector<double> framesAtS;     // times at which frames are written (end always)
+  bool slices = true;
+  double windowHu = 400.0;
+  double levelHu = 40.0;
+  bool gradientMix = true;
+  bool charring = true;
+};
+
+struct ScoreSpec {
+  std::string tumour;                 // label name; empty: no tumour score
+  std::vector<std::string> critical;  // label names
+  double marginMm = 5.0;
+};
+
+struct Scenario {
+  std::filesystem::path file;
+  std::string name;
+  std::string description;
+  std::string space = "LPS";
+  VolumeSource volume;
+  std::optional<LabelsSource> labels;
+  std::vector<LesionEntry> lesions;
+  std::string preset;  // tissue preset name (scenarios/presets/<name>.json)
+  std::vector<TissueRule> rules;
+  BeamSpec beam;
+  DepositionSettings deposition;  // kernel, stepMm, cutoffFraction (threads from the CLI)
+  EnergyPrecision precision = EnergyPrecision::Float;
+  DeviceSource device;
+  double dtS = 1.0;
+  double durationS = 60.0;
+  RenderSpec render;
+  ScoreSpec score;
+  // Maps a point or direction given in the scenario's space to LPS world coordinates.
+  [[nodiscard]] glm::dvec3 toWorld(const std::array<double, 3>& p) const;
+};
+
+// Parses and checks a scenario file (no volume is read). Throws InputError.
+[[nodiscard]] Scenario parseScenario(const std::filesystem::path& file);
+[[nodiscard]] Scenario parseScenario(const nlohmann::json& json, const std::filesystem::path& file);
+
+// Reads a tissue preset file: its rules in order (the first is the background, class 0).
+[[nodiscard]] std::vector<TissueRule> readPreset(const std::filesystem::path& file);
+// Where presets live: $ABLATE_PRESETS_DIR, else scenarios/presets of the source tree.
+[[nodiscard]] std::filesystem::path presetPath(const std::string& name);
+
+}  // namespace ablate::app
