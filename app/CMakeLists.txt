@@ -2,7 +2,8 @@
 # tests) and the `ablate` command line.
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
-find_package(OpenImageIO CONFIG REQUIRED)
+include(AblateOpenImageIO)
+ablate_find_openimageio()
 
 add_library(ablate_app STATIC
   json_reader.cpp
