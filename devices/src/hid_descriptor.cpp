@@ -13,7 +13,7 @@ namespace ablate::devices {
 namespace {
 
 // Bounds that no real device comes near; they keep hostile descriptors from exhausting memory.
-constexpr std::uint32_t kMaxReportSizeBits = 32;   // one element fits an int32
+constexpr std::uint32_t kMaxReportSizeBits = 256;  // Linux's limit too; values decode up to 32
 constexpr std::uint32_t kMaxReportCount = 4096;
 constexpr std::uint32_t kMaxReportBits = 8 * 4096;  // per report
 constexpr std::size_t kMaxUsagesPerItem = 65536;
@@ -125,7 +125,7 @@ ReportDescriptor parseReportDescriptor(std::span<const std::uint8_t> bytes, cons
         case 0x7:
           if (raw > kMaxReportSizeBits)
             throw InputError(where, at(itemAt, "report size " + std::to_string(raw) +
-                                                   " bits is absurd (at most 32)"));
+                                                   " bits is absurd (at most 256)"));
           g.reportSize = raw;
           break;
         case 0x8:
@@ -277,7 +277,9 @@ std::vector<UsageValue> decodeInputReport(const ReportDescriptor& desc, std::spa
                                 " payload bytes, the descriptor declares " + std::to_string(need));
   std::vector<UsageValue> out;
   for (const auto& f : desc.fields) {
-    if (f.kind != ReportKind::Input || f.reportId != id || f.isConstant() || f.bitSize == 0) continue;
+    // Elements wider than 32 bits (serial numbers, vendor blobs) carry no tool usage: skipped.
+    if (f.kind != ReportKind::Input || f.reportId != id || f.isConstant() || f.bitSize == 0 || f.bitSize > 32)
+      continue;
     for (std::uint32_t e = 0; e < f.count; ++e) {
       std::uint32_t raw = extractBits(payload, f.bitOffset + e * f.bitSize, f.bitSize);
       std::int32_t v = 0;

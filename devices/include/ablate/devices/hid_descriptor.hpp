@@ -76,6 +76,7 @@ struct UsageValue {
 
 // Decodes one input report (report ID first when the descriptor uses IDs). Reports longer than
 // declared are accepted (a real quirk); shorter ones and unknown IDs throw InputError.
+// Elements wider than 32 bits are not decoded.
 [[nodiscard]] std::vector<UsageValue> decodeInputReport(const ReportDescriptor& desc,
                                                         std::span<const std::uint8_t> report,
                                                         const std::string& where);
