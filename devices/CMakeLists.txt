@@ -21,6 +21,7 @@ add_library(ablate_devices STATIC
   src/safety.cpp
   src/scripted.cpp
   src/recording.cpp
+  src/open.cpp
 )
 add_library(ablate::devices ALIAS ablate_devices)
 target_include_directories(ablate_devices PUBLIC

@@ -2,3 +2,17 @@
 ablate_add_test(devices_descriptor_test SOURCES descriptor_test.cpp LIBS ablate::devices LABELS devices)
 ablate_add_test(devices_tool_test SOURCES tool_test.cpp LIBS ablate::devices LABELS devices)
 ablate_add_test(devices_fixture_test SOURCES fixture_test.cpp LIBS ablate::devices LABELS "devices;shared-data")
+
+# The command line as a user runs it (the headless command is the integration harness).
+set(hid_dir ${ABLATE_SHARED_DIR}/data/hid)
+add_test(NAME devices_cli_explain_spacenavigator
+         COMMAND ablate devices --descriptor ${hid_dir}/3dconnexion_spacenavigator_046d_c626/descriptor.hex)
+set_tests_properties(devices_cli_explain_spacenavigator PROPERTIES LABELS "devices;shared-data"
+  PASS_REGULAR_EXPRESSION "role: 6-DOF.*input report 2 bits 0\\+3x16: variable relative logical -350..350")
+add_test(NAME devices_cli_decode_wacom COMMAND ablate devices --reports ${hid_dir}/wacom_pen_tablet_056a_0081/recording.hid)
+set_tests_properties(devices_cli_decode_wacom PROPERTIES LABELS "devices;shared-data"
+  PASS_REGULAR_EXPRESSION "\"usage\":\"Digitizer/Tip Switch\",\"value\":1"
+  FAIL_REGULAR_EXPRESSION "\"error\"")
+add_test(NAME devices_cli_bad_descriptor COMMAND ablate devices --descriptor ${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt)
+set_tests_properties(devices_cli_bad_descriptor PROPERTIES LABELS devices
+  PASS_REGULAR_EXPRESSION "ablate: .*CMakeLists.txt: byte 0: ")
