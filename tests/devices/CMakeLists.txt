@@ -16,3 +16,14 @@ set_tests_properties(devices_cli_decode_wacom PROPERTIES LABELS "devices;shared-
 add_test(NAME devices_cli_bad_descriptor COMMAND ablate devices --descriptor ${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt)
 set_tests_properties(devices_cli_bad_descriptor PROPERTIES LABELS devices
   PASS_REGULAR_EXPRESSION "ablate: .*CMakeLists.txt: byte 0: ")
+
+# libFuzzer on the descriptor parser and report decoder, built with clang by the script.
+find_program(ABLATE_CLANGXX clang++)
+if(ABLATE_CLANGXX)
+  add_test(NAME devices_fuzz_hid
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}
+                   ${ABLATE_SHARED_DIR} 20)
+  set_tests_properties(devices_fuzz_hid PROPERTIES LABELS devices TIMEOUT 300)
+else()
+  message(WARNING "clang++ not found: the HID fuzz test is not registered")
+endif()
