@@ -27,3 +27,24 @@ if(ABLATE_CLANGXX)
 else()
   message(WARNING "clang++ not found: the HID fuzz test is not registered")
 endif()
+
+# hidapi itself against a umockdev testbed; the binary runs under umockdev-wrapper (its
+# LD_PRELOAD fakes /sys and /dev), so it is registered with add_test rather than discovery.
+find_package(PkgConfig)
+if(ABLATE_HAVE_HIDAPI AND PKG_CONFIG_FOUND)
+  pkg_check_modules(UMOCKDEV IMPORTED_TARGET umockdev-1.0)
+  find_program(ABLATE_UMOCKDEV_WRAPPER umockdev-wrapper)
+  if(UMOCKDEV_FOUND AND ABLATE_UMOCKDEV_WRAPPER)
+    add_executable(devices_umockdev_test umockdev_test.cpp)
+    target_include_directories(devices_umockdev_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+    target_link_libraries(devices_umockdev_test PRIVATE ablate::devices PkgConfig::UMOCKDEV ablate_defaults
+                                                        GTest::gtest GTest::gtest_main)
+    target_compile_definitions(devices_umockdev_test PRIVATE ABLATE_SHARED_DIR="${ABLATE_SHARED_DIR}")
+    add_test(NAME devices_umockdev_hidapi COMMAND ${ABLATE_UMOCKDEV_WRAPPER} $<TARGET_FILE:devices_umockdev_test>)
+    # The preload library comes before the sanitizer runtime; ASan must be told that is fine.
+    set_tests_properties(devices_umockdev_hidapi PROPERTIES LABELS "devices;shared-data" TIMEOUT 120
+                         ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0")
+  else()
+    message(STATUS "umockdev not found: the hidapi end-to-end test is not built")
+  endif()
+endif()
