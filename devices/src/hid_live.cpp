@@ -35,71 +35,78 @@ void initHidapi() {
 }
 
 // Reads on its own thread and stamps reports with the steady clock, in seconds since open.
+// The thread shares its state by shared_ptr so a blocking reader can outlive the source.
 class HidapiSource final : public ReportSource {
  public:
-  HidapiSource(hid_device* dev, int readTimeoutMs) : dev_(dev), timeoutMs_(readTimeoutMs) {
-    start_ = std::chrono::steady_clock::now();
-    reader_ = std::thread([this] { run(); });
+  HidapiSource(hid_device* dev, int readTimeoutMs) : shared_(std::make_shared<Shared>()) {
+    shared_->dev = dev;
+    shared_->timeoutMs = readTimeoutMs;
+    shared_->start = std::chrono::steady_clock::now();
+    reader_ = std::thread([s = shared_] { run(*s); });
   }
   ~HidapiSource() override {
-    stop_ = true;
-    // A blocking read only returns with data or an error; with a timeout the loop sees stop_.
-    if (timeoutMs_ >= 0 || disconnected_) {
+    shared_->stop = true;
+    // A blocking read returns only with data or an error; with a timeout the loop sees `stop`.
+    if (shared_->timeoutMs >= 0 || shared_->disconnected) {
       reader_.join();
-      hid_close(dev_);
+      hid_close(shared_->dev);
     } else {
-      reader_.detach();  // the handle is leaked with the thread rather than closed under a read
+      reader_.detach();  // the handle stays open with the blocked thread rather than closed under it
     }
   }
   HidapiSource(const HidapiSource&) = delete;
   HidapiSource& operator=(const HidapiSource&) = delete;
 
   std::vector<RawReport> take(double timeS) override {
+    std::lock_guard lock(shared_->mutex);
     // Live time: the simulation's clock is mapped onto the reader's at the first poll.
-    std::lock_guard lock(mutex_);
     if (!mapped_) {
-      offsetS_ = timeS - secondsSinceStart();
+      offsetS_ = timeS - shared_->secondsSinceStart();
       mapped_ = true;
     }
-    std::vector<RawReport> out(std::make_move_iterator(queue_.begin()), std::make_move_iterator(queue_.end()));
-    queue_.clear();
+    std::vector<RawReport> out(std::make_move_iterator(shared_->queue.begin()),
+                               std::make_move_iterator(shared_->queue.end()));
+    shared_->queue.clear();
     for (auto& r : out) r.timeS += offsetS_;
     return out;
   }
   [[nodiscard]] DeviceStatus status() const override {
-    return disconnected_ ? DeviceStatus::Disconnected : DeviceStatus::Ok;
+    return shared_->disconnected ? DeviceStatus::Disconnected : DeviceStatus::Ok;
   }
 
  private:
-  double secondsSinceStart() const {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  }
-  void run() {
+  struct Shared {
+    hid_device* dev = nullptr;
+    int timeoutMs = 0;
+    std::chrono::steady_clock::time_point start;
+    std::atomic<bool> stop{false};
+    std::atomic<bool> disconnected{false};
+    std::mutex mutex;
+    std::deque<RawReport> queue;
+    [[nodiscard]] double secondsSinceStart() const {
+      return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    }
+  };
+  static void run(Shared& s) {
     std::vector<unsigned char> buf(4096);
-    while (!stop_) {
-      const int n = timeoutMs_ < 0 ? hid_read(dev_, buf.data(), buf.size())
-                                   : hid_read_timeout(dev_, buf.data(), buf.size(), timeoutMs_);
+    while (!s.stop) {
+      const int n = s.timeoutMs < 0 ? hid_read(s.dev, buf.data(), buf.size())
+                                    : hid_read_timeout(s.dev, buf.data(), buf.size(), s.timeoutMs);
       if (n < 0) {
-        disconnected_ = true;
+        s.disconnected = true;
         return;
       }
       if (n == 0) continue;
       RawReport r;
-      r.timeS = secondsSinceStart();
+      r.timeS = s.secondsSinceStart();
       r.bytes.assign(buf.begin(), buf.begin() + n);
-      std::lock_guard lock(mutex_);
-      queue_.push_back(std::move(r));
+      std::lock_guard lock(s.mutex);
+      s.queue.push_back(std::move(r));
     }
   }
 
-  hid_device* dev_;
-  int timeoutMs_;
-  std::chrono::steady_clock::time_point start_;
+  std::shared_ptr<Shared> shared_;
   std::thread reader_;
-  std::atomic<bool> stop_{false};
-  std::atomic<bool> disconnected_{false};
-  std::mutex mutex_;
-  std::deque<RawReport> queue_;
   bool mapped_ = false;
   double offsetS_ = 0.0;
 };

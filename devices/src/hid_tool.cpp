@@ -272,7 +272,6 @@ DeviceSample HidToolDevice::poll(double timeS) {
     anyInput_ = true;
   }
   if (!anyInput_) lastInputS_ = timeS;  // not stale before the first report arrives
-  anyInput_ = anyInput_ || !s.reports.empty();
   s.state = mapper_.advance(timeS);
   s.status = source_->status();
   s.lastInputS = lastInputS_;

@@ -8,6 +8,8 @@
 #include "ablate/devices/hid_descriptor.hpp"
 #include "ablate/devices/hid_files.hpp"
 #include "ablate/devices/hid_tool.hpp"
+#include "ablate/devices/open.hpp"
+#include "ablate/error.hpp"
 #include "ablate/devices/safety.hpp"
 #include "shared_data.hpp"
 
@@ -195,4 +197,22 @@ TEST(HidFixtures, SpaceNavigatorSamplesDecodeToTheRightAxes) {
   const double angleDeg = glm::degrees(glm::angle(s.orientation));
   EXPECT_NEAR(angleDeg, 30.0 / 350.0 * m.sixDof.maxRateDegPerS, 1e-9);
   EXPECT_NEAR(glm::axis(s.orientation).y, -1.0, 1e-12);
+}
+
+TEST(OpenDevice, SpecsOpenTheRightSourceOrNameTheProblem) {
+  ABLATE_REQUIRE_SHARED("data/hid/wacom_pen_tablet_056a_0081");
+  const std::string file = hid("wacom_pen_tablet_056a_0081/recording.hid").string();
+  auto dev = openDevice("hidrec:" + file);
+  std::size_t reports = 0;
+  for (double t = 0.0; t < 30.0; t += 0.5) reports += dev->poll(t).reports.size();
+  EXPECT_EQ(reports, 1273U);
+  EXPECT_EQ(dev->poll(31.0).status, DeviceStatus::Ended);
+  for (const char* bad : {"tablet", "replay:", "hid:/dev/no-such-hidraw", "replay:/no/such/file.jsonl"}) {
+    try {
+      (void)openDevice(bad);
+      ADD_FAILURE() << bad << " opened";
+    } catch (const ablate::InputError& e) {
+      EXPECT_FALSE(std::string(e.what()).empty());
+    }
+  }
 }
