@@ -204,9 +204,9 @@ TEST(OpenDevice, SpecsOpenTheRightSourceOrNameTheProblem) {
   const std::string file = hid("wacom_pen_tablet_056a_0081/recording.hid").string();
   auto dev = openDevice("hidrec:" + file);
   std::size_t reports = 0;
-  for (double t = 0.0; t < 30.0; t += 0.5) reports += dev->poll(t).reports.size();
+  for (double t = 0.0; t < 40.0; t += 0.5) reports += dev->poll(t).reports.size();  // the capture lasts 35.7 s
   EXPECT_EQ(reports, 1273U);
-  EXPECT_EQ(dev->poll(31.0).status, DeviceStatus::Ended);
+  EXPECT_EQ(dev->poll(40.0).status, DeviceStatus::Ended);
   for (const char* bad : {"tablet", "replay:", "hid:/dev/no-such-hidraw", "replay:/no/such/file.jsonl"}) {
     try {
       (void)openDevice(bad);
