@@ -16,6 +16,9 @@
 
 #include "ablate/devices/hid_files.hpp"
 #include "ablate/devices/hid_live.hpp"
+#ifdef ABLATE_HAVE_LIBUSB
+#include "ablate/devices/hotplug.hpp"
+#endif
 #include "ablate/devices/safety.hpp"
 #include "shared_data.hpp"
 
@@ -24,14 +27,21 @@ using namespace ablate::devices;
 namespace {
 
 constexpr const char* kTestbed = R"(P: /devices/pci0000:00/usb1/1-1
+N: bus/usb/001/002
 E: SUBSYSTEM=usb
 E: DEVTYPE=usb_device
+E: DEVNAME=/dev/bus/usb/001/002
+E: BUSNUM=001
+E: DEVNUM=002
 A: idVendor=056a
 A: idProduct=0081
 A: manufacturer=WACOM
 A: product=WACOM Pen Tablet
 A: busnum=1
 A: devnum=2
+A: speed=12
+A: bConfigurationValue=1
+H: descriptors=12010002000000406A058100000101020001090212000101008032090400000003000000
 
 P: /devices/pci0000:00/usb1/1-1/1-1:1.0
 E: SUBSYSTEM=usb
@@ -208,3 +218,33 @@ TEST(HidapiUnderUmockdev, EnumeratesOpensReadsAndDropsEnergyOnUnplug) {
   g_object_unref(handler);
   g_object_unref(testbed);
 }
+
+#ifdef ABLATE_HAVE_LIBUSB
+TEST(LibusbUnderUmockdev, HotplugSeesTheDeviceArriveAndLeave) {
+  UMockdevTestbed* testbed = umockdev_testbed_new();
+  ASSERT_TRUE(umockdev_in_mock_environment()) << "run this test under umockdev-wrapper (ctest does)";
+  GError* error = nullptr;
+  ASSERT_TRUE(umockdev_testbed_add_from_string(testbed, kTestbed, &error)) << (error ? error->message : "");
+  UsbHotplugMonitor monitor(0x056a, 0x0081);
+  std::vector<UsbEvent> events;
+  ASSERT_TRUE(waitFor([&] {
+    for (const auto& e : monitor.poll()) events.push_back(e);
+    return !events.empty();
+  }, 5.0));
+  EXPECT_TRUE(events[0].arrived);
+  EXPECT_EQ(events[0].vendorId, 0x056a);
+  EXPECT_EQ(events[0].productId, 0x0081);
+  // Unplug: the kernel's "remove" uevent (umockdev sends it) reaches libusb's hot-plug path.
+  umockdev_testbed_uevent(testbed, "/sys/devices/pci0000:00/usb1/1-1", "remove");
+  umockdev_testbed_remove_device(testbed, "/sys/devices/pci0000:00/usb1/1-1");
+  events.clear();
+  EXPECT_TRUE(waitFor([&] {
+    for (const auto& e : monitor.poll()) events.push_back(e);
+    return !events.empty();
+  }, 5.0)) << (monitor.usesCallbacks() ? "hot-plug callbacks" : "polling");
+  if (!events.empty()) {
+    EXPECT_FALSE(events[0].arrived);
+  }
+  g_object_unref(testbed);
+}
+#endif
