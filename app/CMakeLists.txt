@@ -24,3 +24,5 @@ add_executable(ablate
   cmd_run.cpp
 )
 target_link_libraries(ablate PRIVATE ablate_app ablate_defaults CLI11::CLI11)
+  cmd_devices.cpp
+target_link_libraries(ablate PRIVATE ablate::engine ablate::devices ablate_defaults CLI11::CLI11)

@@ -14,4 +14,5 @@ CommandRunner registerDemo(CLI::App& app);
 CommandRunner registerRun(CLI::App& app);
 CommandRunner registerValidate(CLI::App& app);
 CommandRunner registerRecord(CLI::App& app);
+CommandRunner registerDevices(CLI::App& app);
 }  // namespace ablate::app
