@@ -1,0 +1,220 @@
+#pragma once
+// CPU volume ray caster for the two-volume state (paper section 4.2): rays sample V_O (HU) and
+// the energy-derived density in lock step with trilinear interpolation; colour comes from a
+// colour transfer function on V_O, opacity from an opacity transfer function on the density
+// baseline(V_O) · (1 − fill), gradients by central differences on that density, Phong
+// shading, front-to-back compositing with early ray termination and empty-space skipping.
+//
+// Ownership: VolumeRenderer keeps references to the HuVolume and the AblationState it was
+// built with (both must outlive it) and owns its derived per-voxel data (density, baseline,
+// fill: one byte each, padded by one voxel) which it refreshes only for bricks whose
+// brickVersion() changed since its last frame.
+//
+// Determinism: every pixel is computed by the same code from the same inputs whatever tile or
+// thread runs it, so images are bit-identical for any thread count, and an incremental frame
+// equals a full frame of the same state.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+#include <glm/vec4.hpp>
+
+#include "ablate/deposition.hpp"
+#include "ablate/tissue.hpp"
+#include "ablate/tool_state.hpp"
+
+namespace ablate::render {
+
+// RGBA float image, row 0 at the top, pixels row-major. Colour is linear and already
+// composited over the render's background; alpha is the accumulated opacity.
+struct Image {
+  int width = 0;
+  int height = 0;
+  std::vector<glm::vec4> pixels;
+  Image() = default;
+  Image(int w, int h, glm::vec4 fill = glm::vec4(0.0F))
+      : width(w), height(h), pixels(std::size_t(w) * std::size_t(h), fill) {}
+  [[nodiscard]] glm::vec4& at(int x, int y) { return pixels[std::size_t(y) * std::size_t(width) + std::size_t(x)]; }
+  [[nodiscard]] const glm::vec4& at(int x, int y) const {
+    return pixels[std::size_t(y) * std::size_t(width) + std::size_t(x)];
+  }
+};
+
+enum class Projection { Perspective, Orthographic };
+
+// A pinhole or orthographic camera in world mm. Pixel (x, y) looks through the centre of its
+// square; the image plane spans fovDeg vertically (perspective) or heightMm (orthographic).
+struct Camera {
+  Projection projection = Projection::Perspective;
+  glm::dvec3 eyeMm{0.0, 0.0, 500.0};
+  glm::dvec3 targetMm{0.0};
+  glm::dvec3 up{0.0, -1.0, 0.0};
+  double fovDeg = 30.0;     // perspective: vertical field of view
+  double heightMm = 300.0;  // orthographic: height of the view
+
+  static Camera lookAt(const glm::dvec3& eyeMm, const glm::dvec3& targetMm, const glm::dvec3& up,
+                       double fovDeg);
+  static Camera orthographic(const glm::dvec3& eyeMm, const glm::dvec3& targetMm,
+                             const glm::dvec3& up, double heightMm);
+  // Perspective camera looking along `viewDir` at the grid's centre, far enough back that the
+  // grid's bounding sphere just fits the field of view.
+  static Camera framing(const Grid& grid, const glm::dvec3& viewDir, const glm::dvec3& up,
+                        double fovDeg);
+  void validate(const std::string& where = "camera") const;  // throws InputError
+  friend bool operator==(const Camera&, const Camera&) = default;
+};
+
+// Piecewise linear transfer functions; x strictly increasing, clamped outside the range.
+struct ColorPoint {
+  double hu = 0.0;
+  glm::vec3 color{1.0F};  // linear RGB
+  friend bool operator==(const ColorPoint&, const ColorPoint&) = default;
+};
+struct ScalarPoint {
+  double x = 0.0;
+  double y = 0.0;
+  friend bool operator==(const ScalarPoint&, const ScalarPoint&) = default;
+};
+
+struct TransferFunction {
+  // baseline(V_O): the paper's baseline density of intact tissue over HU, in [0, 1].
+  std::vector<ScalarPoint> baselineOverHu;
+  // Colour over HU (post-classified on the interpolated HU).
+  std::vector<ColorPoint> colorOverHu;
+  // Opacity per voxel of travel over the energy-derived density in [0, 1].
+  std::vector<ScalarPoint> opacityOverDensity;
+
+  [[nodiscard]] double baseline(double hu) const;
+  [[nodiscard]] glm::vec3 color(double hu) const;
+  [[nodiscard]] double opacity(double density) const;
+  void validate(const std::string& where = "transfer") const;  // throws InputError
+
+  // Presets on a CT: tissue above −400 HU is solid; soft tissue reddish, bone ivory.
+  static TransferFunction opaqueSurface();     // surface at density 0.5, opacity 1 per voxel
+  static TransferFunction semiTransparent();   // 0.1 per voxel: rays cross ~40 voxels of tissue
+  // 0.008 per voxel: no ray through a 256³ volume accumulates the early-termination alpha.
+  static TransferFunction noEarlyTermination();
+  friend bool operator==(const TransferFunction&, const TransferFunction&) = default;
+};
+
+// Where the opacity density comes from. Energy: the paper's baseline · (1 − fill).
+// BinaryPeel: baseline, or 0 once ablated (the voxel peeling the paper compares against).
+enum class OpacitySource { Energy, BinaryPeel };
+
+struct Phong {
+  float ambient = 0.3F;
+  float diffuse = 0.7F;
+  float specular = 0.25F;
+  float shininess = 24.0F;
+  friend bool operator==(const Phong&, const Phong&) = default;
+};
+
+// Overlays drawn inside the ray march (tumour tint) and after it (outline, tool, beam axis).
+struct Overlays {
+  int tumourClass = -1;  // tissue class tinted; -1: none
+  glm::vec3 tumourTint{0.2F, 0.9F, 0.2F};
+  float tumourTintStrength = 0.5F;   // mix towards the tint, in [0, 1]
+  bool ablationOutline = false;      // outline the screen projection of ablated voxels
+  glm::vec3 outlineColor{1.0F, 0.85F, 0.0F};
+  std::optional<ToolState> tool;     // draw the shaft and beam axis of this pose
+  double shaftLengthMm = 80.0;       // drawn behind the tip
+  double beamLengthMm = 120.0;       // drawn ahead of the tip
+  glm::vec3 toolColor{0.8F, 0.8F, 0.9F};
+  glm::vec3 beamColor{0.2F, 0.6F, 1.0F};
+};
+
+struct RenderSettings {
+  int widthPx = 512;
+  int heightPx = 512;
+  double stepVoxels = 1.0;        // sample step, in units of the grid's smallest spacing
+  bool shading = true;            // Phong with a headlight
+  bool gradientMix = false;       // mix in V_O's gradient where absorption is low (paper §6)
+  double gradientMixLengthMm = 10.0;  // weight of V_O's gradient: exp(−μ · this length)
+  bool charring = false;          // darken tissue close to its threshold
+  float charStartFill = 0.5F;     // fill at which darkening starts
+  float charDarkness = 0.85F;     // colour lost at fill 1
+  OpacitySource opacitySource = OpacitySource::Energy;
+  float earlyTerminationAlpha = 0.99F;
+  bool emptySpaceSkipping = true;  // never changes the image, only the speed
+  glm::vec3 background{0.0F};
+  Phong phong;
+  int threads = 1;     // >= 1; results do not depend on it
+  int tilePx = 16;     // square screen tiles scheduled over threads
+  void validate(const std::string& where = "render") const;  // throws InputError
+  friend bool operator==(const RenderSettings&, const RenderSettings&) = default;
+};
+
+// What a frame cost; tiles re-rendered and ray samples taken.
+struct FrameStats {
+  bool incremental = false;
+  std::size_t tilesTotal = 0;
+  std::size_t tilesRendered = 0;
+  std::uint64_t samples = 0;
+  std::size_t bricksUpdated = 0;
+};
+
+class VolumeRenderer {
+ public:
+  // `ct` is V_O; it must share the state's grid. Both must outlive the renderer.
+  VolumeRenderer(const HuVolume& ct, const AblationState& state, TransferFunction tf);
+
+  void setTransferFunction(TransferFunction tf);
+  [[nodiscard]] const TransferFunction& transferFunction() const { return tf_; }
+
+  // Renders every tile (and brings the derived volumes up to date).
+  const Image& render(const Camera& camera, const RenderSettings& settings,
+                      const Overlays& overlays = {});
+  // With the camera, settings and transfer function of the previous frame, re-renders only the
+  // tiles whose rays can reach a brick changed since that frame; otherwise a full render.
+  const Image& renderIncremental(const Camera& camera, const RenderSettings& settings,
+                                 const Overlays& overlays = {});
+
+  [[nodiscard]] const Image& image() const { return out_; }
+  // Per pixel: the shading normal (unit, world space) and ray distance in mm where the
+  // accumulated opacity first reached 0.5; zero normal and depth −1 where it never did.
+  [[nodiscard]] const std::vector<glm::vec3>& surfaceNormals() const { return normals_; }
+  [[nodiscard]] const std::vector<float>& surfaceDepthMm() const { return depth_; }
+  [[nodiscard]] const FrameStats& lastStats() const { return stats_; }
+  // Bytes of derived per-voxel data the renderer holds.
+  [[nodiscard]] std::size_t derivedBytes() const;
+
+ private:
+  struct Prepared;
+  void syncDerived(bool all, std::vector<std::uint32_t>* changedBricks);
+  void updateBrick(int bx, int by, int bz);
+  void updateBrickMax(int bx, int by, int bz);
+  void renderTiles(const Camera& camera, const RenderSettings& s, const Overlays& o,
+                   const std::vector<std::uint8_t>& tileMask);
+  void composeOutput(const Camera& camera, const RenderSettings& s, const Overlays& o);
+
+  const HuVolume& ct_;
+  const AblationState& state_;
+  TransferFunction tf_;
+  glm::ivec3 n_{0};
+  glm::ivec3 p_{0};  // padded dimensions (n + 2)
+  std::vector<std::uint8_t> density_;   // padded, 0..255
+  std::vector<std::uint8_t> baseline_;  // padded, 0..255, baseline(V_O)
+  std::vector<std::uint8_t> fill_;      // padded, fill·254, 255 = ablated
+  std::vector<std::uint8_t> brickMax_;  // max density over a brick and its +1 halo
+  std::vector<std::uint8_t> brickAblated_;
+  std::vector<std::uint8_t> baseLut_;   // HU + 32768 -> baseline byte
+  OpacitySource derivedSource_ = OpacitySource::Energy;
+  bool derivedValid_ = false;
+  std::uint32_t seenVersion_ = 0;
+
+  Image raw_;  // composited volume, before the screen-space overlays
+  Image out_;
+  std::vector<glm::vec3> normals_;
+  std::vector<float> depth_;
+  std::vector<std::uint8_t> ablatedMask_;  // per pixel: the ray crossed an ablated voxel
+  std::optional<Camera> lastCamera_;
+  std::optional<RenderSettings> lastSettings_;
+  int lastTumourClass_ = -1;
+  glm::vec3 lastTint_{0.0F};
+  float lastTintStrength_ = 0.0F;
+  FrameStats stats_;
+};
+
+}  // namespace ablate::render

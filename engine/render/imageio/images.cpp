@@ -1,0 +1,123 @@
+#include "ablate/images.hpp"
+
+#include <atomic>
+#include <string>
+#include <system_error>
+#include <unistd.h>
+
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
+#include <OpenImageIO/imageio.h>
+
+#include "ablate/error.hpp"
+
+namespace ablate::images {
+namespace {
+
+OIIO::ImageBuf toBuf(const render::Image& img) {
+  OIIO::ImageSpec spec(img.width, img.height, 4, OIIO::TypeDesc::FLOAT);
+  OIIO::ImageBuf buf(spec);
+  if (!img.pixels.empty())
+    buf.set_pixels(OIIO::ROI::All(), OIIO::TypeDesc::FLOAT, img.pixels.data());
+  return buf;
+}
+
+// Temp name keeps the extension so OpenImageIO picks the same writer.
+std::filesystem::path tempBeside(const std::filesystem::path& path) {
+  static std::atomic<unsigned> counter{0};
+  std::filesystem::path t = path;
+  t.replace_filename("." + path.stem().string() + ".tmp" + std::to_string(::getpid()) + "-" +
+                     std::to_string(counter++) + path.extension().string());
+  return t;
+}
+
+void writeAtomic(const std::filesystem::path& path, const render::Image& image, OIIO::TypeDesc type) {
+  if (image.width < 1 || image.height < 1 ||
+      image.pixels.size() != std::size_t(image.width) * std::size_t(image.height))
+    throw InputError(path.string(), "image is empty or its pixel count does not match its size");
+  const std::filesystem::path tmp = tempBeside(path);
+  auto out = OIIO::ImageOutput::create(path.string());
+  if (!out) throw InputError(path.string(), "no image writer for this extension: " + OIIO::geterror());
+  OIIO::ImageSpec spec(image.width, image.height, 4, type);
+  if (!out->open(tmp.string(), spec))
+    throw InputError(path.string(), "cannot open for writing: " + out->geterror());
+  bool ok = false;
+  if (type == OIIO::TypeDesc::UINT8) {
+    std::vector<unsigned char> bytes(image.pixels.size() * 4);
+    for (std::size_t i = 0; i < image.pixels.size(); ++i)
+      for (int c = 0; c < 4; ++c) {
+        const float v = std::clamp(image.pixels[i][c], 0.0F, 1.0F);
+        bytes[i * 4 + std::size_t(c)] = static_cast<unsigned char>(std::lround(v * 255.0F));
+      }
+    ok = out->write_image(OIIO::TypeDesc::UINT8, bytes.data());
+  } else {
+    ok = out->write_image(OIIO::TypeDesc::FLOAT, image.pixels.data());
+  }
+  const std::string err = ok ? std::string() : out->geterror();
+  ok = out->close() && ok;
+  if (!ok) {
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw InputError(path.string(), "write failed: " + err);
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw InputError(path.string(), "cannot rename the finished file into place: " + ec.message());
+  }
+}
+
+}  // namespace
+
+void writePng(const std::filesystem::path& path, const render::Image& image) {
+  writeAtomic(path, image, OIIO::TypeDesc::UINT8);
+}
+
+void writeExr(const std::filesystem::path& path, const render::Image& image) {
+  writeAtomic(path, image, OIIO::TypeDesc::FLOAT);
+}
+
+render::Image readImage(const std::filesystem::path& path) {
+  auto in = OIIO::ImageInput::open(path.string());
+  if (!in) throw InputError(path.string(), "cannot read image: " + OIIO::geterror());
+  const OIIO::ImageSpec& spec = in->spec();
+  const int nc = spec.nchannels;
+  if (spec.width < 1 || spec.height < 1 || nc < 1 || spec.depth > 1)
+    throw InputError(path.string(), "expected a 2-D image with 1 to 4 channels, got " +
+                                        std::to_string(nc) + " channels");
+  std::vector<float> data(std::size_t(spec.width) * std::size_t(spec.height) * std::size_t(nc));
+  if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, data.data()))
+    throw InputError(path.string(), "cannot decode image: " + in->geterror());
+  render::Image img(spec.width, spec.height);
+  for (std::size_t i = 0; i < img.pixels.size(); ++i) {
+    const float* p = &data[i * std::size_t(nc)];
+    if (nc == 1) img.pixels[i] = glm::vec4(p[0], p[0], p[0], 1.0F);
+    else if (nc == 2) img.pixels[i] = glm::vec4(p[0], p[0], p[0], p[1]);
+    else if (nc == 3) img.pixels[i] = glm::vec4(p[0], p[1], p[2], 1.0F);
+    else img.pixels[i] = glm::vec4(p[0], p[1], p[2], p[3]);
+  }
+  return img;
+}
+
+Comparison compare(const render::Image& a, const render::Image& b, float failThreshold,
+                   float warnThreshold) {
+  Comparison c;
+  if (a.width != b.width || a.height != b.height) {
+    c.sameSize = false;
+    c.failures = std::max(a.pixels.size(), b.pixels.size());
+    c.maxError = 1.0;
+    return c;
+  }
+  const OIIO::ImageBuf ba = toBuf(a);
+  const OIIO::ImageBuf bb = toBuf(b);
+  const auto r = OIIO::ImageBufAlgo::compare(ba, bb, failThreshold, warnThreshold);
+  c.meanError = r.meanerror;
+  c.rmsError = r.rms_error;
+  c.maxError = r.maxerror;
+  c.failures = std::size_t(r.nfail);
+  c.warnings = std::size_t(r.nwarn);
+  return c;
+}
+
+}  // namespace ablate::images

@@ -1,0 +1,535 @@
+// The lock-step ray caster. See render.hpp for the model; the comments here say why.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include <glm/geometric.hpp>
+#include <glm/mat3x3.hpp>
+
+#include "ablate/error.hpp"
+#include "ablate/render.hpp"
+
+namespace ablate::render {
+namespace {
+
+constexpr int kBrick = 1 << AblationState::kBrickLog2;
+constexpr int kOpacityScale = 8;  // opacity LUT entries per density byte step
+constexpr int kOpacityLut = 255 * kOpacityScale + 2;
+constexpr int kColorLo = -1024;
+constexpr int kColorLut = 4096;
+constexpr int kSpecLut = 1024;
+
+// A camera reduced to what ray generation needs.
+struct View {
+  glm::dvec3 eye, forward, right, upv;
+  double halfW = 0.0, halfH = 0.0;  // tan-scaled (perspective) or mm (orthographic)
+  bool ortho = false;
+  int width = 0, height = 0;
+
+  View(const Camera& c, int w, int h) : width(w), height(h) {
+    eye = c.eyeMm;
+    forward = glm::normalize(c.targetMm - c.eyeMm);
+    right = glm::normalize(glm::cross(forward, c.up));
+    upv = glm::cross(right, forward);
+    ortho = c.projection == Projection::Orthographic;
+    const double aspect = double(w) / double(h);
+    halfH = ortho ? 0.5 * c.heightMm : std::tan(0.5 * c.fovDeg * 3.14159265358979323846 / 180.0);
+    halfW = halfH * aspect;
+  }
+  // World-space origin and unit direction of pixel (x, y)'s ray.
+  void ray(int x, int y, glm::dvec3& origin, glm::dvec3& dir) const {
+    const double u = ((double(x) + 0.5) / double(width) * 2.0 - 1.0) * halfW;
+    const double v = (1.0 - (double(y) + 0.5) / double(height) * 2.0) * halfH;
+    if (ortho) {
+      origin = eye + u * right + v * upv;
+      dir = forward;
+    } else {
+      origin = eye;
+      dir = glm::normalize(forward + u * right + v * upv);
+    }
+  }
+  // Continuous pixel coordinates of a world point; false when it lies behind the eye.
+  bool project(const glm::dvec3& p, double& px, double& py, double& distMm) const {
+    const glm::dvec3 v = p - eye;
+    const double z = glm::dot(v, forward);
+    double u = glm::dot(v, right);
+    double w = glm::dot(v, upv);
+    if (ortho) {
+      distMm = z;
+    } else {
+      if (z <= 1e-6) return false;
+      u /= z;
+      w /= z;
+      distMm = glm::length(v);
+    }
+    px = (u / halfW + 1.0) * 0.5 * double(width) - 0.5;
+    py = (1.0 - w / halfH) * 0.5 * double(height) - 0.5;
+    return true;
+  }
+};
+
+}  // namespace
+
+// Everything a frame's ray march reads, built once per frame.
+struct VolumeRenderer::Prepared {
+  std::array<float, kOpacityLut> alpha{};    // per-sample alpha over density·kOpacityScale
+  std::array<std::uint8_t, 256> brickVisible{};  // some density <= this byte value has alpha > 0
+  std::array<glm::vec3, kColorLut> color{};
+  std::array<float, kSpecLut + 1> spec{};
+  std::array<float, 256> mixWeight{};        // weight of V_O's gradient per tissue class
+  glm::dmat3 w2i{1.0};
+  glm::dvec3 origin{0.0};
+  glm::dmat3 gradToWorld{1.0};               // index-space gradient -> world-space gradient
+  double stepMm = 1.0;
+};
+
+VolumeRenderer::VolumeRenderer(const HuVolume& ct, const AblationState& state, TransferFunction tf)
+    : ct_(ct), state_(state), tf_(std::move(tf)) {
+  if (!(ct.grid() == state.grid()))
+    throw InputError("renderer", "the CT volume and the ablation state must share one grid");
+  tf_.validate("transfer");
+  n_ = state.grid().size;
+  p_ = n_ + 2;
+  const std::size_t padded = std::size_t(p_.x) * std::size_t(p_.y) * std::size_t(p_.z);
+  density_.assign(padded, 0);
+  baseline_.assign(padded, 0);
+  fill_.assign(padded, 0);
+  const glm::ivec3 nb = state.brickCounts();
+  brickMax_.assign(std::size_t(nb.x) * std::size_t(nb.y) * std::size_t(nb.z), 0);
+  brickAblated_.assign(brickMax_.size(), 0);
+}
+
+void VolumeRenderer::setTransferFunction(TransferFunction tf) {
+  tf.validate("transfer");
+  if (tf.baselineOverHu != tf_.baselineOverHu) derivedValid_ = false;
+  tf_ = std::move(tf);
+}
+
+std::size_t VolumeRenderer::derivedBytes() const {
+  return density_.size() + baseline_.size() + fill_.size() + brickMax_.size() +
+         brickAblated_.size() + baseLut_.size();
+}
+
+void VolumeRenderer::updateBrick(int bx, int by, int bz) {
+  const std::size_t px = std::size_t(p_.x);
+  const std::size_t pxy = px * std::size_t(p_.y);
+  const int x1 = std::min(n_.x, (bx + 1) * kBrick);
+  const int y1 = std::min(n_.y, (by + 1) * kBrick);
+  const int z1 = std::min(n_.z, (bz + 1) * kBrick);
+  const bool binary = derivedSource_ == OpacitySource::BinaryPeel;
+  const Grid& g = state_.grid();
+  for (int k = bz * kBrick; k < z1; ++k)
+    for (int j = by * kBrick; j < y1; ++j)
+      for (int i = bx * kBrick; i < x1; ++i) {
+        const std::size_t v = g.linear(i, j, k);
+        const std::size_t q = std::size_t(i + 1) + px * std::size_t(j + 1) + pxy * std::size_t(k + 1);
+        const std::uint8_t base = baseLut_[std::size_t(int(ct_[v]) + 32768)];
+        const bool abl = state_.ablated(v);
+        const double f = state_.fill(v);
+        baseline_[q] = base;
+        density_[q] = binary ? (abl ? 0 : base)
+                             : std::uint8_t(std::lround(double(base) * (1.0 - f)));
+        // Tissue that cannot take up energy (threshold 0: air) is never "close to ablation".
+        fill_[q] = abl ? 255
+                       : (state_.thresholdJ(v) > 0.0 ? std::uint8_t(std::min(254L, std::lround(f * 254.0)))
+                                                     : 0);
+      }
+}
+
+void VolumeRenderer::updateBrickMax(int bx, int by, int bz) {
+  const std::size_t px = std::size_t(p_.x);
+  const std::size_t pxy = px * std::size_t(p_.y);
+  // A sample whose cell starts in this brick reads voxels up to one beyond it (trilinear).
+  const int x1 = std::min(n_.x, (bx + 1) * kBrick + 1);
+  const int y1 = std::min(n_.y, (by + 1) * kBrick + 1);
+  const int z1 = std::min(n_.z, (bz + 1) * kBrick + 1);
+  std::uint8_t mx = 0;
+  std::uint8_t abl = 0;
+  for (int k = bz * kBrick; k < z1; ++k)
+    for (int j = by * kBrick; j < y1; ++j)
+      for (int i = bx * kBrick; i < x1; ++i) {
+        const std::size_t q = std::size_t(i + 1) + px * std::size_t(j + 1) + pxy * std::size_t(k + 1);
+        mx = std::max(mx, density_[q]);
+        if (fill_[q] == 255) abl = 1;
+      }
+  const glm::ivec3 nb = state_.brickCounts();
+  const std::size_t b = std::size_t(bx) + std::size_t(nb.x) * (std::size_t(by) + std::size_t(nb.y) * std::size_t(bz));
+  brickMax_[b] = mx;
+  brickAblated_[b] = abl;
+}
+
+void VolumeRenderer::syncDerived(bool all, std::vector<std::uint32_t>* changedBricks) {
+  const glm::ivec3 nb = state_.brickCounts();
+  const std::vector<std::uint32_t>& bv = state_.brickVersion();
+  if (!derivedValid_) {
+    all = true;
+    baseLut_.resize(65536);
+    for (int h = 0; h < 65536; ++h)
+      baseLut_[std::size_t(h)] = std::uint8_t(std::lround(255.0 * tf_.baseline(double(h - 32768))));
+  }
+  std::vector<std::uint32_t> changed;
+  for (std::uint32_t b = 0; b < bv.size(); ++b)
+    if (all || bv[b] > seenVersion_) changed.push_back(b);
+  const auto decode = [&](std::uint32_t b) {
+    return glm::ivec3(int(b % std::uint32_t(nb.x)), int((b / std::uint32_t(nb.x)) % std::uint32_t(nb.y)),
+                      int(b / (std::uint32_t(nb.x) * std::uint32_t(nb.y))));
+  };
+  // Bricks are disjoint, so filling them in parallel gives the same bytes as in sequence.
+#pragma omp parallel for schedule(dynamic, 4) if (changed.size() > 64)
+  for (std::ptrdiff_t c = 0; c < std::ptrdiff_t(changed.size()); ++c) {
+    const glm::ivec3 b = decode(changed[std::size_t(c)]);
+    updateBrick(b.x, b.y, b.z);
+  }
+  // Brick b's maximum reaches into b+1, so a change in b also refreshes b−1 on each axis.
+  std::vector<std::uint8_t> mark(brickMax_.size(), 0);
+  std::vector<std::uint32_t> maxList;
+  for (std::uint32_t b : changed) {
+    const glm::ivec3 c = decode(b);
+    for (int dz = -1; dz <= 0; ++dz)
+      for (int dy = -1; dy <= 0; ++dy)
+        for (int dx = -1; dx <= 0; ++dx) {
+          const glm::ivec3 d = c + glm::ivec3(dx, dy, dz);
+          if (d.x < 0 || d.y < 0 || d.z < 0) continue;
+          const std::uint32_t q = std::uint32_t(d.x) + std::uint32_t(nb.x) * (std::uint32_t(d.y) + std::uint32_t(nb.y) * std::uint32_t(d.z));
+          if (mark[q] == 0) {
+            mark[q] = 1;
+            maxList.push_back(q);
+          }
+        }
+  }
+#pragma omp parallel for schedule(dynamic, 8) if (maxList.size() > 64)
+  for (std::ptrdiff_t c = 0; c < std::ptrdiff_t(maxList.size()); ++c) {
+    const glm::ivec3 b = decode(maxList[std::size_t(c)]);
+    updateBrickMax(b.x, b.y, b.z);
+  }
+  derivedValid_ = true;
+  seenVersion_ = state_.version();
+  stats_.bricksUpdated = changed.size();
+  if (changedBricks != nullptr) *changedBricks = std::move(changed);
+}
+
+const Image& VolumeRenderer::render(const Camera& camera, const RenderSettings& settings,
+                                    const Overlays& overlays) {
+  camera.validate("camera");
+  settings.validate("render");
+  if (settings.opacitySource != derivedSource_) {
+    derivedSource_ = settings.opacitySource;
+    derivedValid_ = false;
+  }
+  stats_ = {};
+  syncDerived(false, nullptr);
+  const int tw = (settings.widthPx + settings.tilePx - 1) / settings.tilePx;
+  const int th = (settings.heightPx + settings.tilePx - 1) / settings.tilePx;
+  std::vector<std::uint8_t> tiles(std::size_t(tw) * std::size_t(th), 1);
+  raw_ = Image(settings.widthPx, settings.heightPx);
+  normals_.assign(raw_.pixels.size(), glm::vec3(0.0F));
+  depth_.assign(raw_.pixels.size(), -1.0F);
+  ablatedMask_.assign(raw_.pixels.size(), 0);
+  renderTiles(camera, settings, overlays, tiles);
+  lastCamera_ = camera;
+  lastSettings_ = settings;
+  lastTumourClass_ = overlays.tumourClass;
+  lastTint_ = overlays.tumourTint;
+  lastTintStrength_ = overlays.tumourTintStrength;
+  composeOutput(camera, settings, overlays);
+  return out_;
+}
+
+const Image& VolumeRenderer::renderIncremental(const Camera& camera, const RenderSettings& settings,
+                                               const Overlays& overlays) {
+  const bool same = derivedValid_ && lastCamera_ && *lastCamera_ == camera && lastSettings_ &&
+                    *lastSettings_ == settings && settings.opacitySource == derivedSource_ &&
+                    lastTumourClass_ == overlays.tumourClass && lastTint_ == overlays.tumourTint &&
+                    lastTintStrength_ == overlays.tumourTintStrength;
+  if (!same) {
+    render(camera, settings, overlays);
+    return out_;
+  }
+  stats_ = {};
+  std::vector<std::uint32_t> changed;
+  syncDerived(false, &changed);
+  const int tp = settings.tilePx;
+  const int tw = (settings.widthPx + tp - 1) / tp;
+  const int th = (settings.heightPx + tp - 1) / tp;
+  std::vector<std::uint8_t> tiles(std::size_t(tw) * std::size_t(th), 0);
+  const View view(camera, settings.widthPx, settings.heightPx);
+  const Grid& g = state_.grid();
+  const glm::ivec3 nb = state_.brickCounts();
+  for (std::uint32_t b : changed) {
+    const glm::ivec3 c(int(b % std::uint32_t(nb.x)), int((b / std::uint32_t(nb.x)) % std::uint32_t(nb.y)),
+                       int(b / (std::uint32_t(nb.x) * std::uint32_t(nb.y))));
+    // Samples up to two voxels away read a changed voxel (trilinear + central differences).
+    const glm::dvec3 lo = glm::dvec3(c * kBrick) - 3.0;
+    const glm::dvec3 hi = glm::dvec3(c * kBrick) + double(kBrick) + 3.0;
+    double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+    bool behind = false;
+    for (int corner = 0; corner < 8; ++corner) {
+      const glm::dvec3 idx((corner & 1) != 0 ? hi.x : lo.x, (corner & 2) != 0 ? hi.y : lo.y,
+                           (corner & 4) != 0 ? hi.z : lo.z);
+      double px = 0.0, py = 0.0, dist = 0.0;
+      if (!view.project(g.indexToWorld(idx), px, py, dist)) {
+        behind = true;
+        break;
+      }
+      x0 = std::min(x0, px);
+      x1 = std::max(x1, px);
+      y0 = std::min(y0, py);
+      y1 = std::max(y1, py);
+    }
+    if (behind) {
+      std::fill(tiles.begin(), tiles.end(), std::uint8_t{1});
+      break;
+    }
+    const int tx0 = std::max(0, int(std::floor((x0 - 1.0) / tp)));
+    const int tx1 = std::min(tw - 1, int(std::floor((x1 + 1.0) / tp)));
+    const int ty0 = std::max(0, int(std::floor((y0 - 1.0) / tp)));
+    const int ty1 = std::min(th - 1, int(std::floor((y1 + 1.0) / tp)));
+    for (int ty = ty0; ty <= ty1; ++ty)
+      for (int tx = tx0; tx <= tx1; ++tx) tiles[std::size_t(ty) * std::size_t(tw) + std::size_t(tx)] = 1;
+  }
+  stats_.incremental = true;
+  renderTiles(camera, settings, overlays, tiles);
+  composeOutput(camera, settings, overlays);
+  return out_;
+}
+
+void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, const Overlays& o,
+                                 const std::vector<std::uint8_t>& tileMask) {
+  const Grid& g = state_.grid();
+  Prepared pr;
+  pr.w2i = g.worldToIndexMatrix();
+  pr.origin = g.originMm;
+  pr.gradToWorld = glm::transpose(pr.w2i);
+  pr.stepMm = s.stepVoxels * g.minSpacingMm();
+  for (int i = 0; i < kOpacityLut; ++i) {
+    const double a1 = tf_.opacity(double(i) / (255.0 * kOpacityScale));
+    pr.alpha[std::size_t(i)] = float(1.0 - std::pow(1.0 - a1, s.stepVoxels));
+  }
+  {
+    int firstPositive = kOpacityLut;
+    for (int i = 0; i < kOpacityLut && firstPositive == kOpacityLut; ++i)
+      if (pr.alpha[std::size_t(i)] > 0.0F) firstPositive = i;
+    // A brick whose corner maximum is d yields densities below d + 1 (rounding margin).
+    for (int d = 0; d < 256; ++d) pr.brickVisible[std::size_t(d)] = (d + 1) * kOpacityScale >= firstPositive ? 1 : 0;
+  }
+  for (int i = 0; i < kColorLut; ++i) pr.color[std::size_t(i)] = tf_.color(double(kColorLo + i));
+  for (int i = 0; i <= kSpecLut; ++i)
+    pr.spec[std::size_t(i)] = s.phong.specular * std::pow(float(i) / float(kSpecLut), s.phong.shininess);
+  const auto& tissues = state_.tissues().tissues;
+  for (std::size_t c = 0; c < tissues.size() && c < 256; ++c)
+    pr.mixWeight[c] = float(std::exp(-tissues[c].attenuationPerMm * s.gradientMixLengthMm));
+
+  const View view(camera, s.widthPx, s.heightPx);
+  const int tp = s.tilePx;
+  const int tw = (s.widthPx + tp - 1) / tp;
+  const int th = (s.heightPx + tp - 1) / tp;
+  std::vector<int> todo;
+  for (int t = 0; t < tw * th; ++t)
+    if (tileMask[std::size_t(t)] != 0) todo.push_back(t);
+  stats_.tilesTotal = std::size_t(tw) * std::size_t(th);
+  stats_.tilesRendered = todo.size();
+
+  const std::uint8_t* den = density_.data();
+  const std::uint8_t* bas = baseline_.data();
+  const std::uint8_t* fil = fill_.data();
+  const std::int16_t* hu = ct_.data();
+  const std::uint8_t* cls = state_.tissueClass().data();
+  const std::ptrdiff_t px = p_.x;
+  const std::ptrdiff_t pxy = std::ptrdiff_t(p_.x) * p_.y;
+  const std::ptrdiff_t nx = n_.x;
+  const std::ptrdiff_t nxy = std::ptrdiff_t(n_.x) * n_.y;
+  const glm::ivec3 nb = state_.brickCounts();
+  const glm::dvec3 boxHi = glm::dvec3(n_ - 1) - 1e-4;  // keeps the +1 trilinear corner inside
+  const bool outline = o.ablationOutline;
+  const int tumour = o.tumourClass;
+  std::uint64_t samplesTotal = 0;
+
+#pragma omp parallel for schedule(dynamic, 1) num_threads(s.threads) reduction(+ : samplesTotal)
+  for (std::ptrdiff_t ti = 0; ti < std::ptrdiff_t(todo.size()); ++ti) {
+    const int t = todo[std::size_t(ti)];
+    const int x0 = (t % tw) * tp;
+    const int y0 = (t / tw) * tp;
+    const int x1 = std::min(s.widthPx, x0 + tp);
+    const int y1 = std::min(s.heightPx, y0 + tp);
+    std::uint64_t samples = 0;
+    for (int y = y0; y < y1; ++y)
+      for (int x = x0; x < x1; ++x) {
+        glm::dvec3 ow, dw;
+        view.ray(x, y, ow, dw);
+        const glm::dvec3 oi = pr.w2i * (ow - pr.origin);
+        const glm::dvec3 di = pr.w2i * dw;  // index units per mm
+        // Clip to the box of voxel centres [0, n−1].
+        double t0 = 0.0, t1 = std::numeric_limits<double>::max();
+        for (int a = 0; a < 3; ++a) {
+          if (std::abs(di[a]) < 1e-12) {
+            if (oi[a] < 0.0 || oi[a] > boxHi[a]) t1 = -1.0;
+            continue;
+          }
+          double ta = (0.0 - oi[a]) / di[a];
+          double tb = (boxHi[a] - oi[a]) / di[a];
+          if (ta > tb) std::swap(ta, tb);
+          t0 = std::max(t0, ta);
+          t1 = std::min(t1, tb);
+        }
+        glm::vec3 C(0.0F);
+        float A = 0.0F;
+        bool crossedAblated = false;
+        float depth = -1.0F;
+        glm::vec3 normal(0.0F);
+        if (t1 > t0) {
+          const double dt = pr.stepMm;
+          const auto kEnd = std::int64_t(std::floor(t1 / dt));
+          std::int64_t lastBrick = -1;
+          const glm::vec3 lightDir = glm::vec3(-dw);  // headlight: towards the eye
+          for (auto k = std::int64_t(std::ceil(t0 / dt)); k <= kEnd; ++k) {
+            const double tk = double(k) * dt;
+            const glm::dvec3 p = oi + tk * di;
+            const glm::dvec3 pc = glm::clamp(p, glm::dvec3(0.0), boxHi);
+            const int ix = int(pc.x), iy = int(pc.y), iz = int(pc.z);
+            const std::int64_t b = (ix >> 3) + std::int64_t(nb.x) * ((iy >> 3) + std::int64_t(nb.y) * (iz >> 3));
+            if (b != lastBrick) {
+              lastBrick = b;
+              const bool visible = pr.brickVisible[brickMax_[std::size_t(b)]] != 0 ||
+                                   (outline && brickAblated_[std::size_t(b)] != 0);
+              if (!visible && s.emptySpaceSkipping) {
+                // Jump to the first sample past this brick: all its samples have alpha 0.
+                double texit = t1;
+                const glm::ivec3 bc(ix >> 3, iy >> 3, iz >> 3);
+                for (int a = 0; a < 3; ++a) {
+                  if (di[a] > 1e-12) texit = std::min(texit, (double((bc[a] + 1) * kBrick) - oi[a]) / di[a]);
+                  else if (di[a] < -1e-12) texit = std::min(texit, (double(bc[a] * kBrick) - oi[a]) / di[a]);
+                }
+                k = std::max(k, std::int64_t(std::floor(texit / dt)));
+                lastBrick = -1;
+                continue;
+              }
+            }
+            ++samples;
+            const auto fx = float(pc.x - ix), fy = float(pc.y - iy), fz = float(pc.z - iz);
+            const std::ptrdiff_t q = (ix + 1) + px * (iy + 1) + pxy * (iz + 1);
+            const float w000 = (1 - fx) * (1 - fy) * (1 - fz), w100 = fx * (1 - fy) * (1 - fz);
+            const float w010 = (1 - fx) * fy * (1 - fz), w110 = fx * fy * (1 - fz);
+            const float w001 = (1 - fx) * (1 - fy) * fz, w101 = fx * (1 - fy) * fz;
+            const float w011 = (1 - fx) * fy * fz, w111 = fx * fy * fz;
+            const std::uint8_t* d0 = den + q;
+            const float dens = w000 * d0[0] + w100 * d0[1] + w010 * d0[px] + w110 * d0[px + 1] +
+                               w001 * d0[pxy] + w101 * d0[pxy + 1] + w011 * d0[pxy + px] +
+                               w111 * d0[pxy + px + 1];
+            const int nxI = ix + (fx >= 0.5F ? 1 : 0), nyI = iy + (fy >= 0.5F ? 1 : 0), nzI = iz + (fz >= 0.5F ? 1 : 0);
+            if (outline && fil[(nxI + 1) + px * (nyI + 1) + pxy * (nzI + 1)] == 255) crossedAblated = true;
+            const float alpha = pr.alpha[std::size_t(int(dens * float(kOpacityScale)))];
+            if (alpha <= 0.0F) continue;
+            // Colour: V_O interpolated in the same cell, then classified.
+            const std::int16_t* h0 = hu + (ix + nx * iy + nxy * iz);
+            const float huS = w000 * h0[0] + w100 * h0[1] + w010 * h0[nx] + w110 * h0[nx + 1] +
+                              w001 * h0[nxy] + w101 * h0[nxy + 1] + w011 * h0[nxy + nx] +
+                              w111 * h0[nxy + nx + 1];
+            const int ci = std::clamp(int(std::floor(huS + 0.5F)) - kColorLo, 0, kColorLut - 1);
+            glm::vec3 col = pr.color[std::size_t(ci)];
+            const std::uint8_t cNear = cls[nxI + nx * nyI + nxy * nzI];
+            if (tumour >= 0 && cNear == tumour) col += (o.tumourTint - col) * o.tumourTintStrength;
+            if (s.charring) {
+              const std::uint8_t* f0 = fil + q;
+              const float fl = (w000 * float(f0[0] == 255 ? 254 : f0[0]) + w100 * float(f0[1] == 255 ? 254 : f0[1]) +
+                                w010 * float(f0[px] == 255 ? 254 : f0[px]) + w110 * float(f0[px + 1] == 255 ? 254 : f0[px + 1]) +
+                                w001 * float(f0[pxy] == 255 ? 254 : f0[pxy]) + w101 * float(f0[pxy + 1] == 255 ? 254 : f0[pxy + 1]) +
+                                w011 * float(f0[pxy + px] == 255 ? 254 : f0[pxy + px]) +
+                                w111 * float(f0[pxy + px + 1] == 255 ? 254 : f0[pxy + px + 1])) /
+                               254.0F;
+              const float c = std::clamp((fl - s.charStartFill) / (1.0F - s.charStartFill), 0.0F, 1.0F);
+              col *= 1.0F - s.charDarkness * c;
+            }
+            if (s.shading) {
+              // Central differences per corner, weighted like the value: the gradient of the
+              // trilinearly interpolated central-difference field.
+              const auto grad = [&](const std::uint8_t* v0) {
+                const std::array<std::ptrdiff_t, 8> off = {0, 1, px, px + 1, pxy, pxy + 1, pxy + px, pxy + px + 1};
+                const std::array<float, 8> w = {w000, w100, w010, w110, w001, w101, w011, w111};
+                glm::vec3 gsum(0.0F);
+                for (int c = 0; c < 8; ++c) {
+                  const std::uint8_t* v = v0 + off[std::size_t(c)];
+                  gsum += w[std::size_t(c)] * glm::vec3(float(v[1]) - float(v[-1]), float(v[px]) - float(v[-px]),
+                                                         float(v[pxy]) - float(v[-pxy]));
+                }
+                return gsum;
+              };
+              glm::vec3 gi = grad(d0);
+              if (s.gradientMix) {
+                const float wo = pr.mixWeight[cNear];
+                if (wo > 0.0F) gi = (1.0F - wo) * gi + wo * grad(bas + q);
+              }
+              const glm::vec3 gw = glm::vec3(pr.gradToWorld * glm::dvec3(gi));
+              const float glen = glm::length(gw);
+              if (glen > 1e-3F) {
+                const glm::vec3 nrm = -gw / glen;  // density rises inwards: normal points out
+                const float ndl = std::abs(glm::dot(nrm, lightDir));
+                const float spec = pr.spec[std::size_t(int(ndl * float(kSpecLut)))];
+                col = col * (s.phong.ambient + s.phong.diffuse * ndl) + glm::vec3(spec);
+                if (depth < 0.0F && A + (1.0F - A) * alpha >= 0.5F) normal = nrm;
+              }
+            }
+            C += (1.0F - A) * alpha * col;
+            A += (1.0F - A) * alpha;
+            if (depth < 0.0F && A >= 0.5F) depth = float(tk);
+            if (A >= s.earlyTerminationAlpha) break;
+          }
+        }
+        const std::size_t pi = std::size_t(y) * std::size_t(s.widthPx) + std::size_t(x);
+        raw_.pixels[pi] = glm::vec4(C + (1.0F - A) * s.background, A);
+        depth_[pi] = depth;
+        normals_[pi] = normal;
+        ablatedMask_[pi] = crossedAblated ? 1 : 0;
+      }
+    samplesTotal += samples;
+  }
+  stats_.samples = samplesTotal;
+}
+
+void VolumeRenderer::composeOutput(const Camera& camera, const RenderSettings& s, const Overlays& o) {
+  out_ = raw_;
+  const int w = s.widthPx;
+  const int h = s.heightPx;
+  if (o.ablationOutline) {
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+        if (ablatedMask_[i] == 0) continue;
+        const bool edge = x == 0 || y == 0 || x == w - 1 || y == h - 1 || ablatedMask_[i - 1] == 0 ||
+                          ablatedMask_[i + 1] == 0 || ablatedMask_[i - std::size_t(w)] == 0 ||
+                          ablatedMask_[i + std::size_t(w)] == 0;
+        if (edge) out_.pixels[i] = glm::vec4(o.outlineColor, 1.0F);
+      }
+  }
+  if (o.tool) {
+    const View view(camera, w, h);
+    const glm::dvec3 tip = o.tool->tipMm;
+    const glm::dvec3 dir = glm::normalize(o.tool->direction());
+    // Walks a world segment in half-pixel steps; hidden parts are drawn faint.
+    const auto segment = [&](const glm::dvec3& a, const glm::dvec3& b, const glm::vec3& color) {
+      double ax = 0, ay = 0, ad = 0, bx = 0, by = 0, bd = 0;
+      const bool va = view.project(a, ax, ay, ad);
+      const bool vb = view.project(b, bx, by, bd);
+      if (!va || !vb) return;
+      const int steps = std::clamp(int(2.0 * std::hypot(bx - ax, by - ay)) + 1, 1, 1 << 16);
+      for (int i = 0; i <= steps; ++i) {
+        const double f = double(i) / double(steps);
+        double x = 0, y = 0, dist = 0;
+        if (!view.project(a + (b - a) * f, x, y, dist)) continue;
+        const int ix = int(std::lround(x));
+        const int iy = int(std::lround(y));
+        if (ix < 0 || iy < 0 || ix >= w || iy >= h) continue;
+        const std::size_t pi = std::size_t(iy) * std::size_t(w) + std::size_t(ix);
+        const bool hidden = depth_[pi] >= 0.0F && double(depth_[pi]) < dist;
+        glm::vec4& px = out_.pixels[pi];
+        const float k = hidden ? 0.35F : 1.0F;
+        px = glm::vec4(glm::vec3(px) * (1.0F - k) + color * k, 1.0F);
+      }
+    };
+    segment(tip - dir * o.shaftLengthMm, tip, o.toolColor);
+    segment(tip, tip + dir * o.beamLengthMm, o.beamColor);
+  }
+}
+
+}  // namespace ablate::render
