@@ -70,6 +70,27 @@ struct View {
   }
 };
 
+// Gradient of V_O (central differences per corner, trilinearly weighted) in density units:
+// 1000 HU count as the full density range. Neighbours are clamped to the grid.
+glm::vec3 huGradient(const std::int16_t* hu, const glm::ivec3& n, int ix, int iy, int iz, float fx,
+                     float fy, float fz) {
+  const auto at = [&](int i, int j, int k) {
+    i = std::clamp(i, 0, n.x - 1);
+    j = std::clamp(j, 0, n.y - 1);
+    k = std::clamp(k, 0, n.z - 1);
+    return float(hu[std::size_t(i) + std::size_t(n.x) * (std::size_t(j) + std::size_t(n.y) * std::size_t(k))]);
+  };
+  glm::vec3 g(0.0F);
+  for (int c = 0; c < 8; ++c) {
+    const int dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
+    const float w = (dx != 0 ? fx : 1.0F - fx) * (dy != 0 ? fy : 1.0F - fy) * (dz != 0 ? fz : 1.0F - fz);
+    const int i = ix + dx, j = iy + dy, k = iz + dz;
+    g += w * glm::vec3(at(i + 1, j, k) - at(i - 1, j, k), at(i, j + 1, k) - at(i, j - 1, k),
+                       at(i, j, k + 1) - at(i, j, k - 1));
+  }
+  return g * (255.0F / 1000.0F);
+}
+
 }  // namespace
 
 // Everything a frame's ray march reads, built once per frame.
@@ -94,7 +115,6 @@ VolumeRenderer::VolumeRenderer(const HuVolume& ct, const AblationState& state, T
   p_ = n_ + 2;
   const std::size_t padded = std::size_t(p_.x) * std::size_t(p_.y) * std::size_t(p_.z);
   density_.assign(padded, 0);
-  baseline_.assign(padded, 0);
   fill_.assign(padded, 0);
   const glm::ivec3 nb = state.brickCounts();
   brickMax_.assign(std::size_t(nb.x) * std::size_t(nb.y) * std::size_t(nb.z), 0);
@@ -108,11 +128,12 @@ void VolumeRenderer::setTransferFunction(TransferFunction tf) {
 }
 
 std::size_t VolumeRenderer::derivedBytes() const {
-  return density_.size() + baseline_.size() + fill_.size() + brickMax_.size() +
+  return density_.size() + fill_.size() + brickMax_.size() +
          brickAblated_.size() + baseLut_.size();
 }
 
-void VolumeRenderer::updateBrick(int bx, int by, int bz) {
+bool VolumeRenderer::updateBrick(int bx, int by, int bz) {
+  bool changed = false;
   const std::size_t px = std::size_t(p_.x);
   const std::size_t pxy = px * std::size_t(p_.y);
   const int x1 = std::min(n_.x, (bx + 1) * kBrick);
@@ -128,14 +149,18 @@ void VolumeRenderer::updateBrick(int bx, int by, int bz) {
         const std::uint8_t base = baseLut_[std::size_t(int(ct_[v]) + 32768)];
         const bool abl = state_.ablated(v);
         const double f = state_.fill(v);
-        baseline_[q] = base;
-        density_[q] = binary ? (abl ? 0 : base)
-                             : std::uint8_t(std::lround(double(base) * (1.0 - f)));
+        const std::uint8_t d = binary ? (abl ? 0 : base)
+                                      : std::uint8_t(std::lround(double(base) * (1.0 - f)));
         // Tissue that cannot take up energy (threshold 0: air) is never "close to ablation".
-        fill_[q] = abl ? 255
-                       : (state_.thresholdJ(v) > 0.0 ? std::uint8_t(std::min(254L, std::lround(f * 254.0)))
-                                                     : 0);
+        // 0: cannot take up energy (air); 1..254: fill 0..1; 255: ablated.
+        const std::uint8_t fl =
+            abl ? 255
+                : (state_.thresholdJ(v) > 0.0 ? std::uint8_t(1 + std::min(253L, std::lround(f * 253.0))) : 0);
+        changed = changed || d != density_[q] || fl != fill_[q];
+        density_[q] = d;
+        fill_[q] = fl;
       }
+  return changed;
 }
 
 void VolumeRenderer::updateBrickMax(int bx, int by, int bz) {
@@ -177,10 +202,19 @@ void VolumeRenderer::syncDerived(bool all, std::vector<std::uint32_t>* changedBr
                       int(b / (std::uint32_t(nb.x) * std::uint32_t(nb.y))));
   };
   // Bricks are disjoint, so filling them in parallel gives the same bytes as in sequence.
+  // Only bricks whose bytes changed count: energy far below a byte's step changes nothing seen.
+  std::vector<std::uint8_t> byteChanged(changed.size(), 0);
 #pragma omp parallel for schedule(dynamic, 4) if (changed.size() > 64)
   for (std::ptrdiff_t c = 0; c < std::ptrdiff_t(changed.size()); ++c) {
     const glm::ivec3 b = decode(changed[std::size_t(c)]);
-    updateBrick(b.x, b.y, b.z);
+    byteChanged[std::size_t(c)] = updateBrick(b.x, b.y, b.z) ? 1 : 0;
+  }
+  stats_.bricksUpdated = changed.size();
+  if (!all) {
+    std::size_t kept = 0;
+    for (std::size_t c = 0; c < changed.size(); ++c)
+      if (byteChanged[c] != 0) changed[kept++] = changed[c];
+    changed.resize(kept);
   }
   // Brick b's maximum reaches into b+1, so a change in b also refreshes b−1 on each axis.
   std::vector<std::uint8_t> mark(brickMax_.size(), 0);
@@ -205,8 +239,8 @@ void VolumeRenderer::syncDerived(bool all, std::vector<std::uint32_t>* changedBr
     updateBrickMax(b.x, b.y, b.z);
   }
   derivedValid_ = true;
+  stats_.bricksChanged = changed.size();
   seenVersion_ = state_.version();
-  stats_.bricksUpdated = changed.size();
   if (changedBricks != nullptr) *changedBricks = std::move(changed);
 }
 
@@ -332,7 +366,6 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
   stats_.tilesRendered = todo.size();
 
   const std::uint8_t* den = density_.data();
-  const std::uint8_t* bas = baseline_.data();
   const std::uint8_t* fil = fill_.data();
   const std::int16_t* hu = ct_.data();
   const std::uint8_t* cls = state_.tissueClass().data();
@@ -431,15 +464,23 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
             const std::uint8_t cNear = cls[nxI + nx * nyI + nxy * nzI];
             if (tumour >= 0 && cNear == tumour) col += (o.tumourTint - col) * o.tumourTintStrength;
             if (s.charring) {
+              // Fill interpolated over the tissue corners only: air beside a heated surface
+              // must not dilute it.
               const std::uint8_t* f0 = fil + q;
-              const float fl = (w000 * float(f0[0] == 255 ? 254 : f0[0]) + w100 * float(f0[1] == 255 ? 254 : f0[1]) +
-                                w010 * float(f0[px] == 255 ? 254 : f0[px]) + w110 * float(f0[px + 1] == 255 ? 254 : f0[px + 1]) +
-                                w001 * float(f0[pxy] == 255 ? 254 : f0[pxy]) + w101 * float(f0[pxy + 1] == 255 ? 254 : f0[pxy + 1]) +
-                                w011 * float(f0[pxy + px] == 255 ? 254 : f0[pxy + px]) +
-                                w111 * float(f0[pxy + px + 1] == 255 ? 254 : f0[pxy + px + 1])) /
-                               254.0F;
-              const float c = std::clamp((fl - s.charStartFill) / (1.0F - s.charStartFill), 0.0F, 1.0F);
-              col *= 1.0F - s.charDarkness * c;
+              const std::array<std::ptrdiff_t, 8> off = {0, 1, px, px + 1, pxy, pxy + 1, pxy + px, pxy + px + 1};
+              const std::array<float, 8> w = {w000, w100, w010, w110, w001, w101, w011, w111};
+              float fsum = 0.0F, wsum = 0.0F;
+              for (int c = 0; c < 8; ++c) {
+                const std::uint8_t b8 = f0[off[std::size_t(c)]];
+                if (b8 == 0) continue;
+                fsum += w[std::size_t(c)] * float(b8 == 255 ? 253 : b8 - 1);
+                wsum += w[std::size_t(c)];
+              }
+              if (wsum > 0.0F) {
+                const float fl = fsum / (wsum * 253.0F);
+                const float c = std::clamp((fl - s.charStartFill) / (1.0F - s.charStartFill), 0.0F, 1.0F);
+                col *= 1.0F - s.charDarkness * c;
+              }
             }
             if (s.shading) {
               // Central differences per corner, weighted like the value: the gradient of the
@@ -458,7 +499,7 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
               glm::vec3 gi = grad(d0);
               if (s.gradientMix) {
                 const float wo = pr.mixWeight[cNear];
-                if (wo > 0.0F) gi = (1.0F - wo) * gi + wo * grad(bas + q);
+                if (wo > 0.0F) gi = (1.0F - wo) * gi + wo * huGradient(hu, n_, ix, iy, iz, fx, fy, fz);
               }
               const glm::vec3 gw = glm::vec3(pr.gradToWorld * glm::dvec3(gi));
               const float glen = glm::length(gw);

@@ -6,8 +6,8 @@
 // shading, front-to-back compositing with early ray termination and empty-space skipping.
 //
 // Ownership: VolumeRenderer keeps references to the HuVolume and the AblationState it was
-// built with (both must outlive it) and owns its derived per-voxel data (density, baseline,
-// fill: one byte each, padded by one voxel) which it refreshes only for bricks whose
+// built with (both must outlive it) and owns its derived per-voxel data (density and fill,
+// one byte each, padded by one voxel) which it refreshes only for bricks whose
 // brickVersion() changed since its last frame.
 //
 // Determinism: every pixel is computed by the same code from the same inputs whatever tile or
@@ -133,7 +133,7 @@ struct RenderSettings {
   bool gradientMix = false;       // mix in V_O's gradient where absorption is low (paper §6)
   double gradientMixLengthMm = 10.0;  // weight of V_O's gradient: exp(−μ · this length)
   bool charring = false;          // darken tissue close to its threshold
-  float charStartFill = 0.5F;     // fill at which darkening starts
+  float charStartFill = 0.2F;     // fill at which darkening starts (visible tissue has fill < ~0.7)
   float charDarkness = 0.85F;     // colour lost at fill 1
   OpacitySource opacitySource = OpacitySource::Energy;
   float earlyTerminationAlpha = 0.99F;
@@ -152,7 +152,8 @@ struct FrameStats {
   std::size_t tilesTotal = 0;
   std::size_t tilesRendered = 0;
   std::uint64_t samples = 0;
-  std::size_t bricksUpdated = 0;
+  std::size_t bricksUpdated = 0;  // bricks re-derived (changed energy)
+  std::size_t bricksChanged = 0;  // of those, bricks whose derived bytes changed
 };
 
 class VolumeRenderer {
@@ -181,9 +182,9 @@ class VolumeRenderer {
   [[nodiscard]] std::size_t derivedBytes() const;
 
  private:
-  struct Prepared;
+  struct Prepared;  // per-frame lookup tables (renderer.cpp)
   void syncDerived(bool all, std::vector<std::uint32_t>* changedBricks);
-  void updateBrick(int bx, int by, int bz);
+  bool updateBrick(int bx, int by, int bz);  // true when a derived byte changed
   void updateBrickMax(int bx, int by, int bz);
   void renderTiles(const Camera& camera, const RenderSettings& s, const Overlays& o,
                    const std::vector<std::uint8_t>& tileMask);
@@ -195,8 +196,7 @@ class VolumeRenderer {
   glm::ivec3 n_{0};
   glm::ivec3 p_{0};  // padded dimensions (n + 2)
   std::vector<std::uint8_t> density_;   // padded, 0..255
-  std::vector<std::uint8_t> baseline_;  // padded, 0..255, baseline(V_O)
-  std::vector<std::uint8_t> fill_;      // padded, fill·254, 255 = ablated
+  std::vector<std::uint8_t> fill_;      // padded: 0 air, 1 + fill·253, 255 ablated
   std::vector<std::uint8_t> brickMax_;  // max density over a brick and its +1 halo
   std::vector<std::uint8_t> brickAblated_;
   std::vector<std::uint8_t> baseLut_;   // HU + 32768 -> baseline byte

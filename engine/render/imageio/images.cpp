@@ -39,6 +39,8 @@ void writeAtomic(const std::filesystem::path& path, const render::Image& image, 
   auto out = OIIO::ImageOutput::create(path.string());
   if (!out) throw InputError(path.string(), "no image writer for this extension: " + OIIO::geterror());
   OIIO::ImageSpec spec(image.width, image.height, 4, type);
+  // Our colour is already composited, not premultiplied: store the channels as they are.
+  spec.attribute("oiio:UnassociatedAlpha", 1);
   if (!out->open(tmp.string(), spec))
     throw InputError(path.string(), "cannot open for writing: " + out->geterror());
   bool ok = false;
@@ -79,7 +81,9 @@ void writeExr(const std::filesystem::path& path, const render::Image& image) {
 }
 
 render::Image readImage(const std::filesystem::path& path) {
-  auto in = OIIO::ImageInput::open(path.string());
+  OIIO::ImageSpec config;
+  config.attribute("oiio:UnassociatedAlpha", 1);  // keep channels as stored (see writeAtomic)
+  auto in = OIIO::ImageInput::open(path.string(), &config);
   if (!in) throw InputError(path.string(), "cannot read image: " + OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
   const int nc = spec.nchannels;

@@ -1,0 +1,81 @@
+// Image files: round trips, atomic writes, errors that name the file, comparison.
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "ablate/error.hpp"
+#include "ablate/images.hpp"
+
+namespace ablate {
+namespace {
+
+namespace fs = std::filesystem;
+
+render::Image gradientImage() {
+  render::Image img(37, 21);
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      img.at(x, y) = glm::vec4(float(x) / 36.0F, float(y) / 20.0F, 0.3F, 0.5F + 0.01F * float(x));
+  return img;
+}
+
+fs::path scratchDir(const char* name) {
+  const fs::path d = fs::path(ABLATE_BINARY_DIR) / "test-scratch" / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+TEST(Images, PngRoundTripWithinQuantisation) {
+  const fs::path d = scratchDir("png");
+  const render::Image img = gradientImage();
+  images::writePng(d / "a.png", img);
+  const render::Image back = images::readImage(d / "a.png");
+  ASSERT_EQ(back.width, img.width);
+  ASSERT_EQ(back.height, img.height);
+  const images::Comparison c = images::compare(img, back, 0.5F / 255.0F + 1e-6F, 0.5F / 255.0F + 1e-6F);
+  EXPECT_EQ(c.failures, 0U);
+  EXPECT_LE(c.maxError, 0.5 / 255.0 + 1e-6);
+  EXPECT_GT(c.maxError, 0.0);  // 8 bits cannot hold these values exactly
+  // Only the finished file is left: the temporary was renamed over it.
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(d)) files += e.is_regular_file() ? 1 : 0;
+  EXPECT_EQ(files, 1);
+}
+
+TEST(Images, ExrRoundTripIsExact) {
+  const fs::path d = scratchDir("exr");
+  const render::Image img = gradientImage();
+  images::writeExr(d / "a.exr", img);
+  const render::Image back = images::readImage(d / "a.exr");
+  ASSERT_EQ(back.pixels.size(), img.pixels.size());
+  for (std::size_t i = 0; i < img.pixels.size(); ++i) ASSERT_EQ(back.pixels[i], img.pixels[i]) << i;
+}
+
+TEST(Images, CompareCountsPixelsOverTheThreshold) {
+  render::Image a = gradientImage();
+  render::Image b = a;
+  b.at(3, 4).r += 0.2F;
+  b.at(5, 6).g += 0.05F;
+  const images::Comparison c = images::compare(a, b, 0.1F, 0.01F);
+  EXPECT_EQ(c.failures, 1U);
+  EXPECT_EQ(c.warnings, 2U);
+  EXPECT_NEAR(c.maxError, 0.2, 1e-6);
+  const images::Comparison s = images::compare(a, render::Image(3, 3), 0.1F, 0.01F);
+  EXPECT_FALSE(s.sameSize);
+}
+
+TEST(Images, ErrorsNameTheFile) {
+  const fs::path d = scratchDir("errors");
+  try {
+    (void)images::readImage(d / "missing.png");
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(e.where().find("missing.png"), std::string::npos);
+  }
+  EXPECT_THROW(images::writePng(d / "no-such-dir" / "a.png", gradientImage()), InputError);
+  EXPECT_THROW(images::writePng(d / "a.png", render::Image()), InputError);
+}
+
+}  // namespace
+}  // namespace ablate
