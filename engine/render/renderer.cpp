@@ -166,15 +166,16 @@ bool VolumeRenderer::updateBrick(int bx, int by, int bz) {
 void VolumeRenderer::updateBrickMax(int bx, int by, int bz) {
   const std::size_t px = std::size_t(p_.x);
   const std::size_t pxy = px * std::size_t(p_.y);
-  // A sample whose cell starts in this brick reads voxels up to one beyond it (trilinear).
-  const int x1 = std::min(n_.x, (bx + 1) * kBrick + 1);
-  const int y1 = std::min(n_.y, (by + 1) * kBrick + 1);
-  const int z1 = std::min(n_.z, (bz + 1) * kBrick + 1);
+  // The brick walk may place a sample up to a voxel outside its brick, and trilinear reads one
+  // voxel further: the maximum covers voxels [8b − 1, 8b + 9] on each axis.
+  const int x1 = std::min(n_.x, (bx + 1) * kBrick + 2);
+  const int y1 = std::min(n_.y, (by + 1) * kBrick + 2);
+  const int z1 = std::min(n_.z, (bz + 1) * kBrick + 2);
   std::uint8_t mx = 0;
   std::uint8_t abl = 0;
-  for (int k = bz * kBrick; k < z1; ++k)
-    for (int j = by * kBrick; j < y1; ++j)
-      for (int i = bx * kBrick; i < x1; ++i) {
+  for (int k = std::max(0, bz * kBrick - 1); k < z1; ++k)
+    for (int j = std::max(0, by * kBrick - 1); j < y1; ++j)
+      for (int i = std::max(0, bx * kBrick - 1); i < x1; ++i) {
         const std::size_t q = std::size_t(i + 1) + px * std::size_t(j + 1) + pxy * std::size_t(k + 1);
         mx = std::max(mx, density_[q]);
         if (fill_[q] == 255) abl = 1;
@@ -216,16 +217,16 @@ void VolumeRenderer::syncDerived(bool all, std::vector<std::uint32_t>* changedBr
       if (byteChanged[c] != 0) changed[kept++] = changed[c];
     changed.resize(kept);
   }
-  // Brick b's maximum reaches into b+1, so a change in b also refreshes b−1 on each axis.
+  // A brick's maximum reaches into its neighbours, so a change refreshes them too.
   std::vector<std::uint8_t> mark(brickMax_.size(), 0);
   std::vector<std::uint32_t> maxList;
   for (std::uint32_t b : changed) {
     const glm::ivec3 c = decode(b);
-    for (int dz = -1; dz <= 0; ++dz)
-      for (int dy = -1; dy <= 0; ++dy)
-        for (int dx = -1; dx <= 0; ++dx) {
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
           const glm::ivec3 d = c + glm::ivec3(dx, dy, dz);
-          if (d.x < 0 || d.y < 0 || d.z < 0) continue;
+          if (d.x < 0 || d.y < 0 || d.z < 0 || d.x >= nb.x || d.y >= nb.y || d.z >= nb.z) continue;
           const std::uint32_t q = std::uint32_t(d.x) + std::uint32_t(nb.x) * (std::uint32_t(d.y) + std::uint32_t(nb.y) * std::uint32_t(d.z));
           if (mark[q] == 0) {
             mark[q] = 1;
@@ -257,10 +258,14 @@ const Image& VolumeRenderer::render(const Camera& camera, const RenderSettings& 
   const int tw = (settings.widthPx + settings.tilePx - 1) / settings.tilePx;
   const int th = (settings.heightPx + settings.tilePx - 1) / settings.tilePx;
   std::vector<std::uint8_t> tiles(std::size_t(tw) * std::size_t(th), 1);
-  raw_ = Image(settings.widthPx, settings.heightPx);
-  normals_.assign(raw_.pixels.size(), glm::vec3(0.0F));
-  depth_.assign(raw_.pixels.size(), -1.0F);
-  ablatedMask_.assign(raw_.pixels.size(), 0);
+  // Every pixel is written by a full frame: resize only, no clearing.
+  raw_.width = settings.widthPx;
+  raw_.height = settings.heightPx;
+  const std::size_t np = std::size_t(settings.widthPx) * std::size_t(settings.heightPx);
+  raw_.pixels.resize(np);
+  normals_.resize(np);
+  depth_.resize(np);
+  ablatedMask_.resize(np);
   renderTiles(camera, settings, overlays, tiles);
   lastCamera_ = camera;
   lastSettings_ = settings;
@@ -413,32 +418,13 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
         glm::vec3 normal(0.0F);
         if (t1 > t0) {
           const double dt = pr.stepMm;
-          const auto kEnd = std::int64_t(std::floor(t1 / dt));
-          std::int64_t lastBrick = -1;
           const glm::vec3 lightDir = glm::vec3(-dw);  // headlight: towards the eye
-          for (auto k = std::int64_t(std::ceil(t0 / dt)); k <= kEnd; ++k) {
+          // One sample at t = k·dt (the same positions with or without skipping); true when
+          // the ray is opaque enough to stop.
+          const auto sampleAt = [&](std::int64_t k) -> bool {
             const double tk = double(k) * dt;
-            const glm::dvec3 p = oi + tk * di;
-            const glm::dvec3 pc = glm::clamp(p, glm::dvec3(0.0), boxHi);
+            const glm::dvec3 pc = glm::clamp(oi + tk * di, glm::dvec3(0.0), boxHi);
             const int ix = int(pc.x), iy = int(pc.y), iz = int(pc.z);
-            const std::int64_t b = (ix >> 3) + std::int64_t(nb.x) * ((iy >> 3) + std::int64_t(nb.y) * (iz >> 3));
-            if (b != lastBrick) {
-              lastBrick = b;
-              const bool visible = pr.brickVisible[brickMax_[std::size_t(b)]] != 0 ||
-                                   (outline && brickAblated_[std::size_t(b)] != 0);
-              if (!visible && s.emptySpaceSkipping) {
-                // Jump to the first sample past this brick: all its samples have alpha 0.
-                double texit = t1;
-                const glm::ivec3 bc(ix >> 3, iy >> 3, iz >> 3);
-                for (int a = 0; a < 3; ++a) {
-                  if (di[a] > 1e-12) texit = std::min(texit, (double((bc[a] + 1) * kBrick) - oi[a]) / di[a]);
-                  else if (di[a] < -1e-12) texit = std::min(texit, (double(bc[a] * kBrick) - oi[a]) / di[a]);
-                }
-                k = std::max(k, std::int64_t(std::floor(texit / dt)));
-                lastBrick = -1;
-                continue;
-              }
-            }
             ++samples;
             const auto fx = float(pc.x - ix), fy = float(pc.y - iy), fz = float(pc.z - iz);
             const std::ptrdiff_t q = (ix + 1) + px * (iy + 1) + pxy * (iz + 1);
@@ -453,7 +439,7 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
             const int nxI = ix + (fx >= 0.5F ? 1 : 0), nyI = iy + (fy >= 0.5F ? 1 : 0), nzI = iz + (fz >= 0.5F ? 1 : 0);
             if (outline && fil[(nxI + 1) + px * (nyI + 1) + pxy * (nzI + 1)] == 255) crossedAblated = true;
             const float alpha = pr.alpha[std::size_t(int(dens * float(kOpacityScale)))];
-            if (alpha <= 0.0F) continue;
+            if (alpha <= 0.0F) return false;
             // Colour: V_O interpolated in the same cell, then classified.
             const std::int16_t* h0 = hu + (ix + nx * iy + nxy * iz);
             const float huS = w000 * h0[0] + w100 * h0[1] + w010 * h0[nx] + w110 * h0[nx + 1] +
@@ -514,7 +500,52 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
             C += (1.0F - A) * alpha * col;
             A += (1.0F - A) * alpha;
             if (depth < 0.0F && A >= 0.5F) depth = float(tk);
-            if (A >= s.earlyTerminationAlpha) break;
+            return A >= s.earlyTerminationAlpha;
+          };
+          auto k = std::int64_t(std::ceil(t0 / dt));
+          const auto kEnd = std::int64_t(std::floor(t1 / dt));
+          if (!s.emptySpaceSkipping) {
+            for (; k <= kEnd; ++k)
+              if (sampleAt(k)) break;
+          } else {
+            // Brick walk (Amanatides–Woo) over the 8³ bricks: samples in bricks with no
+            // opacity are skipped. A brick's maximum covers a one-voxel halo, so a sample
+            // that rounding puts in a neighbouring brick is still covered.
+            const glm::dvec3 pIn = glm::clamp(oi + t0 * di, glm::dvec3(0.0), boxHi);
+            glm::ivec3 b(int(pIn.x) >> 3, int(pIn.y) >> 3, int(pIn.z) >> 3);
+            glm::ivec3 stepB(0);
+            glm::dvec3 tMax(std::numeric_limits<double>::max());
+            glm::dvec3 tDelta(std::numeric_limits<double>::max());
+            for (int a = 0; a < 3; ++a) {
+              if (di[a] > 1e-12) {
+                stepB[a] = 1;
+                tMax[a] = (double((b[a] + 1) * kBrick) - oi[a]) / di[a];
+                tDelta[a] = double(kBrick) / di[a];
+              } else if (di[a] < -1e-12) {
+                stepB[a] = -1;
+                tMax[a] = (double(b[a] * kBrick) - oi[a]) / di[a];
+                tDelta[a] = -double(kBrick) / di[a];
+              }
+            }
+            bool stop = false;
+            while (!stop && k <= kEnd) {
+              const int axis = tMax.x < tMax.y ? (tMax.x < tMax.z ? 0 : 2) : (tMax.y < tMax.z ? 1 : 2);
+              const double tOut = std::min(tMax[axis], t1 + dt);
+              const std::size_t bi = std::size_t(b.x) + std::size_t(nb.x) * (std::size_t(b.y) + std::size_t(nb.y) * std::size_t(b.z));
+              const bool visible = pr.brickVisible[brickMax_[bi]] != 0 || (outline && brickAblated_[bi] != 0);
+              if (visible) {
+                for (; k <= kEnd && double(k) * dt < tOut; ++k)
+                  if (sampleAt(k)) {
+                    stop = true;
+                    break;
+                  }
+              } else {
+                while (k <= kEnd && double(k) * dt < tOut) k = std::max(k + 1, std::int64_t(tOut / dt));
+              }
+              b[axis] += stepB[axis];
+              if (b[axis] < 0 || b[axis] >= nb[axis]) break;
+              tMax[axis] += tDelta[axis];
+            }
           }
         }
         const std::size_t pi = std::size_t(y) * std::size_t(s.widthPx) + std::size_t(x);

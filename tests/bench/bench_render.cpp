@@ -1,0 +1,94 @@
+// ablate_bench_render: frames per second of 512×512 renders (counter frames_per_s).
+// Argument: thread count. Run e.g. ablate_bench_render --benchmark_min_time=0.5
+#include <benchmark/benchmark.h>
+
+#include "ablate/beam.hpp"
+#include "render_bench_scenes.hpp"
+
+namespace {
+
+using namespace ablate;
+using namespace ablate::benchscenes;
+
+BenchScene& ct256() {
+  static BenchScene s(ctLike({256, 256, 256}, {1.0, 1.0, 1.0}));
+  return s;
+}
+BenchScene& headLike() {
+  static BenchScene s(ctLike({256, 256, 108}, {0.957, 0.957, 1.5}));
+  return s;
+}
+
+void renderLoop(benchmark::State& st, BenchScene& sc, const render::TransferFunction& tf) {
+  render::VolumeRenderer r(sc.ct, *sc.state, tf);
+  const render::Camera cam = benchCamera(sc.ct.grid());
+  const render::RenderSettings s = benchSettings(int(st.range(0)));
+  r.render(cam, s);  // derive the volumes once, outside the timing
+  std::uint64_t samples = 0;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(r.render(cam, s).pixels.data());
+    samples += r.lastStats().samples;
+  }
+  st.counters["frames_per_s"] = benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate);
+  st.counters["samples_per_frame"] = double(samples) / double(st.iterations());
+}
+
+void BM_Ct256_Opaque(benchmark::State& st) { renderLoop(st, ct256(), render::TransferFunction::opaqueSurface()); }
+void BM_Ct256_SemiTransparent(benchmark::State& st) {
+  renderLoop(st, ct256(), render::TransferFunction::semiTransparent());
+}
+void BM_Ct256_NoEarlyTermination(benchmark::State& st) {
+  renderLoop(st, ct256(), render::TransferFunction::noEarlyTermination());
+}
+void BM_HeadSynthetic_Opaque(benchmark::State& st) {
+  renderLoop(st, headLike(), render::TransferFunction::opaqueSurface());
+}
+void BM_HeadSynthetic_SemiTransparent(benchmark::State& st) {
+  renderLoop(st, headLike(), render::TransferFunction::semiTransparent());
+}
+
+// One local ablation step (an RF needle at the body's front, 1 s at 60 W) per frame, then a
+// full or an incremental frame with the camera fixed. The deposition is not timed.
+void afterLocalStep(benchmark::State& st, bool incremental) {
+  BenchScene sc(ctLike({256, 256, 256}, {1.0, 1.0, 1.0}));
+  render::VolumeRenderer r(sc.ct, *sc.state, render::TransferFunction::opaqueSurface());
+  const render::Camera cam = benchCamera(sc.ct.grid());
+  const render::RenderSettings s = benchSettings(int(st.range(0)));
+  r.render(cam, s);
+  BeamSpec beam;
+  beam.shape = NeedleBeam{10.0};
+  beam.rays = 256;
+  ToolState tool;
+  tool.tipMm = {20.0, -70.0, 10.0};
+  tool.orientation = orientationFromDirection({0.0, 1.0, 0.0});
+  DepositionSettings ds;
+  ds.threads = int(st.range(0));
+  std::size_t tiles = 0;
+  for (auto _ : st) {
+    st.PauseTiming();
+    sc.state->deposit(castRays(beam, tool, 60.0), ds);
+    st.ResumeTiming();
+    if (incremental)
+      benchmark::DoNotOptimize(r.renderIncremental(cam, s).pixels.data());
+    else
+      benchmark::DoNotOptimize(r.render(cam, s).pixels.data());
+    tiles += r.lastStats().tilesRendered;
+  }
+  st.counters["frames_per_s"] = benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate);
+  st.counters["tiles_per_frame"] = double(tiles) / double(st.iterations());
+  st.counters["ablated_ml"] = double(sc.state->ablatedCount()) * sc.ct.grid().voxelVolumeMl();
+}
+void BM_Ct256_FullAfterLocalStep(benchmark::State& st) { afterLocalStep(st, false); }
+void BM_Ct256_IncrementalAfterLocalStep(benchmark::State& st) { afterLocalStep(st, true); }
+
+}  // namespace
+
+BENCHMARK(BM_Ct256_Opaque)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Ct256_SemiTransparent)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Ct256_NoEarlyTermination)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Ct256_FullAfterLocalStep)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Ct256_IncrementalAfterLocalStep)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_HeadSynthetic_Opaque)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_HeadSynthetic_SemiTransparent)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+BENCHMARK_MAIN();
