@@ -102,7 +102,7 @@ struct VolumeRenderer::Prepared {
   std::array<float, 256> mixWeight{};        // weight of V_O's gradient per tissue class
   glm::dmat3 w2i{1.0};
   glm::dvec3 origin{0.0};
-  glm::dmat3 gradToWorld{1.0};               // index-space gradient -> world-space gradient
+  glm::mat3 gradToWorld{1.0F};               // index-space gradient -> world-space gradient
   double stepMm = 1.0;
 };
 
@@ -340,7 +340,7 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
   Prepared pr;
   pr.w2i = g.worldToIndexMatrix();
   pr.origin = g.originMm;
-  pr.gradToWorld = glm::transpose(pr.w2i);
+  pr.gradToWorld = glm::mat3(glm::transpose(pr.w2i));
   pr.stepMm = s.stepVoxels * g.minSpacingMm();
   for (int i = 0; i < kOpacityLut; ++i) {
     const double a1 = tf_.opacity(double(i) / (255.0 * kOpacityScale));
@@ -487,7 +487,7 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
                 const float wo = pr.mixWeight[cNear];
                 if (wo > 0.0F) gi = (1.0F - wo) * gi + wo * huGradient(hu, n_, ix, iy, iz, fx, fy, fz);
               }
-              const glm::vec3 gw = glm::vec3(pr.gradToWorld * glm::dvec3(gi));
+              const glm::vec3 gw = pr.gradToWorld * gi;
               const float glen = glm::length(gw);
               if (glen > 1e-3F) {
                 const glm::vec3 nrm = -gw / glen;  // density rises inwards: normal points out

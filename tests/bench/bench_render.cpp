@@ -63,7 +63,7 @@ void afterLocalStep(benchmark::State& st, bool incremental) {
   tool.orientation = orientationFromDirection({0.0, 1.0, 0.0});
   DepositionSettings ds;
   ds.threads = int(st.range(0));
-  std::size_t tiles = 0;
+  std::size_t tiles = 0, updated = 0, changed = 0;
   for (auto _ : st) {
     st.PauseTiming();
     sc.state->deposit(castRays(beam, tool, 60.0), ds);
@@ -73,7 +73,11 @@ void afterLocalStep(benchmark::State& st, bool incremental) {
     else
       benchmark::DoNotOptimize(r.render(cam, s).pixels.data());
     tiles += r.lastStats().tilesRendered;
+    updated += r.lastStats().bricksUpdated;
+    changed += r.lastStats().bricksChanged;
   }
+  st.counters["bricks_updated"] = double(updated) / double(st.iterations());
+  st.counters["bricks_changed"] = double(changed) / double(st.iterations());
   st.counters["frames_per_s"] = benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate);
   st.counters["tiles_per_frame"] = double(tiles) / double(st.iterations());
   st.counters["ablated_ml"] = double(sc.state->ablatedCount()) * sc.ct.grid().voxelVolumeMl();
