@@ -59,7 +59,9 @@ struct View {
     if (ortho) {
       distMm = z;
     } else {
-      if (z <= 1e-6) return false;
+      if (z <= 1e-6) {
+        return false;
+      }
       u /= z;
       w /= z;
       distMm = glm::length(v);
@@ -78,12 +80,14 @@ glm::vec3 huGradient(const std::int16_t* hu, const glm::ivec3& n, int ix, int iy
     i = std::clamp(i, 0, n.x - 1);
     j = std::clamp(j, 0, n.y - 1);
     k = std::clamp(k, 0, n.z - 1);
-    return float(hu[std::size_t(i) + std::size_t(n.x) * (std::size_t(j) + std::size_t(n.y) * std::size_t(k))]);
+    return float(hu[std::size_t(i) +
+                    std::size_t(n.x) * (std::size_t(j) + std::size_t(n.y) * std::size_t(k))]);
   };
   glm::vec3 g(0.0F);
   for (int c = 0; c < 8; ++c) {
     const int dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
-    const float w = (dx != 0 ? fx : 1.0F - fx) * (dy != 0 ? fy : 1.0F - fy) * (dz != 0 ? fz : 1.0F - fz);
+    const float w =
+        (dx != 0 ? fx : 1.0F - fx) * (dy != 0 ? fy : 1.0F - fy) * (dz != 0 ? fz : 1.0F - fz);
     const int i = ix + dx, j = iy + dy, k = iz + dz;
     g += w * glm::vec3(at(i + 1, j, k) - at(i - 1, j, k), at(i, j + 1, k) - at(i, j - 1, k),
                        at(i, j, k + 1) - at(i, j, k - 1));
@@ -95,21 +99,22 @@ glm::vec3 huGradient(const std::int16_t* hu, const glm::ivec3& n, int ix, int iy
 
 // Everything a frame's ray march reads, built once per frame.
 struct VolumeRenderer::Prepared {
-  std::array<float, kOpacityLut> alpha{};    // per-sample alpha over density·kOpacityScale
+  std::array<float, kOpacityLut> alpha{};        // per-sample alpha over density·kOpacityScale
   std::array<std::uint8_t, 256> brickVisible{};  // some density <= this byte value has alpha > 0
   std::array<glm::vec3, kColorLut> color{};
   std::array<float, kSpecLut + 1> spec{};
-  std::array<float, 256> mixWeight{};        // weight of V_O's gradient per tissue class
+  std::array<float, 256> mixWeight{};  // weight of V_O's gradient per tissue class
   glm::dmat3 w2i{1.0};
   glm::dvec3 origin{0.0};
-  glm::mat3 gradToWorld{1.0F};               // index-space gradient -> world-space gradient
+  glm::mat3 gradToWorld{1.0F};  // index-space gradient -> world-space gradient
   double stepMm = 1.0;
 };
 
 VolumeRenderer::VolumeRenderer(const HuVolume& ct, const AblationState& state, TransferFunction tf)
     : ct_(ct), state_(state), tf_(std::move(tf)) {
-  if (!(ct.grid() == state.grid()))
+  if (!(ct.grid() == state.grid())) {
     throw InputError("renderer", "the CT volume and the ablation state must share one grid");
+  }
   tf_.validate("transfer");
   n_ = state.grid().size;
   p_ = n_ + 2;
@@ -123,13 +128,17 @@ VolumeRenderer::VolumeRenderer(const HuVolume& ct, const AblationState& state, T
 
 void VolumeRenderer::setTransferFunction(TransferFunction tf) {
   tf.validate("transfer");
-  if (tf.baselineOverHu != tf_.baselineOverHu) derivedValid_ = false;
+  if (tf.baselineOverHu != tf_.baselineOverHu) {
+    derivedValid_ = false;
+  }
+  if (!(tf == tf_)) {
+    lastCamera_.reset();  // the next incremental frame must be a full one
+  }
   tf_ = std::move(tf);
 }
 
 std::size_t VolumeRenderer::derivedBytes() const {
-  return density_.size() + fill_.size() + brickMax_.size() +
-         brickAblated_.size() + baseLut_.size();
+  return density_.size() + fill_.size() + brickMax_.size() + brickAblated_.size() + baseLut_.size();
 }
 
 bool VolumeRenderer::updateBrick(int bx, int by, int bz) {
@@ -141,25 +150,30 @@ bool VolumeRenderer::updateBrick(int bx, int by, int bz) {
   const int z1 = std::min(n_.z, (bz + 1) * kBrick);
   const bool binary = derivedSource_ == OpacitySource::BinaryPeel;
   const Grid& g = state_.grid();
-  for (int k = bz * kBrick; k < z1; ++k)
-    for (int j = by * kBrick; j < y1; ++j)
+  for (int k = bz * kBrick; k < z1; ++k) {
+    for (int j = by * kBrick; j < y1; ++j) {
       for (int i = bx * kBrick; i < x1; ++i) {
         const std::size_t v = g.linear(i, j, k);
-        const std::size_t q = std::size_t(i + 1) + px * std::size_t(j + 1) + pxy * std::size_t(k + 1);
+        const std::size_t q =
+            std::size_t(i + 1) + px * std::size_t(j + 1) + pxy * std::size_t(k + 1);
         const std::uint8_t base = baseLut_[std::size_t(int(ct_[v]) + 32768)];
         const bool abl = state_.ablated(v);
         const double f = state_.fill(v);
-        const std::uint8_t d = binary ? (abl ? 0 : base)
-                                      : std::uint8_t(std::lround(double(base) * (1.0 - f)));
+        const std::uint8_t d =
+            binary ? (abl ? 0 : base) : std::uint8_t(std::lround(double(base) * (1.0 - f)));
         // Tissue that cannot take up energy (threshold 0: air) is never "close to ablation".
         // 0: cannot take up energy (air); 1..254: fill 0..1; 255: ablated.
         const std::uint8_t fl =
             abl ? 255
-                : (state_.thresholdJ(v) > 0.0 ? std::uint8_t(1 + std::min(253L, std::lround(f * 253.0))) : 0);
+                : (state_.thresholdJ(v) > 0.0
+                       ? std::uint8_t(1 + std::min(253L, std::lround(f * 253.0)))
+                       : 0);
         changed = changed || d != density_[q] || fl != fill_[q];
         density_[q] = d;
         fill_[q] = fl;
       }
+    }
+  }
   return changed;
 }
 
@@ -173,39 +187,50 @@ void VolumeRenderer::updateBrickMax(int bx, int by, int bz) {
   const int z1 = std::min(n_.z, (bz + 1) * kBrick + 2);
   std::uint8_t mx = 0;
   std::uint8_t abl = 0;
-  for (int k = std::max(0, bz * kBrick - 1); k < z1; ++k)
-    for (int j = std::max(0, by * kBrick - 1); j < y1; ++j)
+  for (int k = std::max(0, bz * kBrick - 1); k < z1; ++k) {
+    for (int j = std::max(0, by * kBrick - 1); j < y1; ++j) {
       for (int i = std::max(0, bx * kBrick - 1); i < x1; ++i) {
-        const std::size_t q = std::size_t(i + 1) + px * std::size_t(j + 1) + pxy * std::size_t(k + 1);
+        const std::size_t q =
+            std::size_t(i + 1) + px * std::size_t(j + 1) + pxy * std::size_t(k + 1);
         mx = std::max(mx, density_[q]);
-        if (fill_[q] == 255) abl = 1;
+        if (fill_[q] == 255) {
+          abl = 1;
+        }
       }
+    }
+  }
   const glm::ivec3 nb = state_.brickCounts();
-  const std::size_t b = std::size_t(bx) + std::size_t(nb.x) * (std::size_t(by) + std::size_t(nb.y) * std::size_t(bz));
+  const std::size_t b =
+      std::size_t(bx) + std::size_t(nb.x) * (std::size_t(by) + std::size_t(nb.y) * std::size_t(bz));
   brickMax_[b] = mx;
   brickAblated_[b] = abl;
 }
 
-void VolumeRenderer::syncDerived(bool all, std::vector<std::uint32_t>* changedBricks) {
+void VolumeRenderer::syncDerived(bool all, int threads, std::vector<std::uint32_t>* changedBricks) {
   const glm::ivec3 nb = state_.brickCounts();
   const std::vector<std::uint32_t>& bv = state_.brickVersion();
   if (!derivedValid_) {
     all = true;
     baseLut_.resize(65536);
-    for (int h = 0; h < 65536; ++h)
+    for (int h = 0; h < 65536; ++h) {
       baseLut_[std::size_t(h)] = std::uint8_t(std::lround(255.0 * tf_.baseline(double(h - 32768))));
+    }
   }
   std::vector<std::uint32_t> changed;
-  for (std::uint32_t b = 0; b < bv.size(); ++b)
-    if (all || bv[b] > seenVersion_) changed.push_back(b);
+  for (std::uint32_t b = 0; b < bv.size(); ++b) {
+    if (all || bv[b] > seenVersion_) {
+      changed.push_back(b);
+    }
+  }
   const auto decode = [&](std::uint32_t b) {
-    return glm::ivec3(int(b % std::uint32_t(nb.x)), int((b / std::uint32_t(nb.x)) % std::uint32_t(nb.y)),
+    return glm::ivec3(int(b % std::uint32_t(nb.x)),
+                      int((b / std::uint32_t(nb.x)) % std::uint32_t(nb.y)),
                       int(b / (std::uint32_t(nb.x) * std::uint32_t(nb.y))));
   };
   // Bricks are disjoint, so filling them in parallel gives the same bytes as in sequence.
   // Only bricks whose bytes changed count: energy far below a byte's step changes nothing seen.
   std::vector<std::uint8_t> byteChanged(changed.size(), 0);
-#pragma omp parallel for schedule(dynamic, 4) if (changed.size() > 64)
+#pragma omp parallel for schedule(dynamic, 4) num_threads(threads) if (changed.size() > 64)
   for (std::ptrdiff_t c = 0; c < std::ptrdiff_t(changed.size()); ++c) {
     const glm::ivec3 b = decode(changed[std::size_t(c)]);
     byteChanged[std::size_t(c)] = updateBrick(b.x, b.y, b.z) ? 1 : 0;
@@ -213,8 +238,11 @@ void VolumeRenderer::syncDerived(bool all, std::vector<std::uint32_t>* changedBr
   stats_.bricksUpdated = changed.size();
   if (!all) {
     std::size_t kept = 0;
-    for (std::size_t c = 0; c < changed.size(); ++c)
-      if (byteChanged[c] != 0) changed[kept++] = changed[c];
+    for (std::size_t c = 0; c < changed.size(); ++c) {
+      if (byteChanged[c] != 0) {
+        changed[kept++] = changed[c];
+      }
+    }
     changed.resize(kept);
   }
   // A brick's maximum reaches into its neighbours, so a change refreshes them too.
@@ -222,19 +250,25 @@ void VolumeRenderer::syncDerived(bool all, std::vector<std::uint32_t>* changedBr
   std::vector<std::uint32_t> maxList;
   for (std::uint32_t b : changed) {
     const glm::ivec3 c = decode(b);
-    for (int dz = -1; dz <= 1; ++dz)
-      for (int dy = -1; dy <= 1; ++dy)
+    for (int dz = -1; dz <= 1; ++dz) {
+      for (int dy = -1; dy <= 1; ++dy) {
         for (int dx = -1; dx <= 1; ++dx) {
           const glm::ivec3 d = c + glm::ivec3(dx, dy, dz);
-          if (d.x < 0 || d.y < 0 || d.z < 0 || d.x >= nb.x || d.y >= nb.y || d.z >= nb.z) continue;
-          const std::uint32_t q = std::uint32_t(d.x) + std::uint32_t(nb.x) * (std::uint32_t(d.y) + std::uint32_t(nb.y) * std::uint32_t(d.z));
+          if (d.x < 0 || d.y < 0 || d.z < 0 || d.x >= nb.x || d.y >= nb.y || d.z >= nb.z) {
+            continue;
+          }
+          const std::uint32_t q =
+              std::uint32_t(d.x) +
+              std::uint32_t(nb.x) * (std::uint32_t(d.y) + std::uint32_t(nb.y) * std::uint32_t(d.z));
           if (mark[q] == 0) {
             mark[q] = 1;
             maxList.push_back(q);
           }
         }
+      }
+    }
   }
-#pragma omp parallel for schedule(dynamic, 8) if (maxList.size() > 64)
+#pragma omp parallel for schedule(dynamic, 8) num_threads(threads) if (maxList.size() > 64)
   for (std::ptrdiff_t c = 0; c < std::ptrdiff_t(maxList.size()); ++c) {
     const glm::ivec3 b = decode(maxList[std::size_t(c)]);
     updateBrickMax(b.x, b.y, b.z);
@@ -242,7 +276,9 @@ void VolumeRenderer::syncDerived(bool all, std::vector<std::uint32_t>* changedBr
   derivedValid_ = true;
   stats_.bricksChanged = changed.size();
   seenVersion_ = state_.version();
-  if (changedBricks != nullptr) *changedBricks = std::move(changed);
+  if (changedBricks != nullptr) {
+    *changedBricks = std::move(changed);
+  }
 }
 
 const Image& VolumeRenderer::render(const Camera& camera, const RenderSettings& settings,
@@ -254,7 +290,7 @@ const Image& VolumeRenderer::render(const Camera& camera, const RenderSettings& 
     derivedValid_ = false;
   }
   stats_ = {};
-  syncDerived(false, nullptr);
+  syncDerived(false, settings.threads, nullptr);
   const int tw = (settings.widthPx + settings.tilePx - 1) / settings.tilePx;
   const int th = (settings.heightPx + settings.tilePx - 1) / settings.tilePx;
   std::vector<std::uint8_t> tiles(std::size_t(tw) * std::size_t(th), 1);
@@ -288,7 +324,7 @@ const Image& VolumeRenderer::renderIncremental(const Camera& camera, const Rende
   }
   stats_ = {};
   std::vector<std::uint32_t> changed;
-  syncDerived(false, &changed);
+  syncDerived(false, settings.threads, &changed);
   const int tp = settings.tilePx;
   const int tw = (settings.widthPx + tp - 1) / tp;
   const int th = (settings.heightPx + tp - 1) / tp;
@@ -297,7 +333,8 @@ const Image& VolumeRenderer::renderIncremental(const Camera& camera, const Rende
   const Grid& g = state_.grid();
   const glm::ivec3 nb = state_.brickCounts();
   for (std::uint32_t b : changed) {
-    const glm::ivec3 c(int(b % std::uint32_t(nb.x)), int((b / std::uint32_t(nb.x)) % std::uint32_t(nb.y)),
+    const glm::ivec3 c(int(b % std::uint32_t(nb.x)),
+                       int((b / std::uint32_t(nb.x)) % std::uint32_t(nb.y)),
                        int(b / (std::uint32_t(nb.x) * std::uint32_t(nb.y))));
     // Samples up to two voxels away read a changed voxel (trilinear + central differences).
     const glm::dvec3 lo = glm::dvec3(c * kBrick) - 3.0;
@@ -325,8 +362,11 @@ const Image& VolumeRenderer::renderIncremental(const Camera& camera, const Rende
     const int tx1 = std::min(tw - 1, int(std::floor((x1 + 1.0) / tp)));
     const int ty0 = std::max(0, int(std::floor((y0 - 1.0) / tp)));
     const int ty1 = std::min(th - 1, int(std::floor((y1 + 1.0) / tp)));
-    for (int ty = ty0; ty <= ty1; ++ty)
-      for (int tx = tx0; tx <= tx1; ++tx) tiles[std::size_t(ty) * std::size_t(tw) + std::size_t(tx)] = 1;
+    for (int ty = ty0; ty <= ty1; ++ty) {
+      for (int tx = tx0; tx <= tx1; ++tx) {
+        tiles[std::size_t(ty) * std::size_t(tw) + std::size_t(tx)] = 1;
+      }
+    }
   }
   stats_.incremental = true;
   renderTiles(camera, settings, overlays, tiles);
@@ -348,25 +388,38 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
   }
   {
     int firstPositive = kOpacityLut;
-    for (int i = 0; i < kOpacityLut && firstPositive == kOpacityLut; ++i)
-      if (pr.alpha[std::size_t(i)] > 0.0F) firstPositive = i;
+    for (int i = 0; i < kOpacityLut && firstPositive == kOpacityLut; ++i) {
+      if (pr.alpha[std::size_t(i)] > 0.0F) {
+        firstPositive = i;
+      }
+    }
     // A brick whose corner maximum is d yields densities below d + 1 (rounding margin).
-    for (int d = 0; d < 256; ++d) pr.brickVisible[std::size_t(d)] = (d + 1) * kOpacityScale >= firstPositive ? 1 : 0;
+    for (int d = 0; d < 256; ++d) {
+      pr.brickVisible[std::size_t(d)] = (d + 1) * kOpacityScale >= firstPositive ? 1 : 0;
+    }
   }
-  for (int i = 0; i < kColorLut; ++i) pr.color[std::size_t(i)] = tf_.color(double(kColorLo + i));
-  for (int i = 0; i <= kSpecLut; ++i)
-    pr.spec[std::size_t(i)] = s.phong.specular * std::pow(float(i) / float(kSpecLut), s.phong.shininess);
+  for (int i = 0; i < kColorLut; ++i) {
+    pr.color[std::size_t(i)] = tf_.color(double(kColorLo + i));
+  }
+  for (int i = 0; i <= kSpecLut; ++i) {
+    pr.spec[std::size_t(i)] =
+        s.phong.specular * std::pow(float(i) / float(kSpecLut), s.phong.shininess);
+  }
   const auto& tissues = state_.tissues().tissues;
-  for (std::size_t c = 0; c < tissues.size() && c < 256; ++c)
+  for (std::size_t c = 0; c < tissues.size() && c < 256; ++c) {
     pr.mixWeight[c] = float(std::exp(-tissues[c].attenuationPerMm * s.gradientMixLengthMm));
+  }
 
   const View view(camera, s.widthPx, s.heightPx);
   const int tp = s.tilePx;
   const int tw = (s.widthPx + tp - 1) / tp;
   const int th = (s.heightPx + tp - 1) / tp;
   std::vector<int> todo;
-  for (int t = 0; t < tw * th; ++t)
-    if (tileMask[std::size_t(t)] != 0) todo.push_back(t);
+  for (int t = 0; t < tw * th; ++t) {
+    if (tileMask[std::size_t(t)] != 0) {
+      todo.push_back(t);
+    }
+  }
   stats_.tilesTotal = std::size_t(tw) * std::size_t(th);
   stats_.tilesRendered = todo.size();
 
@@ -392,7 +445,7 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
     const int x1 = std::min(s.widthPx, x0 + tp);
     const int y1 = std::min(s.heightPx, y0 + tp);
     std::uint64_t samples = 0;
-    for (int y = y0; y < y1; ++y)
+    for (int y = y0; y < y1; ++y) {
       for (int x = x0; x < x1; ++x) {
         glm::dvec3 ow, dw;
         view.ray(x, y, ow, dw);
@@ -402,12 +455,16 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
         double t0 = 0.0, t1 = std::numeric_limits<double>::max();
         for (int a = 0; a < 3; ++a) {
           if (std::abs(di[a]) < 1e-12) {
-            if (oi[a] < 0.0 || oi[a] > boxHi[a]) t1 = -1.0;
+            if (oi[a] < 0.0 || oi[a] > boxHi[a]) {
+              t1 = -1.0;
+            }
             continue;
           }
           double ta = (0.0 - oi[a]) / di[a];
           double tb = (boxHi[a] - oi[a]) / di[a];
-          if (ta > tb) std::swap(ta, tb);
+          if (ta > tb) {
+            std::swap(ta, tb);
+          }
           t0 = std::max(t0, ta);
           t1 = std::min(t1, tb);
         }
@@ -436,10 +493,15 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
             const float dens = w000 * d0[0] + w100 * d0[1] + w010 * d0[px] + w110 * d0[px + 1] +
                                w001 * d0[pxy] + w101 * d0[pxy + 1] + w011 * d0[pxy + px] +
                                w111 * d0[pxy + px + 1];
-            const int nxI = ix + (fx >= 0.5F ? 1 : 0), nyI = iy + (fy >= 0.5F ? 1 : 0), nzI = iz + (fz >= 0.5F ? 1 : 0);
-            if (outline && fil[(nxI + 1) + px * (nyI + 1) + pxy * (nzI + 1)] == 255) crossedAblated = true;
+            const int nxI = ix + (fx >= 0.5F ? 1 : 0), nyI = iy + (fy >= 0.5F ? 1 : 0),
+                      nzI = iz + (fz >= 0.5F ? 1 : 0);
+            if (outline && fil[(nxI + 1) + px * (nyI + 1) + pxy * (nzI + 1)] == 255) {
+              crossedAblated = true;
+            }
             const float alpha = pr.alpha[std::size_t(int(dens * float(kOpacityScale)))];
-            if (alpha <= 0.0F) return false;
+            if (alpha <= 0.0F) {
+              return false;
+            }
             // Colour: V_O interpolated in the same cell, then classified.
             const std::int16_t* h0 = hu + (ix + nx * iy + nxy * iz);
             const float huS = w000 * h0[0] + w100 * h0[1] + w010 * h0[nx] + w110 * h0[nx + 1] +
@@ -448,23 +510,29 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
             const int ci = std::clamp(int(std::floor(huS + 0.5F)) - kColorLo, 0, kColorLut - 1);
             glm::vec3 col = pr.color[std::size_t(ci)];
             const std::uint8_t cNear = cls[nxI + nx * nyI + nxy * nzI];
-            if (tumour >= 0 && cNear == tumour) col += (o.tumourTint - col) * o.tumourTintStrength;
+            if (tumour >= 0 && cNear == tumour) {
+              col += (o.tumourTint - col) * o.tumourTintStrength;
+            }
             if (s.charring) {
               // Fill interpolated over the tissue corners only: air beside a heated surface
               // must not dilute it.
               const std::uint8_t* f0 = fil + q;
-              const std::array<std::ptrdiff_t, 8> off = {0, 1, px, px + 1, pxy, pxy + 1, pxy + px, pxy + px + 1};
+              const std::array<std::ptrdiff_t, 8> off = {0,   1,       px,       px + 1,
+                                                         pxy, pxy + 1, pxy + px, pxy + px + 1};
               const std::array<float, 8> w = {w000, w100, w010, w110, w001, w101, w011, w111};
               float fsum = 0.0F, wsum = 0.0F;
               for (int c = 0; c < 8; ++c) {
                 const std::uint8_t b8 = f0[off[std::size_t(c)]];
-                if (b8 == 0) continue;
+                if (b8 == 0) {
+                  continue;
+                }
                 fsum += w[std::size_t(c)] * float(b8 == 255 ? 253 : b8 - 1);
                 wsum += w[std::size_t(c)];
               }
               if (wsum > 0.0F) {
                 const float fl = fsum / (wsum * 253.0F);
-                const float c = std::clamp((fl - s.charStartFill) / (1.0F - s.charStartFill), 0.0F, 1.0F);
+                const float c =
+                    std::clamp((fl - s.charStartFill) / (1.0F - s.charStartFill), 0.0F, 1.0F);
                 col *= 1.0F - s.charDarkness * c;
               }
             }
@@ -472,20 +540,24 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
               // Central differences per corner, weighted like the value: the gradient of the
               // trilinearly interpolated central-difference field.
               const auto grad = [&](const std::uint8_t* v0) {
-                const std::array<std::ptrdiff_t, 8> off = {0, 1, px, px + 1, pxy, pxy + 1, pxy + px, pxy + px + 1};
+                const std::array<std::ptrdiff_t, 8> off = {0,   1,       px,       px + 1,
+                                                           pxy, pxy + 1, pxy + px, pxy + px + 1};
                 const std::array<float, 8> w = {w000, w100, w010, w110, w001, w101, w011, w111};
                 glm::vec3 gsum(0.0F);
                 for (int c = 0; c < 8; ++c) {
                   const std::uint8_t* v = v0 + off[std::size_t(c)];
-                  gsum += w[std::size_t(c)] * glm::vec3(float(v[1]) - float(v[-1]), float(v[px]) - float(v[-px]),
-                                                         float(v[pxy]) - float(v[-pxy]));
+                  gsum += w[std::size_t(c)] * glm::vec3(float(v[1]) - float(v[-1]),
+                                                        float(v[px]) - float(v[-px]),
+                                                        float(v[pxy]) - float(v[-pxy]));
                 }
                 return gsum;
               };
               glm::vec3 gi = grad(d0);
               if (s.gradientMix) {
                 const float wo = pr.mixWeight[cNear];
-                if (wo > 0.0F) gi = (1.0F - wo) * gi + wo * huGradient(hu, n_, ix, iy, iz, fx, fy, fz);
+                if (wo > 0.0F) {
+                  gi = (1.0F - wo) * gi + wo * huGradient(hu, n_, ix, iy, iz, fx, fy, fz);
+                }
               }
               const glm::vec3 gw = pr.gradToWorld * gi;
               const float glen = glm::length(gw);
@@ -494,19 +566,26 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
                 const float ndl = std::abs(glm::dot(nrm, lightDir));
                 const float spec = pr.spec[std::size_t(int(ndl * float(kSpecLut)))];
                 col = col * (s.phong.ambient + s.phong.diffuse * ndl) + glm::vec3(spec);
-                if (depth < 0.0F && A + (1.0F - A) * alpha >= 0.5F) normal = nrm;
+                if (depth < 0.0F && A + (1.0F - A) * alpha >= 0.5F) {
+                  normal = nrm;
+                }
               }
             }
             C += (1.0F - A) * alpha * col;
             A += (1.0F - A) * alpha;
-            if (depth < 0.0F && A >= 0.5F) depth = float(tk);
+            if (depth < 0.0F && A >= 0.5F) {
+              depth = float(tk);
+            }
             return A >= s.earlyTerminationAlpha;
           };
           auto k = std::int64_t(std::ceil(t0 / dt));
           const auto kEnd = std::int64_t(std::floor(t1 / dt));
           if (!s.emptySpaceSkipping) {
-            for (; k <= kEnd; ++k)
-              if (sampleAt(k)) break;
+            for (; k <= kEnd; ++k) {
+              if (sampleAt(k)) {
+                break;
+              }
+            }
           } else {
             // Brick walk (Amanatides–Woo) over the 8³ bricks: samples in bricks with no
             // opacity are skipped. A brick's maximum covers a one-voxel halo, so a sample
@@ -529,21 +608,30 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
             }
             bool stop = false;
             while (!stop && k <= kEnd) {
-              const int axis = tMax.x < tMax.y ? (tMax.x < tMax.z ? 0 : 2) : (tMax.y < tMax.z ? 1 : 2);
+              const int axis =
+                  tMax.x < tMax.y ? (tMax.x < tMax.z ? 0 : 2) : (tMax.y < tMax.z ? 1 : 2);
               const double tOut = std::min(tMax[axis], t1 + dt);
-              const std::size_t bi = std::size_t(b.x) + std::size_t(nb.x) * (std::size_t(b.y) + std::size_t(nb.y) * std::size_t(b.z));
-              const bool visible = pr.brickVisible[brickMax_[bi]] != 0 || (outline && brickAblated_[bi] != 0);
+              const std::size_t bi =
+                  std::size_t(b.x) +
+                  std::size_t(nb.x) * (std::size_t(b.y) + std::size_t(nb.y) * std::size_t(b.z));
+              const bool visible =
+                  pr.brickVisible[brickMax_[bi]] != 0 || (outline && brickAblated_[bi] != 0);
               if (visible) {
-                for (; k <= kEnd && double(k) * dt < tOut; ++k)
+                for (; k <= kEnd && double(k) * dt < tOut; ++k) {
                   if (sampleAt(k)) {
                     stop = true;
                     break;
                   }
+                }
               } else {
-                while (k <= kEnd && double(k) * dt < tOut) k = std::max(k + 1, std::int64_t(tOut / dt));
+                while (k <= kEnd && double(k) * dt < tOut) {
+                  k = std::max(k + 1, std::int64_t(tOut / dt));
+                }
               }
               b[axis] += stepB[axis];
-              if (b[axis] < 0 || b[axis] >= nb[axis]) break;
+              if (b[axis] < 0 || b[axis] >= nb[axis]) {
+                break;
+              }
               tMax[axis] += tDelta[axis];
             }
           }
@@ -554,25 +642,33 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
         normals_[pi] = normal;
         ablatedMask_[pi] = crossedAblated ? 1 : 0;
       }
+    }
     samplesTotal += samples;
   }
   stats_.samples = samplesTotal;
 }
 
-void VolumeRenderer::composeOutput(const Camera& camera, const RenderSettings& s, const Overlays& o) {
+void VolumeRenderer::composeOutput(const Camera& camera, const RenderSettings& s,
+                                   const Overlays& o) {
   out_ = raw_;
   const int w = s.widthPx;
   const int h = s.heightPx;
   if (o.ablationOutline) {
-    for (int y = 0; y < h; ++y)
+    for (int y = 0; y < h; ++y) {
       for (int x = 0; x < w; ++x) {
         const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
-        if (ablatedMask_[i] == 0) continue;
-        const bool edge = x == 0 || y == 0 || x == w - 1 || y == h - 1 || ablatedMask_[i - 1] == 0 ||
-                          ablatedMask_[i + 1] == 0 || ablatedMask_[i - std::size_t(w)] == 0 ||
+        if (ablatedMask_[i] == 0) {
+          continue;
+        }
+        const bool edge = x == 0 || y == 0 || x == w - 1 || y == h - 1 ||
+                          ablatedMask_[i - 1] == 0 || ablatedMask_[i + 1] == 0 ||
+                          ablatedMask_[i - std::size_t(w)] == 0 ||
                           ablatedMask_[i + std::size_t(w)] == 0;
-        if (edge) out_.pixels[i] = glm::vec4(o.outlineColor, 1.0F);
+        if (edge) {
+          out_.pixels[i] = glm::vec4(o.outlineColor, 1.0F);
+        }
       }
+    }
   }
   if (o.tool) {
     const View view(camera, w, h);
@@ -583,15 +679,21 @@ void VolumeRenderer::composeOutput(const Camera& camera, const RenderSettings& s
       double ax = 0, ay = 0, ad = 0, bx = 0, by = 0, bd = 0;
       const bool va = view.project(a, ax, ay, ad);
       const bool vb = view.project(b, bx, by, bd);
-      if (!va || !vb) return;
+      if (!va || !vb) {
+        return;
+      }
       const int steps = std::clamp(int(2.0 * std::hypot(bx - ax, by - ay)) + 1, 1, 1 << 16);
       for (int i = 0; i <= steps; ++i) {
         const double f = double(i) / double(steps);
         double x = 0, y = 0, dist = 0;
-        if (!view.project(a + (b - a) * f, x, y, dist)) continue;
+        if (!view.project(a + (b - a) * f, x, y, dist)) {
+          continue;
+        }
         const int ix = int(std::lround(x));
         const int iy = int(std::lround(y));
-        if (ix < 0 || iy < 0 || ix >= w || iy >= h) continue;
+        if (ix < 0 || iy < 0 || ix >= w || iy >= h) {
+          continue;
+        }
         const std::size_t pi = std::size_t(iy) * std::size_t(w) + std::size_t(ix);
         const bool hidden = depth_[pi] >= 0.0F && double(depth_[pi]) < dist;
         glm::vec4& px = out_.pixels[pi];

@@ -29,11 +29,14 @@ void renderLoop(benchmark::State& st, BenchScene& sc, const render::TransferFunc
     benchmark::DoNotOptimize(r.render(cam, s).pixels.data());
     samples += r.lastStats().samples;
   }
-  st.counters["frames_per_s"] = benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate);
+  st.counters["frames_per_s"] =
+      benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate);
   st.counters["samples_per_frame"] = double(samples) / double(st.iterations());
 }
 
-void BM_Ct256_Opaque(benchmark::State& st) { renderLoop(st, ct256(), render::TransferFunction::opaqueSurface()); }
+void BM_Ct256_Opaque(benchmark::State& st) {
+  renderLoop(st, ct256(), render::TransferFunction::opaqueSurface());
+}
 void BM_Ct256_SemiTransparent(benchmark::State& st) {
   renderLoop(st, ct256(), render::TransferFunction::semiTransparent());
 }
@@ -78,21 +81,34 @@ void afterLocalStep(benchmark::State& st, bool incremental) {
   }
   st.counters["bricks_updated"] = double(updated) / double(st.iterations());
   st.counters["bricks_changed"] = double(changed) / double(st.iterations());
-  st.counters["frames_per_s"] = benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate);
+  st.counters["frames_per_s"] =
+      benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate);
   st.counters["tiles_per_frame"] = double(tiles) / double(st.iterations());
   st.counters["ablated_ml"] = double(sc.state->ablatedCount()) * sc.ct.grid().voxelVolumeMl();
 }
-void BM_Ct256_FullAfterLocalStep(benchmark::State& st) { afterLocalStep(st, false); }
-void BM_Ct256_IncrementalAfterLocalStep(benchmark::State& st) { afterLocalStep(st, true); }
+void BM_Ct256_FullAfterLocalStep(benchmark::State& st) {
+  afterLocalStep(st, false);
+}
+void BM_Ct256_IncrementalAfterLocalStep(benchmark::State& st) {
+  afterLocalStep(st, true);
+}
 
 }  // namespace
 
 BENCHMARK(BM_Ct256_Opaque)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Ct256_SemiTransparent)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Ct256_NoEarlyTermination)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Ct256_NoEarlyTermination)
+    ->Arg(1)
+    ->Arg(2)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Ct256_FullAfterLocalStep)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Ct256_IncrementalAfterLocalStep)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_HeadSynthetic_Opaque)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_HeadSynthetic_SemiTransparent)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_HeadSynthetic_SemiTransparent)
+    ->Arg(1)
+    ->Arg(2)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

@@ -16,9 +16,12 @@ using namespace ablate::benchscenes;
 // readCt may return the HU volume itself or a record holding it.
 template <class T>
 const HuVolume& huOf(const T& ct) {
-  if constexpr (requires { ct.hu; }) return ct.hu;
-  else if constexpr (requires { ct.ct; }) return ct.ct;
-  else return ct;
+  if constexpr (requires { ct.hu; })
+    return ct.hu;
+  else if constexpr (requires { ct.ct; })
+    return ct.ct;
+  else
+    return ct;
 }
 
 BenchScene* headCt() {
@@ -42,9 +45,12 @@ void headLoop(benchmark::State& st, const render::TransferFunction& tf) {
   const render::RenderSettings s = benchSettings(int(st.range(0)));
   r.render(cam, s);
   for (auto _ : st) benchmark::DoNotOptimize(r.render(cam, s).pixels.data());
-  st.counters["frames_per_s"] = benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate);
+  st.counters["frames_per_s"] =
+      benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate);
 }
-void BM_HeadCt_Cranium_Opaque(benchmark::State& st) { headLoop(st, render::TransferFunction::opaqueSurface()); }
+void BM_HeadCt_Cranium_Opaque(benchmark::State& st) {
+  headLoop(st, render::TransferFunction::opaqueSurface());
+}
 void BM_HeadCt_Cranium_SemiTransparent(benchmark::State& st) {
   headLoop(st, render::TransferFunction::semiTransparent());
 }
@@ -52,4 +58,8 @@ void BM_HeadCt_Cranium_SemiTransparent(benchmark::State& st) {
 }  // namespace
 
 BENCHMARK(BM_HeadCt_Cranium_Opaque)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_HeadCt_Cranium_SemiTransparent)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_HeadCt_Cranium_SemiTransparent)
+    ->Arg(1)
+    ->Arg(2)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);

@@ -34,20 +34,27 @@ inline HuVolume ctLike(glm::ivec3 n, glm::dvec3 spacingMm) {
     for (int j = 0; j < n.y; ++j)
       for (int i = 0; i < n.x; ++i) {
         const glm::dvec3 p = g.indexToWorld(glm::dvec3(i, j, k));
-        const double e = std::sqrt((p.x / ax) * (p.x / ax) + (p.y / ay) * (p.y / ay));  // 1 at the skin
+        const double e =
+            std::sqrt((p.x / ax) * (p.x / ax) + (p.y / ay) * (p.y / ay));  // 1 at the skin
         const double depthMm = (1.0 - e) * ay;  // roughly mm below the skin
         if (depthMm < -1.0) continue;
         double hu = 0.0;
-        if (depthMm < 1.0) hu = -1000.0 + (depthMm + 1.0) * 0.5 * 1040.0;  // partial volume at the skin
-        else if (depthMm < 12.0) hu = -100.0;                               // subcutaneous fat
-        else hu = 40.0;
+        if (depthMm < 1.0)
+          hu = -1000.0 + (depthMm + 1.0) * 0.5 * 1040.0;  // partial volume at the skin
+        else if (depthMm < 12.0)
+          hu = -100.0;  // subcutaneous fat
+        else
+          hu = 40.0;
         const double ribR = std::sqrt(p.x * p.x / (0.8 * 0.8) + p.y * p.y / (0.75 * 0.75));
-        if (std::abs(ribR - 0.8 * ay) < 4.0 && std::fmod(std::abs(p.z) + 200.0, 25.0) < 9.0) hu = 600.0;
+        if (std::abs(ribR - 0.8 * ay) < 4.0 && std::fmod(std::abs(p.z) + 200.0, 25.0) < 9.0)
+          hu = 600.0;
         if (std::hypot(p.x, p.y - 0.55 * ay) < 14.0) hu = 700.0;  // spine
-        const glm::dvec3 o = (p - glm::dvec3(-0.3 * ax, -0.1 * ay, 0.0)) / glm::dvec3(0.35 * ax, 0.3 * ay, 0.4 * ext.z);
+        const glm::dvec3 o = (p - glm::dvec3(-0.3 * ax, -0.1 * ay, 0.0)) /
+                             glm::dvec3(0.35 * ax, 0.3 * ay, 0.4 * ext.z);
         if (glm::dot(o, o) < 1.0) hu = 60.0;  // liver-like organ
         // Deterministic noise (±15 HU) so the inner loop sees realistic, varying data.
-        const std::uint32_t h = (std::uint32_t(i) * 73856093U) ^ (std::uint32_t(j) * 19349663U) ^ (std::uint32_t(k) * 83492791U);
+        const std::uint32_t h = (std::uint32_t(i) * 73856093U) ^ (std::uint32_t(j) * 19349663U) ^
+                                (std::uint32_t(k) * 83492791U);
         if (hu > -900.0) hu += double(int(h % 31U) - 15);
         ct.at(i, j, k) = std::int16_t(std::lround(hu));
       }

@@ -34,7 +34,8 @@ void checkGolden(const std::string& name, const Image& rendered) {
     std::cout << "updated " << golden << "\n";
     return;
   }
-  ASSERT_TRUE(fs::exists(golden)) << golden << " is missing; regenerate with ABLATE_UPDATE_GOLDEN=1";
+  ASSERT_TRUE(fs::exists(golden)) << golden
+                                  << " is missing; regenerate with ABLATE_UPDATE_GOLDEN=1";
   const Image ref = images::readImage(golden);
   const images::Comparison c = images::compare(img, ref, 4.0F / 255.0F, 1.0F / 255.0F);
   ASSERT_TRUE(c.sameSize) << name;
@@ -107,7 +108,8 @@ TEST(RenderGolden, SemiTransparentAndSlice) {
   TransferFunction tf = layerTf();
   tf.opacityOverDensity = {{0.3, 0.0}, {0.5, 0.08}};
   VolumeRenderer r(sc.ct, *sc.state, tf);
-  const Camera ortho = Camera::orthographic({0.0, -100.0, 30.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, 50.0);
+  const Camera ortho =
+      Camera::orthographic({0.0, -100.0, 30.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, 50.0);
   checkGolden("layered_sphere_semi_ortho", r.render(ortho, goldenSettings()));
   SliceSettings ss;
   ss.axis = SliceAxis::Coronal;

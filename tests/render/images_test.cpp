@@ -33,7 +33,8 @@ TEST(Images, PngRoundTripWithinQuantisation) {
   const render::Image back = images::readImage(d / "a.png");
   ASSERT_EQ(back.width, img.width);
   ASSERT_EQ(back.height, img.height);
-  const images::Comparison c = images::compare(img, back, 0.5F / 255.0F + 1e-6F, 0.5F / 255.0F + 1e-6F);
+  const images::Comparison c =
+      images::compare(img, back, 0.5F / 255.0F + 1e-6F, 0.5F / 255.0F + 1e-6F);
   EXPECT_EQ(c.failures, 0U);
   EXPECT_LE(c.maxError, 0.5 / 255.0 + 1e-6);
   EXPECT_GT(c.maxError, 0.0);  // 8 bits cannot hold these values exactly

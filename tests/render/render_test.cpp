@@ -29,7 +29,8 @@ RenderSettings smallSettings(int px, bool shading = true) {
   return s;
 }
 
-void burn(AblationState& st, const BeamSpec& beam, const ToolState& tool, double energyJ, int steps = 1) {
+void burn(AblationState& st, const BeamSpec& beam, const ToolState& tool, double energyJ,
+          int steps = 1) {
   DepositionSettings ds;
   for (int i = 0; i < steps; ++i) st.deposit(castRays(beam, tool, energyJ), ds);
 }
@@ -190,7 +191,8 @@ TEST(RenderFigures, GradientMixRestoresHardSurfaceNormals) {
         const double wy = 16.0 - (y + 0.5) / 64.0 * 32.0;
         const double rr = wx * wx + wy * wy;
         if (rr > 0.64 * radiusMm * radiusMm) continue;
-        const glm::dvec3 truth(wx / radiusMm, wy / radiusMm, std::sqrt(1.0 - rr / (radiusMm * radiusMm)));
+        const glm::dvec3 truth(wx / radiusMm, wy / radiusMm,
+                               std::sqrt(1.0 - rr / (radiusMm * radiusMm)));
         const glm::vec3 nrm = r.surfaceNormals()[std::size_t(y * 64 + x)];
         if (glm::length(nrm) < 0.5F) return 1e9;
         sum += glm::length(glm::dvec3(nrm) - truth);
@@ -248,7 +250,8 @@ TEST(RenderCamera, PerspectiveSilhouetteMatchesSphereRadius) {
   const Image& img = r.render(cam, smallSettings(128, false));
   int covered = 0;
   for (int x = 64; x < 128; ++x) covered += img.at(x, 64).a > 0.5F ? 1 : 0;
-  const double rPx = std::tan(std::asin(20.0 / dist)) / std::tan(fov * 3.14159265358979 / 360.0) * 64.0;
+  const double rPx =
+      std::tan(std::asin(20.0 / dist)) / std::tan(fov * 3.14159265358979 / 360.0) * 64.0;
   EXPECT_NEAR(double(covered), rPx, 0.06 * rPx);
 }
 
@@ -270,7 +273,8 @@ TEST(RenderDeterminism, ThreadCountAndTilingDoNotChangeTheImage) {
     s.tilePx = threads == 3 ? 8 : 16;
     const std::vector<glm::vec4>& many = r.render(cam, s).pixels;
     ASSERT_EQ(many.size(), one.size());
-    EXPECT_EQ(std::memcmp(many.data(), one.data(), one.size() * sizeof(glm::vec4)), 0) << threads << " threads";
+    EXPECT_EQ(std::memcmp(many.data(), one.data(), one.size() * sizeof(glm::vec4)), 0)
+        << threads << " threads";
   }
   s.emptySpaceSkipping = false;  // skipping only skips samples of zero opacity
   const std::vector<glm::vec4>& noSkip = r.render(cam, s).pixels;
@@ -307,6 +311,12 @@ TEST(RenderIncremental, MatchesFullRenderAfterLocalStep) {
   const Camera moved = Camera::lookAt({25.0, -60.0, 90.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, 45.0);
   inc.renderIncremental(moved, s, o);
   EXPECT_FALSE(inc.lastStats().incremental);
+  // So does a changed transfer function.
+  inc.renderIncremental(moved, s, o);
+  EXPECT_TRUE(inc.lastStats().incremental);
+  inc.setTransferFunction(TransferFunction::semiTransparent());
+  inc.renderIncremental(moved, s, o);
+  EXPECT_FALSE(inc.lastStats().incremental);
 }
 
 TEST(RenderOverlays, TumourTintAndToolAreDrawn) {
@@ -330,7 +340,8 @@ TEST(RenderOverlays, TumourTintAndToolAreDrawn) {
   // The tool seen from above is a point at the centre; from the side it is a line.
   render::Overlays t;
   t.tool = toolAbove(30.0, 0.0, 0.0);
-  const Camera side = Camera::orthographic({0.0, -200.0, 0.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, 160.0);
+  const Camera side =
+      Camera::orthographic({0.0, -200.0, 0.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, 160.0);
   const Image& img = r.render(side, s, t);
   // Tip at z = 30 mm: row (1 − 30/80)·32.5 − 0.5 ≈ 19.8; the shaft runs up from it.
   const glm::vec4 shaft = img.at(32, 10);

@@ -3,9 +3,9 @@
 // the world origin; odd sizes put a voxel centre at the origin).
 #include <algorithm>
 #include <cmath>
-#include <string>
 #include <cstdint>
 #include <memory>
+#include <string>
 
 #include "ablate/beam.hpp"
 #include "ablate/deposition.hpp"
@@ -47,12 +47,14 @@ inline Scene layeredSphere(int n = 49, double muPerMm = 0.4, double thresholdJPe
           }
         // The outer surface blurred over 1 mm, as a CT's partial volume would.
         if (r >= kLayerOuterMm[0] - 0.5 && r < kLayerOuterMm[0] + 0.5)
-          ct.at(i, j, k) = std::int16_t(std::lround(kLayerHu[0] + (r - kLayerOuterMm[0] + 0.5) * (-1000.0 - kLayerHu[0])));
+          ct.at(i, j, k) = std::int16_t(
+              std::lround(kLayerHu[0] + (r - kLayerOuterMm[0] + 0.5) * (-1000.0 - kLayerHu[0])));
       }
   TissueTable t;
   t.tissues.push_back({"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
   for (int l = 0; l < 4; ++l)
-    t.tissues.push_back({"layer" + std::to_string(l), muPerMm, thresholdJPerMl, {1, 1, 1}, 1.0F, false});
+    t.tissues.push_back(
+        {"layer" + std::to_string(l), muPerMm, thresholdJPerMl, {1, 1, 1}, 1.0F, false});
   Scene s{std::move(ct), nullptr};
   s.state = std::make_unique<AblationState>(std::move(cls), t);
   return s;
@@ -132,14 +134,16 @@ inline ToolState toolAbove(double zMm, double xMm = 0.0, double yMm = 0.0) {
 inline render::TransferFunction layerTf() {
   render::TransferFunction tf;
   tf.baselineOverHu = {{-500.0, 0.0}, {0.0, 1.0}};
-  tf.colorOverHu = {{100.0, {1, 0, 0}}, {300.0, {0, 1, 0}}, {600.0, {0, 0, 1}}, {1000.0, {1, 1, 1}}};
+  tf.colorOverHu = {
+      {100.0, {1, 0, 0}}, {300.0, {0, 1, 0}}, {600.0, {0, 0, 1}}, {1000.0, {1, 1, 1}}};
   tf.opacityOverDensity = {{0.3, 0.0}, {0.5, 1.0}};
   return tf;
 }
 
 // Orthographic view straight down the z axis (towards −z), `heightMm` tall.
 inline render::Camera topView(double heightMm) {
-  return render::Camera::orthographic({0.0, 0.0, 200.0}, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, heightMm);
+  return render::Camera::orthographic({0.0, 0.0, 200.0}, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0},
+                                      heightMm);
 }
 
 }  // namespace ablate::testscenes

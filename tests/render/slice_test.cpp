@@ -46,9 +46,9 @@ TEST(SliceView, WindowLevelAndContoursThroughTheCentre) {
   const Image img = renderSlice(sc.ct, *sc.state, s, &margin);
   ASSERT_EQ(img.width, 49);
   ASSERT_EQ(img.height, 49);
-  EXPECT_NEAR(img.at(24, 24).r, 0.75F, 1e-6F);   // 1000 HU: (1000 − (−500)) / 2000
+  EXPECT_NEAR(img.at(24, 24).r, 0.75F, 1e-6F);      // 1000 HU: (1000 − (−500)) / 2000
   EXPECT_NEAR(img.at(24 + 12, 24).r, 0.4F, 1e-6F);  // 300 HU layer
-  EXPECT_NEAR(img.at(0, 0).r, 0.0F, 1e-6F);      // air below the window
+  EXPECT_NEAR(img.at(0, 0).r, 0.0F, 1e-6F);         // air below the window
   // Tumour voxels reach x = 4 mm; the 5 mm margin reaches 9 mm.
   EXPECT_EQ(glm::vec3(img.at(24 + 4, 24)), s.tumourColor);
   EXPECT_EQ(glm::vec3(img.at(24 - 4, 24)), s.tumourColor);

@@ -36,7 +36,9 @@ struct Image {
   Image() = default;
   Image(int w, int h, glm::vec4 fill = glm::vec4(0.0F))
       : width(w), height(h), pixels(std::size_t(w) * std::size_t(h), fill) {}
-  [[nodiscard]] glm::vec4& at(int x, int y) { return pixels[std::size_t(y) * std::size_t(width) + std::size_t(x)]; }
+  [[nodiscard]] glm::vec4& at(int x, int y) {
+    return pixels[std::size_t(y) * std::size_t(width) + std::size_t(x)];
+  }
   [[nodiscard]] const glm::vec4& at(int x, int y) const {
     return pixels[std::size_t(y) * std::size_t(width) + std::size_t(x)];
   }
@@ -92,8 +94,8 @@ struct TransferFunction {
   void validate(const std::string& where = "transfer") const;  // throws InputError
 
   // Presets on a CT: tissue above −400 HU is solid; soft tissue reddish, bone ivory.
-  static TransferFunction opaqueSurface();     // surface at density 0.5, opacity 1 per voxel
-  static TransferFunction semiTransparent();   // 0.1 per voxel: rays cross ~40 voxels of tissue
+  static TransferFunction opaqueSurface();    // surface at density 0.5, opacity 1 per voxel
+  static TransferFunction semiTransparent();  // 0.1 per voxel: rays cross ~40 voxels of tissue
   // 0.008 per voxel: no ray through a 256³ volume accumulates the early-termination alpha.
   static TransferFunction noEarlyTermination();
   friend bool operator==(const TransferFunction&, const TransferFunction&) = default;
@@ -115,12 +117,12 @@ struct Phong {
 struct Overlays {
   int tumourClass = -1;  // tissue class tinted; -1: none
   glm::vec3 tumourTint{0.2F, 0.9F, 0.2F};
-  float tumourTintStrength = 0.5F;   // mix towards the tint, in [0, 1]
-  bool ablationOutline = false;      // outline the screen projection of ablated voxels
+  float tumourTintStrength = 0.5F;  // mix towards the tint, in [0, 1]
+  bool ablationOutline = false;     // outline the screen projection of ablated voxels
   glm::vec3 outlineColor{1.0F, 0.85F, 0.0F};
-  std::optional<ToolState> tool;     // draw the shaft and beam axis of this pose
-  double shaftLengthMm = 80.0;       // drawn behind the tip
-  double beamLengthMm = 120.0;       // drawn ahead of the tip
+  std::optional<ToolState> tool;  // draw the shaft and beam axis of this pose
+  double shaftLengthMm = 80.0;    // drawn behind the tip
+  double beamLengthMm = 120.0;    // drawn ahead of the tip
   glm::vec3 toolColor{0.8F, 0.8F, 0.9F};
   glm::vec3 beamColor{0.2F, 0.6F, 1.0F};
 };
@@ -128,20 +130,20 @@ struct Overlays {
 struct RenderSettings {
   int widthPx = 512;
   int heightPx = 512;
-  double stepVoxels = 1.0;        // sample step, in units of the grid's smallest spacing
-  bool shading = true;            // Phong with a headlight
-  bool gradientMix = false;       // mix in V_O's gradient where absorption is low (paper §6)
+  double stepVoxels = 1.0;            // sample step, in units of the grid's smallest spacing
+  bool shading = true;                // Phong with a headlight
+  bool gradientMix = false;           // mix in V_O's gradient where absorption is low (paper §6)
   double gradientMixLengthMm = 10.0;  // weight of V_O's gradient: exp(−μ · this length)
-  bool charring = false;          // darken tissue close to its threshold
-  float charStartFill = 0.2F;     // fill at which darkening starts (visible tissue has fill < ~0.7)
-  float charDarkness = 0.85F;     // colour lost at fill 1
+  bool charring = false;              // darken tissue close to its threshold
+  float charStartFill = 0.2F;  // fill at which darkening starts (visible tissue has fill < ~0.7)
+  float charDarkness = 0.85F;  // colour lost at fill 1
   OpacitySource opacitySource = OpacitySource::Energy;
   float earlyTerminationAlpha = 0.99F;
   bool emptySpaceSkipping = true;  // never changes the image, only the speed
   glm::vec3 background{0.0F};
   Phong phong;
-  int threads = 1;     // >= 1; results do not depend on it
-  int tilePx = 16;     // square screen tiles scheduled over threads
+  int threads = 1;  // >= 1; results do not depend on it
+  int tilePx = 16;  // square screen tiles scheduled over threads
   void validate(const std::string& where = "render") const;  // throws InputError
   friend bool operator==(const RenderSettings&, const RenderSettings&) = default;
 };
@@ -183,7 +185,7 @@ class VolumeRenderer {
 
  private:
   struct Prepared;  // per-frame lookup tables (renderer.cpp)
-  void syncDerived(bool all, std::vector<std::uint32_t>* changedBricks);
+  void syncDerived(bool all, int threads, std::vector<std::uint32_t>* changedBricks);
   bool updateBrick(int bx, int by, int bz);  // true when a derived byte changed
   void updateBrickMax(int bx, int by, int bz);
   void renderTiles(const Camera& camera, const RenderSettings& s, const Overlays& o,
@@ -194,12 +196,12 @@ class VolumeRenderer {
   const AblationState& state_;
   TransferFunction tf_;
   glm::ivec3 n_{0};
-  glm::ivec3 p_{0};  // padded dimensions (n + 2)
+  glm::ivec3 p_{0};                     // padded dimensions (n + 2)
   std::vector<std::uint8_t> density_;   // padded, 0..255
   std::vector<std::uint8_t> fill_;      // padded: 0 air, 1 + fill·253, 255 ablated
   std::vector<std::uint8_t> brickMax_;  // max density over a brick and its +1 halo
   std::vector<std::uint8_t> brickAblated_;
-  std::vector<std::uint8_t> baseLut_;   // HU + 32768 -> baseline byte
+  std::vector<std::uint8_t> baseLut_;  // HU + 32768 -> baseline byte
   OpacitySource derivedSource_ = OpacitySource::Energy;
   bool derivedValid_ = false;
   std::uint32_t seenVersion_ = 0;

@@ -1,9 +1,9 @@
 #include "ablate/images.hpp"
 
+#include <unistd.h>
 #include <atomic>
 #include <string>
 #include <system_error>
-#include <unistd.h>
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
@@ -17,8 +17,9 @@ namespace {
 OIIO::ImageBuf toBuf(const render::Image& img) {
   OIIO::ImageSpec spec(img.width, img.height, 4, OIIO::TypeDesc::FLOAT);
   OIIO::ImageBuf buf(spec);
-  if (!img.pixels.empty())
+  if (!img.pixels.empty()) {
     buf.set_pixels(OIIO::ROI::All(), OIIO::TypeDesc::FLOAT, img.pixels.data());
+  }
   return buf;
 }
 
@@ -31,26 +32,32 @@ std::filesystem::path tempBeside(const std::filesystem::path& path) {
   return t;
 }
 
-void writeAtomic(const std::filesystem::path& path, const render::Image& image, OIIO::TypeDesc type) {
+void writeAtomic(const std::filesystem::path& path, const render::Image& image,
+                 OIIO::TypeDesc type) {
   if (image.width < 1 || image.height < 1 ||
-      image.pixels.size() != std::size_t(image.width) * std::size_t(image.height))
+      image.pixels.size() != std::size_t(image.width) * std::size_t(image.height)) {
     throw InputError(path.string(), "image is empty or its pixel count does not match its size");
+  }
   const std::filesystem::path tmp = tempBeside(path);
   auto out = OIIO::ImageOutput::create(path.string());
-  if (!out) throw InputError(path.string(), "no image writer for this extension: " + OIIO::geterror());
+  if (!out) {
+    throw InputError(path.string(), "no image writer for this extension: " + OIIO::geterror());
+  }
   OIIO::ImageSpec spec(image.width, image.height, 4, type);
   // Our colour is already composited, not premultiplied: store the channels as they are.
   spec.attribute("oiio:UnassociatedAlpha", 1);
-  if (!out->open(tmp.string(), spec))
+  if (!out->open(tmp.string(), spec)) {
     throw InputError(path.string(), "cannot open for writing: " + out->geterror());
+  }
   bool ok = false;
   if (type == OIIO::TypeDesc::UINT8) {
     std::vector<unsigned char> bytes(image.pixels.size() * 4);
-    for (std::size_t i = 0; i < image.pixels.size(); ++i)
+    for (std::size_t i = 0; i < image.pixels.size(); ++i) {
       for (int c = 0; c < 4; ++c) {
         const float v = std::clamp(image.pixels[i][c], 0.0F, 1.0F);
         bytes[i * 4 + std::size_t(c)] = static_cast<unsigned char>(std::lround(v * 255.0F));
       }
+    }
     ok = out->write_image(OIIO::TypeDesc::UINT8, bytes.data());
   } else {
     ok = out->write_image(OIIO::TypeDesc::FLOAT, image.pixels.data());
@@ -84,22 +91,31 @@ render::Image readImage(const std::filesystem::path& path) {
   OIIO::ImageSpec config;
   config.attribute("oiio:UnassociatedAlpha", 1);  // keep channels as stored (see writeAtomic)
   auto in = OIIO::ImageInput::open(path.string(), &config);
-  if (!in) throw InputError(path.string(), "cannot read image: " + OIIO::geterror());
+  if (!in) {
+    throw InputError(path.string(), "cannot read image: " + OIIO::geterror());
+  }
   const OIIO::ImageSpec& spec = in->spec();
   const int nc = spec.nchannels;
-  if (spec.width < 1 || spec.height < 1 || nc < 1 || spec.depth > 1)
+  if (spec.width < 1 || spec.height < 1 || nc < 1 || spec.depth > 1) {
     throw InputError(path.string(), "expected a 2-D image with 1 to 4 channels, got " +
                                         std::to_string(nc) + " channels");
+  }
   std::vector<float> data(std::size_t(spec.width) * std::size_t(spec.height) * std::size_t(nc));
-  if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, data.data()))
+  if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, data.data())) {
     throw InputError(path.string(), "cannot decode image: " + in->geterror());
+  }
   render::Image img(spec.width, spec.height);
   for (std::size_t i = 0; i < img.pixels.size(); ++i) {
     const float* p = &data[i * std::size_t(nc)];
-    if (nc == 1) img.pixels[i] = glm::vec4(p[0], p[0], p[0], 1.0F);
-    else if (nc == 2) img.pixels[i] = glm::vec4(p[0], p[0], p[0], p[1]);
-    else if (nc == 3) img.pixels[i] = glm::vec4(p[0], p[1], p[2], 1.0F);
-    else img.pixels[i] = glm::vec4(p[0], p[1], p[2], p[3]);
+    if (nc == 1) {
+      img.pixels[i] = glm::vec4(p[0], p[0], p[0], 1.0F);
+    } else if (nc == 2) {
+      img.pixels[i] = glm::vec4(p[0], p[0], p[0], p[1]);
+    } else if (nc == 3) {
+      img.pixels[i] = glm::vec4(p[0], p[1], p[2], 1.0F);
+    } else {
+      img.pixels[i] = glm::vec4(p[0], p[1], p[2], p[3]);
+    }
   }
   return img;
 }

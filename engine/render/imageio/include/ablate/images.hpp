@@ -18,11 +18,11 @@ void writeExr(const std::filesystem::path& path, const render::Image& image);
 [[nodiscard]] render::Image readImage(const std::filesystem::path& path);
 
 struct Comparison {
-  double meanError = 0.0;     // mean absolute channel difference
+  double meanError = 0.0;  // mean absolute channel difference
   double rmsError = 0.0;
-  double maxError = 0.0;      // largest absolute channel difference
-  std::size_t failures = 0;   // pixels with a channel differing by more than failThreshold
-  std::size_t warnings = 0;   // pixels with a channel differing by more than warnThreshold
+  double maxError = 0.0;     // largest absolute channel difference
+  std::size_t failures = 0;  // pixels with a channel differing by more than failThreshold
+  std::size_t warnings = 0;  // pixels with a channel differing by more than warnThreshold
   bool sameSize = true;
 };
 // OpenImageIO's ImageBufAlgo::compare over RGBA.
