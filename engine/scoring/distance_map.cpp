@@ -33,11 +33,15 @@ DistanceMap signedDistanceMm(const Mask& mask, const IndexBox& box, int threads)
   std::vector<std::uint8_t> insideMask(buf, buf + region.GetNumberOfPixels());
   const glm::ivec3 lo = glm::max(box.lo, glm::ivec3(0));
   const glm::ivec3 hi = glm::min(box.hi, grid.size - 1);
-  auto inside = [&](int i, int j, int k) { return grid.contains(i, j, k) && mask.at(i, j, k) != 0; };
+  auto inside = [&](int i, int j, int k) {
+    return grid.contains(i, j, k) && mask.at(i, j, k) != 0;
+  };
   for (int k = lo.z; k <= hi.z; ++k) {
     for (int j = lo.y; j <= hi.y; ++j) {
       for (int i = lo.x; i <= hi.x; ++i) {
-        if (!inside(i, j, k)) continue;
+        if (!inside(i, j, k)) {
+          continue;
+        }
         const std::size_t b = box.linear({i, j, k});
         insideMask[b] = 1;
         buf[b] = !inside(i - 1, j, k) || !inside(i + 1, j, k) || !inside(i, j - 1, k) ||
@@ -54,7 +58,9 @@ DistanceMap signedDistanceMm(const Mask& mask, const IndexBox& box, int threads)
   filter->SetUseImageSpacing(true);
   filter->SetSquaredDistance(false);
   filter->SetInsideIsPositive(false);
-  if (threads > 0) filter->SetNumberOfWorkUnits(itk::ThreadIdType(threads));
+  if (threads > 0) {
+    filter->SetNumberOfWorkUnits(itk::ThreadIdType(threads));
+  }
   filter->Update();
 
   // ITK gives outside points their distance to the nearest surface voxel (exact, Maurer);

@@ -17,13 +17,13 @@ struct IndexBox {
   [[nodiscard]] bool empty() const { return hi.x < lo.x || hi.y < lo.y || hi.z < lo.z; }
   [[nodiscard]] glm::ivec3 size() const { return hi - lo + 1; }
   [[nodiscard]] bool contains(const glm::ivec3& p) const {
-    return p.x >= lo.x && p.y >= lo.y && p.z >= lo.z && p.x <= hi.x && p.y <= hi.y &&
-           p.z <= hi.z;
+    return p.x >= lo.x && p.y >= lo.y && p.z >= lo.z && p.x <= hi.x && p.y <= hi.y && p.z <= hi.z;
   }
   [[nodiscard]] std::size_t linear(const glm::ivec3& p) const {
     const glm::ivec3 s = size();
     const glm::ivec3 q = p - lo;
-    return std::size_t(q.x) + std::size_t(s.x) * (std::size_t(q.y) + std::size_t(s.y) * std::size_t(q.z));
+    return std::size_t(q.x) +
+           std::size_t(s.x) * (std::size_t(q.y) + std::size_t(s.y) * std::size_t(q.z));
   }
 };
 

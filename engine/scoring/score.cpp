@@ -42,8 +42,9 @@ void checkGrid(const Grid& grid, const std::string& where) {
 
 void checkSameGrid(const Mask& mask, const Grid& reference, const std::string& where) {
   if (!(mask.grid() == reference)) {
-    throw InputError(where, "mask grid (size, spacing, origin, direction) differs from the "
-                            "tumour mask's grid");
+    throw InputError(where,
+                     "mask grid (size, spacing, origin, direction) differs from the "
+                     "tumour mask's grid");
   }
 }
 
@@ -63,8 +64,12 @@ void include(IndexBox& box, const glm::ivec3& p) {
 }
 
 IndexBox unite(const IndexBox& a, const IndexBox& b) {
-  if (a.empty()) return b;
-  if (b.empty()) return a;
+  if (a.empty()) {
+    return b;
+  }
+  if (b.empty()) {
+    return a;
+  }
   return {glm::min(a.lo, b.lo), glm::max(a.hi, b.hi)};
 }
 
@@ -92,7 +97,9 @@ MaskStats stats(const Mask& mask) {
 
 std::size_t countBoth(const Mask& a, const Mask& b) {
   std::size_t n = 0;
-  for (std::size_t v = 0; v < a.size(); ++v) n += (a[v] != 0 && b[v] != 0) ? 1 : 0;
+  for (std::size_t v = 0; v < a.size(); ++v) {
+    n += (a[v] != 0 && b[v] != 0) ? 1 : 0;
+  }
   return n;
 }
 
@@ -120,7 +127,9 @@ double structureMinDistanceMm(const Mask& s, const MaskStats& sStats, const Mask
     for (int k = region.lo.z; k <= region.hi.z; ++k) {
       for (int j = region.lo.y; j <= region.hi.y; ++j) {
         for (int i = region.lo.x; i <= region.hi.x; ++i) {
-          if (s.at(i, j, k) != 0) best = std::min(best, double(phi.at({i, j, k})));
+          if (s.at(i, j, k) != 0) {
+            best = std::min(best, double(phi.at({i, j, k})));
+          }
         }
       }
     }
@@ -128,9 +137,12 @@ double structureMinDistanceMm(const Mask& s, const MaskStats& sStats, const Mask
   };
   const IndexBox& box = phiA.box;
   const IndexBox inBox{glm::max(sStats.bbox.lo, box.lo), glm::min(sStats.bbox.hi, box.hi)};
-  const double best = inBox.empty() ? std::numeric_limits<double>::infinity() : minOver(phiA, inBox);
+  const double best =
+      inBox.empty() ? std::numeric_limits<double>::infinity() : minOver(phiA, inBox);
   const bool allInside = box.contains(sStats.bbox.lo) && box.contains(sStats.bbox.hi);
-  if (allInside) return best;
+  if (allInside) {
+    return best;
+  }
 
   double lowerBoundMm = std::numeric_limits<double>::infinity();
   for (int a = 0; a < 3; ++a) {
@@ -141,7 +153,9 @@ double structureMinDistanceMm(const Mask& s, const MaskStats& sStats, const Mask
       lowerBoundMm = std::min(lowerBoundMm, g.spacingMm[a] * (aStats.bbox.lo[a] - (box.lo[a] - 1)));
     }
   }
-  if (best <= lowerBoundMm) return best;
+  if (best <= lowerBoundMm) {
+    return best;
+  }
 
   const DistanceMap wide =
       signedDistanceMm(ablated, expand(unite(aStats.bbox, sStats.bbox), glm::ivec3(1), g), threads);
@@ -155,8 +169,12 @@ Score scoreAblation(const Mask& tumour, const Mask& ablated,
   const Grid& g = tumour.grid();
   checkGrid(g, "score.tumour");
   checkSameGrid(ablated, g, "score.ablated");
-  for (const auto& [name, mask] : critical) checkSameGrid(mask, g, "score.critical." + name);
-  if (options.planned != nullptr) checkSameGrid(*options.planned, g, "score.planned");
+  for (const auto& [name, mask] : critical) {
+    checkSameGrid(mask, g, "score.critical." + name);
+  }
+  if (options.planned != nullptr) {
+    checkSameGrid(*options.planned, g, "score.planned");
+  }
   if (!std::isfinite(options.marginMm) || !(options.marginMm > 0.0)) {
     throw InputError("score.marginMm",
                      "must be a finite distance > 0 mm, got " + std::to_string(options.marginMm));
@@ -180,7 +198,10 @@ Score scoreAblation(const Mask& tumour, const Mask& ablated,
   score.marginHistogram.upperEdgeMm = options.marginMm;
 
   std::optional<DistanceMap> phiA;
-  if (a.count > 0) phiA = signedDistanceMm(ablated, expand(unite(a.bbox, t.bbox), glm::ivec3(1), g), options.threads);
+  if (a.count > 0) {
+    phiA =
+        signedDistanceMm(ablated, expand(unite(a.bbox, t.bbox), glm::ivec3(1), g), options.threads);
+  }
 
   std::size_t surface = 0;
   std::size_t below = 0;
@@ -190,7 +211,9 @@ Score scoreAblation(const Mask& tumour, const Mask& ablated,
   for (int k = t.bbox.lo.z; k <= t.bbox.hi.z; ++k) {
     for (int j = t.bbox.lo.y; j <= t.bbox.hi.y; ++j) {
       for (int i = t.bbox.lo.x; i <= t.bbox.hi.x; ++i) {
-        if (tumour.at(i, j, k) == 0 || !onSurface(tumour, i, j, k)) continue;
+        if (tumour.at(i, j, k) == 0 || !onSurface(tumour, i, j, k)) {
+          continue;
+        }
         ++surface;
         if (!phiA) {
           ++below;
@@ -212,7 +235,9 @@ Score scoreAblation(const Mask& tumour, const Mask& ablated,
     score.marginHistogram.belowZero = double(below) / double(surface);
     score.marginHistogram.belowMargin = double(insufficient) / double(surface);
     score.marginHistogram.atLeastMargin = double(complete) / double(surface);
-    if (phiA) score.minMarginMm = minMarginMm;
+    if (phiA) {
+      score.minMarginMm = minMarginMm;
+    }
   }
 
   for (const auto& [name, mask] : critical) {
@@ -244,11 +269,15 @@ Mask marginShell(const Mask& tumour, double marginMm, int threads) {
   }
   Mask shell(g, 0);
   const MaskStats t = stats(tumour);
-  if (t.count == 0) return shell;
+  if (t.count == 0) {
+    return shell;
+  }
   // Every voxel within marginMm of a tumour voxel is at most floor(marginMm / h) steps from
   // it along each axis; one more voxel pads the tumour's surface.
   glm::ivec3 reach;
-  for (int a = 0; a < 3; ++a) reach[a] = int(std::floor(marginMm / g.spacingMm[a])) + 1;
+  for (int a = 0; a < 3; ++a) {
+    reach[a] = int(std::floor(marginMm / g.spacingMm[a])) + 1;
+  }
   const IndexBox box = expand(t.bbox, reach, g);
   const DistanceMap phi = signedDistanceMm(tumour, box, threads);
   const glm::ivec3 lo = glm::max(box.lo, glm::ivec3(0));
@@ -267,13 +296,17 @@ Mask marginShell(const Mask& tumour, double marginMm, int threads) {
 
 Mask ablatedMask(const AblationState& state) {
   Mask m(state.grid(), 0);
-  for (std::size_t v = 0; v < m.size(); ++v) m[v] = state.ablated(v) ? 1 : 0;
+  for (std::size_t v = 0; v < m.size(); ++v) {
+    m[v] = state.ablated(v) ? 1 : 0;
+  }
   return m;
 }
 
 Mask labelMask(const Volume<std::uint8_t>& labels, std::uint8_t value) {
   Mask m(labels.grid(), 0);
-  for (std::size_t v = 0; v < m.size(); ++v) m[v] = labels[v] == value ? 1 : 0;
+  for (std::size_t v = 0; v < m.size(); ++v) {
+    m[v] = labels[v] == value ? 1 : 0;
+  }
   return m;
 }
 

@@ -15,7 +15,9 @@ using ablate::Mask;
 using ablate::testing::centredGrid;
 using ablate::testing::sphereMask;
 
-ablate::Grid ctGrid() { return centredGrid({512, 512, 300}, {0.8, 0.8, 1.0}); }
+ablate::Grid ctGrid() {
+  return centredGrid({512, 512, 300}, {0.8, 0.8, 1.0});
+}
 
 void scoreCase(benchmark::State& state, double zoneMm) {
   const ablate::Grid g = ctGrid();
@@ -23,19 +25,25 @@ void scoreCase(benchmark::State& state, double zoneMm) {
   const Mask zone = sphereMask(g, {12, -4, 1}, zoneMm);
   const std::map<std::string, Mask> critical{{"vessel", sphereMask(g, {45, 0, 0}, 6.0)},
                                              {"far", sphereMask(g, {-150, 150, -100}, 10.0)}};
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark loop idiom
     const ablate::Score s = ablate::scoreAblation(tumour, zone, critical);
     benchmark::DoNotOptimize(s.minMarginMm);
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(g.voxelCount()));
 }
 
-void BM_ScoreTumourCase(benchmark::State& state) { scoreCase(state, 22.0); }
-void BM_ScoreLargeZone(benchmark::State& state) { scoreCase(state, 100.0); }
+void BM_ScoreTumourCase(benchmark::State& state) {
+  scoreCase(state, 22.0);
+}
+void BM_ScoreLargeZone(benchmark::State& state) {
+  scoreCase(state, 100.0);
+}
 void BM_MarginShell(benchmark::State& state) {
   const ablate::Grid g = ctGrid();
   const Mask tumour = sphereMask(g, {10, -5, 0}, 15.0);
-  for (auto _ : state) benchmark::DoNotOptimize(ablate::marginShell(tumour, 5.0));
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark loop idiom
+    benchmark::DoNotOptimize(ablate::marginShell(tumour, 5.0));
+  }
   state.SetItemsProcessed(state.iterations() * std::int64_t(g.voxelCount()));
 }
 BENCHMARK(BM_ScoreTumourCase)->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -31,7 +31,9 @@ Volume<std::uint8_t> readLabels(const std::string& path) {
     g.size[a] = int(size[a]);
     g.spacingMm[a] = img->GetSpacing()[a];
     g.originMm[a] = img->GetOrigin()[a];
-    for (int b = 0; b < 3; ++b) g.direction[b][a] = img->GetDirection()(a, b);  // column b = axis b
+    for (int b = 0; b < 3; ++b) {
+      g.direction[b][a] = img->GetDirection()(a, b);  // column b is index axis b
+    }
   }
   const std::uint8_t* p = img->GetBufferPointer();
   return {g, std::vector<std::uint8_t>(p, p + g.voxelCount())};
@@ -56,7 +58,8 @@ TEST(ScoreRealLabels, PlantedLiverTumourWithPlannedMargin) {
   ASSERT_GT(double(n) * voxelMl, 500.0);  // the README's "about 1 L" of liver
   centroid /= double(n);
   Mask tumour = testing::sphereMask(g, centroid, 12.0);
-  for (std::size_t v = 0; v < tumour.size(); ++v) tumour[v] = tumour[v] != 0 && liver[v] != 0 ? 1 : 0;
+  for (std::size_t v = 0; v < tumour.size(); ++v)
+    tumour[v] = tumour[v] != 0 && liver[v] != 0 ? 1 : 0;
 
   const double plannedMm = 6.0;
   const Mask zone = testing::unite(tumour, marginShell(tumour, plannedMm));
@@ -90,7 +93,9 @@ TEST(ScoreRealLabels, PlantedLiverTumourWithPlannedMargin) {
     const StructureScore& st = s.structures.at(name);
     ASSERT_TRUE(st.minDistanceMm) << name;
     EXPECT_EQ(st.ablatedMl > 0.0, *st.minDistanceMm <= 0.0) << name;
-    if (st.ablatedMl > 0.0) continue;
+    if (st.ablatedMl > 0.0) {
+      continue;
+    }
     ++apart;
     const Score swapped = scoreAblation(Mask(g, 0), critical.at(name), {{"zone", zone}});
     ASSERT_TRUE(swapped.structures.at("zone").minDistanceMm) << name;

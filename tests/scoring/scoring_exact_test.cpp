@@ -41,14 +41,18 @@ struct Reference {
 Reference referenceMargins(const Mask& tumour, const Mask& zone, double marginMm) {
   const Grid& g = tumour.grid();
   bool anyZone = false;
-  for (std::size_t v = 0; v < zone.size(); ++v) anyZone = anyZone || zone[v] != 0;
+  for (std::size_t v = 0; v < zone.size(); ++v) {
+    anyZone = anyZone || zone[v] != 0;
+  }
   Reference r;
   std::size_t n = 0, below = 0, mid = 0, top = 0;
   double best = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < g.size.z; ++k)
-    for (int j = 0; j < g.size.y; ++j)
+  for (int k = 0; k < g.size.z; ++k) {
+    for (int j = 0; j < g.size.y; ++j) {
       for (int i = 0; i < g.size.x; ++i) {
-        if (!testing::surface(tumour, i, j, k)) continue;
+        if (!testing::surface(tumour, i, j, k)) {
+          continue;
+        }
         ++n;
         if (!anyZone) {
           ++below;
@@ -56,15 +60,23 @@ Reference referenceMargins(const Mask& tumour, const Mask& zone, double marginMm
         }
         const double m = -phi(zone, {i, j, k});
         best = std::min(best, m);
-        if (m < 0) ++below;
-        else if (m >= marginMm - kTolMm) ++top;
-        else ++mid;
+        if (m < 0) {
+          ++below;
+        } else if (m >= marginMm - kTolMm) {
+          ++top;
+        } else {
+          ++mid;
+        }
       }
+    }
+  }
   if (n > 0) {
     r.belowZero = double(below) / double(n);
     r.belowMargin = double(mid) / double(n);
     r.atLeastMargin = double(top) / double(n);
-    if (anyZone) r.minMarginMm = best;
+    if (anyZone) {
+      r.minMarginMm = best;
+    }
   }
   return r;
 }
@@ -72,16 +84,23 @@ Reference referenceMargins(const Mask& tumour, const Mask& zone, double marginMm
 std::optional<double> referenceStructure(const Mask& s, const Mask& zone) {
   const Grid& g = s.grid();
   bool anyZone = false;
-  for (std::size_t v = 0; v < zone.size(); ++v) anyZone = anyZone || zone[v] != 0;
-  if (!anyZone) return std::nullopt;
+  for (std::size_t v = 0; v < zone.size(); ++v) {
+    anyZone = anyZone || zone[v] != 0;
+  }
+  if (!anyZone) {
+    return std::nullopt;
+  }
   std::optional<double> best;
-  for (int k = 0; k < g.size.z; ++k)
-    for (int j = 0; j < g.size.y; ++j)
-      for (int i = 0; i < g.size.x; ++i)
+  for (int k = 0; k < g.size.z; ++k) {
+    for (int j = 0; j < g.size.y; ++j) {
+      for (int i = 0; i < g.size.x; ++i) {
         if (s.at(i, j, k) != 0) {
           const double d = phi(zone, {i, j, k});
           best = best ? std::min(*best, d) : d;
         }
+      }
+    }
+  }
   return best;
 }
 
@@ -109,8 +128,9 @@ void expectMatchesReference(const Mask& tumour, const Mask& zone,
 }
 
 TEST(ScoreExact, RandomBlobsMatchBruteForce) {
-  const Grid g = centredGrid({26, 22, 14}, {0.9, 1.1, 1.7},
-                             glm::dmat3(glm::dvec3(0, 0, 1), glm::dvec3(1, 0, 0), glm::dvec3(0, 1, 0)));
+  const Grid g =
+      centredGrid({26, 22, 14}, {0.9, 1.1, 1.7},
+                  glm::dmat3(glm::dvec3(0, 0, 1), glm::dvec3(1, 0, 0), glm::dvec3(0, 1, 0)));
   for (unsigned seed = 1; seed <= 6; ++seed) {
     SCOPED_TRACE("seed " + std::to_string(seed));
     std::mt19937 rng(seed);
@@ -132,12 +152,17 @@ TEST(ScoreExact, StructureWhoseNearestPartLiesOutsideTheZonesBox) {
   // zone, and a closer part outside the box: the score must find the closer part.
   const Grid g = centredGrid({40, 12, 12}, {1.0, 1.0, 1.0});
   Mask zone(g, 0), tumour(g, 0), structure(g, 0);
-  for (int k = 0; k <= 2; ++k)
+  for (int k = 0; k <= 2; ++k) {
     for (int j = 0; j <= 2; ++j) {
-      for (int i = 0; i <= 3; ++i) zone.at(i, j, k) = 1;
-      for (int i = 2; i <= 5; ++i) tumour.at(i, j, k) = 1;
+      for (int i = 0; i <= 3; ++i) {
+        zone.at(i, j, k) = 1;
+      }
+      for (int i = 2; i <= 5; ++i) {
+        tumour.at(i, j, k) = 1;
+      }
     }
-  structure.at(6, 3, 3) = 1;   // inside the box (which reaches 6, 3, 3): √(9 + 1 + 1) away
+  }
+  structure.at(6, 3, 3) = 1;    // inside the box (which reaches 6, 3, 3): √(9 + 1 + 1) away
   structure.at(6, 11, 11) = 1;  // outside it
   structure.at(9, 0, 0) = 1;    // outside, 6 mm away: the minimum... unless
   structure.at(5, 0, 11) = 1;   // ...this one, at √(4 + 81) mm, is nearer (it is not)
@@ -174,12 +199,16 @@ TEST(ScoreExact, MarginShellMatchesBruteForce) {
   const Mask tumour = blobs(g, rng, 3, {2, 0, 0}, 5.0, 3.5);  // touches the grid edge
   for (double marginMm : {1.0, 2.4, 5.0}) {
     const Mask shell = marginShell(tumour, marginMm);
-    for (int k = 0; k < g.size.z; ++k)
-      for (int j = 0; j < g.size.y; ++j)
+    for (int k = 0; k < g.size.z; ++k) {
+      for (int j = 0; j < g.size.y; ++j) {
         for (int i = 0; i < g.size.x; ++i) {
-          const bool expected = tumour.at(i, j, k) == 0 && phi(tumour, {i, j, k}) <= marginMm + kTolMm;
-          ASSERT_EQ(shell.at(i, j, k) != 0, expected) << i << "," << j << "," << k << " margin " << marginMm;
+          const bool expected =
+              tumour.at(i, j, k) == 0 && phi(tumour, {i, j, k}) <= marginMm + kTolMm;
+          ASSERT_EQ(shell.at(i, j, k) != 0, expected)
+              << i << "," << j << "," << k << " margin " << marginMm;
         }
+      }
+    }
   }
 }
 
@@ -191,7 +220,9 @@ TEST(ScoreHelpers, LabelMask) {
   labels[8] = 6;
   const Mask m = labelMask(labels, 5);
   std::size_t n = 0;
-  for (std::size_t v = 0; v < m.size(); ++v) n += m[v];
+  for (std::size_t v = 0; v < m.size(); ++v) {
+    n += m[v];
+  }
   EXPECT_EQ(n, 2U);
   EXPECT_EQ(m[3], 1);
   EXPECT_EQ(m[8], 0);

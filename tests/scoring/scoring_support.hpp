@@ -13,7 +13,8 @@
 namespace ablate::testing {
 
 // A grid of `size` voxels centred on the world origin.
-inline Grid centredGrid(glm::ivec3 size, glm::dvec3 spacingMm, glm::dmat3 direction = glm::dmat3(1.0)) {
+inline Grid centredGrid(glm::ivec3 size, glm::dvec3 spacingMm,
+                        glm::dmat3 direction = glm::dmat3(1.0)) {
   Grid g;
   g.size = size;
   g.spacingMm = spacingMm;
@@ -29,7 +30,8 @@ inline Mask sphereMask(const Grid& g, glm::dvec3 centreMm, double radiusMm) {
   for (int k = 0; k < g.size.z; ++k)
     for (int j = 0; j < g.size.y; ++j)
       for (int i = 0; i < g.size.x; ++i)
-        if (glm::length(g.indexToWorld(glm::dvec3(i, j, k)) - centreMm) <= radiusMm) m.at(i, j, k) = 1;
+        if (glm::length(g.indexToWorld(glm::dvec3(i, j, k)) - centreMm) <= radiusMm)
+          m.at(i, j, k) = 1;
   return m;
 }
 
@@ -39,10 +41,14 @@ inline Mask unite(const Mask& a, const Mask& b) {
   return m;
 }
 
-inline double sphereMl(double radiusMm) { return 4.0 / 3.0 * std::numbers::pi * radiusMm * radiusMm * radiusMm * 1e-3; }
+inline double sphereMl(double radiusMm) {
+  return 4.0 / 3.0 * std::numbers::pi * radiusMm * radiusMm * radiusMm * 1e-3;
+}
 
 // Brute force, straight from the definitions in scoring.hpp.
-inline bool in(const Mask& m, int i, int j, int k) { return m.grid().contains(i, j, k) && m.at(i, j, k) != 0; }
+inline bool in(const Mask& m, int i, int j, int k) {
+  return m.grid().contains(i, j, k) && m.at(i, j, k) != 0;
+}
 inline bool surface(const Mask& m, int i, int j, int k) {
   return in(m, i, j, k) && (!in(m, i - 1, j, k) || !in(m, i + 1, j, k) || !in(m, i, j - 1, k) ||
                             !in(m, i, j + 1, k) || !in(m, i, j, k - 1) || !in(m, i, j, k + 1));
@@ -58,7 +64,8 @@ inline double phi(const Mask& a, glm::ivec3 p) {
   for (int k = 0; k < g.size.z; ++k)
     for (int j = 0; j < g.size.y; ++j)
       for (int i = 0; i < g.size.x; ++i)
-        if (inside ? surface(a, i, j, k) : in(a, i, j, k)) best = std::min(best, distMm(g, p, {i, j, k}));
+        if (inside ? surface(a, i, j, k) : in(a, i, j, k))
+          best = std::min(best, distMm(g, p, {i, j, k}));
   return inside ? -best : best;
 }
 

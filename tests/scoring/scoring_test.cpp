@@ -18,9 +18,13 @@ using testing::sphereMask;
 using testing::sphereMl;
 
 // 0.5 mm voxels, ±18 mm: room for the 15 mm sphere with padding.
-Grid fineGrid() { return centredGrid(glm::ivec3(72), glm::dvec3(0.5)); }
+Grid fineGrid() {
+  return centredGrid(glm::ivec3(72), glm::dvec3(0.5));
+}
 
-double maxSpacing(const Grid& g) { return std::max({g.spacingMm.x, g.spacingMm.y, g.spacingMm.z}); }
+double maxSpacing(const Grid& g) {
+  return std::max({g.spacingMm.x, g.spacingMm.y, g.spacingMm.z});
+}
 
 // Voxelised sphere volumes: counting 0.5 mm voxel centres in a sphere of radius >= 5 mm is
 // within 1% of the volume (lattice-point error); 2% leaves room for anisotropic grids.
@@ -95,7 +99,7 @@ TEST(ScoreSpheres, ZoneTouchingTumourEdgeFromInsideGivesZeroMargin) {
   checkSphereCase(g, {5, 10, {5, 0, 0}, 0.0}, 0.02);
   const Score s = scoreSpheres(g, {5, 10, {5, 0, 0}, 0.0});
   EXPECT_EQ(s.coverage, 1.0);
-  EXPECT_GT(s.marginHistogram.belowMargin, 0.0);   // near the touching point
+  EXPECT_GT(s.marginHistogram.belowMargin, 0.0);    // near the touching point
   EXPECT_GT(s.marginHistogram.atLeastMargin, 0.0);  // the far side has 10 mm
 }
 
@@ -174,9 +178,11 @@ TEST(ScoreSpheres, AnisotropicAndRotatedGridsGiveTheSamePhysicalAnswers) {
   const Score reference = scoreSpheres(plain, {5, 10, {0, 0, 0}, 5.0});
   for (const glm::dmat3& dir : {glm::dmat3(1.0), rotation, flip * rotation}) {
     const Grid g = centredGrid({52, 52, 17}, spacing, dir);
-    SCOPED_TRACE(::testing::Message() << "direction column 0 " << dir[0].x << "," << dir[0].y << "," << dir[0].z);
-    for (const SphereCase& c : {SphereCase{5, 10, {0, 0, 0}, 5.0}, SphereCase{5, 15, {0, 0, 0}, 10.0},
-                                SphereCase{10, 5, {0, 0, 0}, -5.0}}) {
+    SCOPED_TRACE(::testing::Message()
+                 << "direction column 0 " << dir[0].x << "," << dir[0].y << "," << dir[0].z);
+    for (const SphereCase& c :
+         {SphereCase{5, 10, {0, 0, 0}, 5.0}, SphereCase{5, 15, {0, 0, 0}, 10.0},
+          SphereCase{10, 5, {0, 0, 0}, -5.0}}) {
       checkSphereCase(g, c, 0.12);  // against 4/3πr³, with 2.5 mm slices
       const Score s = scoreSpheres(g, c);
       // In-plane lattice error of the small circles near a 5 mm sphere's poles: up to 4%.
@@ -197,9 +203,9 @@ TEST(ScoreStructures, GapOverlapAndFarStructures) {
   const Mask tumour = sphereMask(g, {0, 0, 0}, 5.0);
   const Mask zone = sphereMask(g, {0, 0, 0}, 10.0);
   const std::map<std::string, Mask> critical{
-      {"beside", sphereMask(g, {20, 0, 0}, 3.0)},        // gap 20 − 3 − 10 = 7 mm
-      {"inside", sphereMask(g, {10, 0, 0}, 3.0)},        // reaches 3 mm into the zone
-      {"far", sphereMask(g, {-18, -14, 0}, 3.0)},        // outside the zone's box
+      {"beside", sphereMask(g, {20, 0, 0}, 3.0)},  // gap 20 − 3 − 10 = 7 mm
+      {"inside", sphereMask(g, {10, 0, 0}, 3.0)},  // reaches 3 mm into the zone
+      {"far", sphereMask(g, {-18, -14, 0}, 3.0)},  // outside the zone's box
       {"empty", Mask(g, 0)},
   };
   const Score s = scoreAblation(tumour, zone, critical);
@@ -231,7 +237,8 @@ TEST(ScoreEdgeCases, EmptyTumourEmptyZoneAndBoth) {
   EXPECT_EQ(noTumour.coverage, 0.0);
   EXPECT_FALSE(noTumour.minMarginMm.has_value());
   EXPECT_EQ(noTumour.marginHistogram.belowZero + noTumour.marginHistogram.belowMargin +
-                noTumour.marginHistogram.atLeastMargin, 0.0);
+                noTumour.marginHistogram.atLeastMargin,
+            0.0);
   EXPECT_EQ(noTumour.healthyAblatedMl, noTumour.ablatedMl);
   ASSERT_TRUE(noTumour.structures.at("vessel").minDistanceMm.has_value());
   expectFinite(noTumour);
@@ -303,7 +310,8 @@ TEST(ScoreDeterminism, ThreadCountDoesNotChangeTheScore) {
   }
   const Mask shellOne = marginShell(tumour, 5.0, 1);
   const Mask shellTwo = marginShell(tumour, 5.0, 2);
-  EXPECT_TRUE(std::equal(shellOne.values().begin(), shellOne.values().end(), shellTwo.values().begin()));
+  EXPECT_TRUE(
+      std::equal(shellOne.values().begin(), shellOne.values().end(), shellTwo.values().begin()));
 }
 
 TEST(MarginShell, IsTheTumourDilatedByTheMarginMinusTheTumour) {
@@ -318,14 +326,17 @@ TEST(MarginShell, IsTheTumourDilatedByTheMarginMinusTheTumour) {
   const double ml = double(n) * g.voxelVolumeMl();
   expectVolume(ml, sphereMl(10) - sphereMl(5), 0.03, "shell volume");
   // Every shell voxel lies between the spheres, to one voxel.
-  for (int k = 0; k < g.size.z; ++k)
-    for (int j = 0; j < g.size.y; ++j)
-      for (int i = 0; i < g.size.x; ++i)
+  for (int k = 0; k < g.size.z; ++k) {
+    for (int j = 0; j < g.size.y; ++j) {
+      for (int i = 0; i < g.size.x; ++i) {
         if (shell.at(i, j, k) != 0) {
           const double r = glm::length(g.indexToWorld(glm::dvec3(i, j, k)));
           EXPECT_GT(r, 5.0);
           EXPECT_LE(r, 10.0 + 0.5);
         }
+      }
+    }
+  }
   // The shell plus the tumour, scored as a zone, has the margin it was built with.
   const Score s = scoreAblation(tumour, testing::unite(tumour, shell));
   EXPECT_NEAR(*s.minMarginMm, 5.0, 0.5);
@@ -345,7 +356,10 @@ TEST(ScoreInput, BadInputsNameTheField) {
     return std::string("no error");
   };
   EXPECT_EQ(whereOf([&] { (void)scoreAblation(m, wrong); }), "score.ablated");
-  EXPECT_EQ(whereOf([&] { (void)scoreAblation(m, m, {{"aorta", wrong}}); }), "score.critical.aorta");
+  EXPECT_EQ(whereOf([&] {
+              (void)scoreAblation(m, m, {{"aorta", wrong}});
+            }),
+            "score.critical.aorta");
   ScoreOptions o;
   o.planned = &wrong;
   EXPECT_EQ(whereOf([&] { (void)scoreAblation(m, m, {}, o); }), "score.planned");

@@ -37,9 +37,9 @@ class AblationState;
 using Mask = Volume<std::uint8_t>;  // non-zero = inside
 
 struct ScoreOptions {
-  double marginMm = 5.0;           // clinical target margin: upper edge of the middle bin
-  const Mask* planned = nullptr;   // planned zone; when given, Score::dice is filled
-  int threads = 0;                 // distance-transform work units; 0 = ITK's default
+  double marginMm = 5.0;          // clinical target margin: upper edge of the middle bin
+  const Mask* planned = nullptr;  // planned zone; when given, Score::dice is filled
+  int threads = 0;                // distance-transform work units; 0 = ITK's default
   // Results are identical for every thread count.
 };
 
@@ -62,16 +62,16 @@ struct StructureScore {
 };
 
 struct Score {
-  double ablatedMl = 0.0;          // |A|
-  double tumourMl = 0.0;           // |T|
-  double tumourAblatedMl = 0.0;    // |T ∩ A|
-  double coverage = 0.0;           // |T ∩ A| / |T| in [0, 1]; 0 when the tumour is empty
-  double residualTumourMl = 0.0;   // |T \ A|
+  double ablatedMl = 0.0;         // |A|
+  double tumourMl = 0.0;          // |T|
+  double tumourAblatedMl = 0.0;   // |T ∩ A|
+  double coverage = 0.0;          // |T ∩ A| / |T| in [0, 1]; 0 when the tumour is empty
+  double residualTumourMl = 0.0;  // |T \ A|
   // min over tumour-surface voxels of the margin. Empty when there is no tumour, or no zone
   // (the distance to an empty zone is −∞; marginHistogram then puts everything below zero).
   std::optional<double> minMarginMm;
   MarginHistogram marginHistogram;
-  double healthyAblatedMl = 0.0;   // |A \ T|; tumourAblatedMl + healthyAblatedMl = ablatedMl
+  double healthyAblatedMl = 0.0;  // |A \ T|; tumourAblatedMl + healthyAblatedMl = ablatedMl
   std::map<std::string, StructureScore> structures;  // one entry per critical mask, by name
   // 2|P ∩ A| / (|P| + |A|) with the planned zone P; 1 when both are empty. Empty when no
   // planned zone was given.
