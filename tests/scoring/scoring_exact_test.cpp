@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include "ablate/deposition.hpp"
 #include "ablate/scoring.hpp"
 #include "scoring_support.hpp"
 
@@ -226,6 +227,42 @@ TEST(ScoreHelpers, LabelMask) {
   EXPECT_EQ(n, 2U);
   EXPECT_EQ(m[3], 1);
   EXPECT_EQ(m[8], 0);
+}
+
+}  // namespace
+}  // namespace ablate
+
+namespace ablate {
+namespace {
+
+TEST(ScoreHelpers, AblatedMaskFollowsTheSimulationState) {
+  // Soft tissue with a heat-sink column: one ray down the middle ablates soft voxels only.
+  const Grid g = testing::centredGrid({9, 9, 20}, {1.0, 1.0, 1.0});
+  ClassVolume classes(g, 1);
+  for (int k = 0; k < g.size.z; ++k) {
+    classes.at(4, 5, k) = 2;
+  }
+  TissueTable table;
+  table.tissues = {
+      Tissue{.name = "air"},
+      Tissue{.name = "soft", .attenuationPerMm = 0.3, .thresholdJPerMl = 50.0},
+      Tissue{.name = "vessel", .attenuationPerMm = 0.3, .thresholdJPerMl = 50.0, .heatSink = true}};
+  AblationState state(classes, table);
+  const std::vector<Ray> rays{{g.indexToWorld({4.0, 4.5, -0.5}), {0.0, 0.0, 1.0}, 2.0}};
+  (void)state.deposit(rays, DepositionSettings{});
+  const Mask m = ablatedMask(state);
+  std::size_t n = 0;
+  for (std::size_t v = 0; v < m.size(); ++v) {
+    EXPECT_EQ(m[v] != 0, state.ablated(v)) << v;
+    EXPECT_FALSE(m[v] != 0 && classes[v] == 2) << "a heat sink counted as ablated at " << v;
+    n += m[v];
+  }
+  EXPECT_GT(n, 0U);
+  EXPECT_EQ(n, state.ablatedCount());
+  // And the score of that zone against itself as the tumour: full coverage, zero margin.
+  const Score s = scoreAblation(m, m);
+  EXPECT_EQ(s.coverage, 1.0);
+  EXPECT_EQ(*s.minMarginMm, 0.0);
 }
 
 }  // namespace
