@@ -22,7 +22,7 @@
 //    spacing) of the continuous answer; tests check this on analytic spheres.
 // The distance transforms run on a bounding box around tumour ∪ zone (∪ structure, ∪ margin
 // for the shell) with one voxel of padding; every site of a transform lies inside its box, so
-// the restriction changes no value (see scoring.cpp for the argument).
+// the restriction changes no value (engine/scoring/score.cpp gives the argument).
 #include <cstdint>
 #include <map>
 #include <optional>
