@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <map>
 #include <set>
@@ -12,6 +13,8 @@
 #include <vector>
 
 #include <unistd.h>
+
+#include <zlib.h>
 
 #include <gdcmDirectory.h>
 #include <gdcmScanner.h>
@@ -129,9 +132,67 @@ void setGeometry(ImageT& image, const Grid& g) {
   image.SetDirection(dir);
 }
 
+// ITK's NIfTI reader accepts truncated files silently (znzread short reads), so check that
+// the (possibly gzip) stream is intact and holds vox_offset + every voxel's bytes.
+void checkNiftiComplete(const fs::path& path) {
+  const std::string where = path.string();
+  gzFile f = gzopen(where.c_str(), "rb");
+  if (f == nullptr) throw InputError(where, "cannot open");
+  std::vector<unsigned char> buf(1U << 16);
+  std::vector<unsigned char> head;
+  std::uint64_t total = 0;
+  int got = 0;
+  while ((got = gzread(f, buf.data(), unsigned(buf.size()))) > 0) {
+    if (head.size() < 540) head.insert(head.end(), buf.begin(), buf.begin() + std::min<int>(got, int(540 - head.size())));
+    total += std::uint64_t(got);
+  }
+  int err = Z_OK;
+  const char* msg = gzerror(f, &err);
+  const std::string zmsg = msg == nullptr ? "" : msg;
+  gzclose(f);
+  if (got < 0 || (err != Z_OK && err != Z_STREAM_END))
+    throw InputError(where, "cannot read NIfTI: corrupted or truncated gzip stream (" + zmsg + ")");
+  auto rd = [&](std::size_t off, std::size_t n, bool swap) {
+    std::uint64_t v = 0;
+    for (std::size_t b = 0; b < n; ++b) {
+      const std::size_t idx = swap ? off + n - 1 - b : off + b;
+      v |= std::uint64_t(head[idx]) << (8 * b);
+    }
+    return v;
+  };
+  if (head.size() < 348) throw InputError(where, "cannot read NIfTI: file shorter than a NIfTI header");
+  std::uint64_t voxels = 1, voxOffset = 0, bitpix = 0;
+  const auto sz = rd(0, 4, false);
+  const bool swap = sz == 0x5C010000U || sz == 0x1C020000U;
+  const auto hdr = rd(0, 4, swap);
+  if (hdr == 348) {
+    const auto dims = rd(40, 2, swap);
+    if (dims < 1 || dims > 7) throw InputError(where, "cannot read NIfTI: bad dim[0]");
+    for (std::size_t d = 1; d <= dims; ++d) voxels *= std::max<std::uint64_t>(1, rd(40 + 2 * d, 2, swap));
+    bitpix = rd(72, 2, swap);
+    float off = 0.0F;
+    const auto bits = std::uint32_t(rd(108, 4, swap));
+    std::memcpy(&off, &bits, 4);
+    voxOffset = std::uint64_t(std::max(352.0F, off));
+  } else if (hdr == 540 && head.size() >= 540) {
+    const auto dims = rd(16, 8, swap);
+    if (dims < 1 || dims > 7) throw InputError(where, "cannot read NIfTI: bad dim[0]");
+    for (std::size_t d = 1; d <= dims; ++d) voxels *= std::max<std::uint64_t>(1, rd(16 + 8 * d, 8, swap));
+    bitpix = rd(14, 2, swap);
+    voxOffset = rd(168, 8, swap);
+  } else {
+    throw InputError(where, "cannot read NIfTI: not a NIfTI-1 or NIfTI-2 header");
+  }
+  const std::uint64_t need = voxOffset + voxels * (bitpix / 8);
+  if (total < need)
+    throw InputError(where, "cannot read NIfTI: truncated, " + std::to_string(total) + " bytes of " +
+                                std::to_string(need) + " expected");
+}
+
 // Reads header only, checks a scalar 2-D/3-D image (or `maxComponents` components).
 itk::ImageIOBase::Pointer readHeader(const fs::path& path, Format f, unsigned maxComponents = 1) {
   requireFile(path);
+  if (f == Format::Nifti) checkNiftiComplete(path);
   auto io = makeIo(f);
   try {
     io->SetFileName(path.string());
@@ -357,7 +418,7 @@ std::string metaString(const itk::MetaDataDictionary& dict, const std::string& k
   return v;
 }
 
-LabelMap readSegNrrd(const fs::path& path, const Grid& ctGrid) {
+LabelMap readSegNrrd(const fs::path& path) {
   auto io = readHeader(path, Format::SegNrrd, 255);
   const unsigned layers = io->GetNumberOfComponents();
   using VecImage = itk::VectorImage<float, 3>;
@@ -413,7 +474,7 @@ LabelMap readSegNrrd(const fs::path& path, const Grid& ctGrid) {
         if (buf[v * layers + segs[si].layer] == float(segs[si].value)) flat[v] = std::uint8_t(outValue);
     }
   }
-  out.labels = resampleNearest(LabelVolume(g, std::move(flat)), ctGrid, path.string());
+  out.labels = LabelVolume(g, std::move(flat));
   return out;
 }
 
@@ -484,6 +545,12 @@ HuVolume readCt(const fs::path& path, const CtReadOptions& opt) {
 }
 
 LabelMap readLabels(const fs::path& path, const Grid& ctGrid) {
+  LabelMap m = readLabels(path);
+  m.labels = resampleNearest(m.labels, ctGrid, path.string());
+  return m;
+}
+
+LabelMap readLabels(const fs::path& path) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw InputError(path.string(), "file or folder not found");
   const Format f = formatOf(path);
@@ -491,7 +558,7 @@ LabelMap readLabels(const fs::path& path, const Grid& ctGrid) {
     throw InputError(path.string(), std::string(formatName(f)) +
                                         " label maps are not supported; expected NIfTI, NRRD, "
                                         ".seg.nrrd or MetaImage (convert DICOM SEG with dcmqi)");
-  if (f == Format::SegNrrd) return readSegNrrd(path, ctGrid);
+  if (f == Format::SegNrrd) return readSegNrrd(path);
   auto io = readHeader(path, f);
   auto image = readImage<itk::Image<double, 3>>(path, f, io.GetPointer());
   const Grid g = gridOf(*image);
@@ -500,7 +567,7 @@ LabelMap readLabels(const fs::path& path, const Grid& ctGrid) {
   const double* buf = image->GetBufferPointer();
   for (std::size_t i = 0; i < v.size(); ++i) v[i] = toLabel(buf[i], path);
   LabelMap out;
-  out.labels = resampleNearest(LabelVolume(g, std::move(v)), ctGrid, path.string());
+  out.labels = LabelVolume(g, std::move(v));
   return out;
 }
 

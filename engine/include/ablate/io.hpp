@@ -38,6 +38,8 @@ struct LabelMap {
 // flattened (later segments win where they overlap; values renumbered 1..N if layers reuse
 // values). Throws InputError when the grids do not overlap.
 LabelMap readLabels(const std::filesystem::path& path, const Grid& ctGrid);
+// The same on the file's own grid (no resampling).
+LabelMap readLabels(const std::filesystem::path& path);
 
 // Nearest-neighbour resampling of `src` onto `target` through world coordinates.
 // `where` names the source in the error thrown when the grids do not overlap.

@@ -1,0 +1,20 @@
+find_package(ITK REQUIRED COMPONENTS ITKIOImageBase ITKGDCM ITKIOGDCM)
+find_package(ZLIB REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+
+# The DICOM fixtures are written with ITK/GDCM by the test itself (never shared data copies).
+ablate_add_test(ablate_io_tests
+  SOURCES io_test.cpp dicom_test.cpp phantom_lesion_test.cpp
+  LIBS ablate::engine ${ITK_LIBRARIES} ZLIB::ZLIB
+  LABELS io)
+target_include_directories(ablate_io_tests SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
+
+ablate_add_test(ablate_io_shared_tests
+  SOURCES shared_ct_test.cpp
+  LIBS ablate::engine
+  LABELS io shared-data)
+
+ablate_add_test(ablate_presets_tests
+  SOURCES presets_test.cpp
+  LIBS ablate::engine nlohmann_json::nlohmann_json
+  LABELS io)
