@@ -3,5 +3,8 @@ find_package(CLI11 CONFIG REQUIRED)
 add_executable(ablate
   main.cpp
   cmd_demo.cpp
+  cmd_phantom.cpp
+  cmd_plant.cpp
+  cmd_convert.cpp
 )
 target_link_libraries(ablate PRIVATE ablate::engine ablate_defaults CLI11::CLI11)

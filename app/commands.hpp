@@ -11,4 +11,7 @@ using CommandRunner = std::function<int()>;
 using CommandRegistrar = CommandRunner (*)(CLI::App& app);
 
 CommandRunner registerDemo(CLI::App& app);
+CommandRunner registerPhantom(CLI::App& app);
+CommandRunner registerPlant(CLI::App& app);
+CommandRunner registerConvert(CLI::App& app);
 }  // namespace ablate::app

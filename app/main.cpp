@@ -12,6 +12,9 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   const std::vector<CommandRegistrar> registrars = {
       registerDemo,
+      registerPhantom,
+      registerPlant,
+      registerConvert,
   };
   std::vector<CommandRunner> runners;
   for (auto reg : registrars) runners.push_back(reg(app));

@@ -376,6 +376,8 @@ HuVolume readDicomFolder(const fs::path& dir, const CtReadOptions& opt) {
       }
     }
     pitchMm = (slices.back().along - slices.front().along) / double(slices.size() - 1);
+    // Positions are decimal strings; drop the subtraction's binary noise (1e-9 mm grid).
+    pitchMm = std::round(pitchMm * 1e9) / 1e9;
   }
 
   auto gdcmIo = itk::GDCMImageIO::New();

@@ -18,3 +18,11 @@ ablate_add_test(ablate_presets_tests
   SOURCES presets_test.cpp
   LIBS ablate::engine nlohmann_json::nlohmann_json
   LABELS io)
+
+# Runs the `ablate` binary itself (phantom, plant, convert).
+ablate_add_test(ablate_io_cli_tests
+  SOURCES cli_test.cpp
+  LIBS ablate::engine
+  LABELS io)
+target_compile_definitions(ablate_io_cli_tests PRIVATE ABLATE_EXE="$<TARGET_FILE:ablate>")
+add_dependencies(ablate_io_cli_tests ablate)
