@@ -2,9 +2,11 @@
 // object library; the public header speaks only in ablate volumes.
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <set>
@@ -19,6 +21,7 @@
 #include <gdcmDirectory.h>
 #include <gdcmScanner.h>
 #include <gdcmTag.h>
+#include <gdcmTrace.h>
 #include <glm/geometric.hpp>
 #include <itkGDCMImageIO.h>
 #include <itkImage.h>
@@ -189,6 +192,122 @@ void checkNiftiComplete(const fs::path& path) {
                                 std::to_string(need) + " expected");
 }
 
+// Bytes a zlib/gzip stream inflates to; `complete` is false when it ends early or is corrupt.
+std::uint64_t inflatedSize(std::istream& in, bool& complete) {
+  z_stream z{};
+  complete = false;
+  if (inflateInit2(&z, 15 + 32) != Z_OK) return 0;  // 15 + 32: zlib or gzip header
+  std::vector<unsigned char> inBuf(1U << 16), outBuf(1U << 16);
+  std::uint64_t total = 0;
+  int rc = Z_OK;
+  while (rc != Z_STREAM_END) {
+    in.read(reinterpret_cast<char*>(inBuf.data()), std::streamsize(inBuf.size()));
+    z.avail_in = unsigned(in.gcount());
+    z.next_in = inBuf.data();
+    if (z.avail_in == 0) break;
+    do {
+      z.avail_out = unsigned(outBuf.size());
+      z.next_out = outBuf.data();
+      rc = inflate(&z, Z_NO_FLUSH);
+      if (rc != Z_OK && rc != Z_STREAM_END && rc != Z_BUF_ERROR) {
+        inflateEnd(&z);
+        return total;
+      }
+      total += outBuf.size() - z.avail_out;
+    } while (z.avail_out == 0 && rc != Z_STREAM_END);
+  }
+  complete = rc == Z_STREAM_END;
+  inflateEnd(&z);
+  return total;
+}
+
+// ITK's NRRD reader leaks and reports little on short data; check the data is all there first.
+void checkNrrdComplete(const fs::path& path, const itk::ImageIOBase& io) {
+  std::ifstream f(path, std::ios::binary);
+  std::string line, encoding = "raw", dataFile;
+  bool skips = false;
+  while (std::getline(f, line)) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) break;  // the blank line ends the header
+    const std::size_t colon = line.find(':');
+    if (line[0] == '#' || colon == std::string::npos || line.compare(colon, 2, ":=") == 0) continue;
+    const std::string key = lower(line.substr(0, colon));
+    std::string value = line.substr(colon + 1);
+    while (!value.empty() && value.front() == ' ') value.erase(value.begin());
+    if (key == "encoding") encoding = lower(value);
+    if (key == "data file" || key == "datafile") dataFile = value;
+    if (key == "line skip" || key == "lineskip" || key == "byte skip" || key == "byteskip") skips = true;
+  }
+  if (skips || (encoding != "raw" && encoding != "gzip" && encoding != "gz")) return;  // left to ITK
+  std::ifstream detached;
+  std::istream* data = &f;
+  fs::path dataPath = path;
+  if (!dataFile.empty()) {
+    if (dataFile.find(' ') != std::string::npos || dataFile.find('%') != std::string::npos || lower(dataFile) == "list")
+      return;  // file lists and patterns: left to ITK
+    dataPath = fs::path(dataFile).is_absolute() ? fs::path(dataFile) : path.parent_path() / dataFile;
+    detached.open(dataPath, std::ios::binary);
+    if (!detached) throw InputError(path.string(), "cannot read NRRD data file " + dataPath.string());
+    data = &detached;
+  }
+  const std::uint64_t need = io.GetImageSizeInBytes();
+  std::uint64_t have = 0;
+  bool complete = true;
+  if (encoding == "raw") {
+    const auto start = data->tellg();
+    data->seekg(0, std::ios::end);
+    have = std::uint64_t(data->tellg() - start);
+  } else {
+    have = inflatedSize(*data, complete);
+  }
+  if (!complete || have < need)
+    throw InputError(path.string(), std::string("cannot read NRRD: ") + (complete ? "truncated" : "truncated or corrupted gzip data") +
+                                        ", " + std::to_string(have) + " bytes of " + std::to_string(need) +
+                                        " expected in " + dataPath.string());
+}
+
+// MetaIO only warns on short data files; check uncompressed data sizes here.
+void checkMetaComplete(const fs::path& path, const itk::ImageIOBase& io) {
+  std::ifstream f(path, std::ios::binary);
+  std::string line, dataFile;
+  bool compressed = false;
+  std::streamoff headerEnd = 0;
+  while (std::getline(f, line)) {
+    const std::size_t eq = line.find('=');
+    if (eq == std::string::npos) continue;
+    std::string key = line.substr(0, eq), value = line.substr(eq + 1);
+    auto trim = [](std::string& x) {
+      while (!x.empty() && std::isspace(static_cast<unsigned char>(x.back()))) x.pop_back();
+      while (!x.empty() && std::isspace(static_cast<unsigned char>(x.front()))) x.erase(x.begin());
+    };
+    trim(key);
+    trim(value);
+    if (key == "CompressedData") compressed = lower(value) == "true";
+    if (key == "ElementDataFile") {
+      dataFile = value;
+      headerEnd = f.tellg();
+      break;
+    }
+  }
+  if (compressed || dataFile.empty()) return;
+  const std::uintmax_t need = io.GetImageSizeInBytes();
+  std::error_code ec;
+  std::uintmax_t have = 0;
+  fs::path data = path;
+  if (dataFile == "LOCAL") {
+    have = fs::file_size(path, ec) - std::uintmax_t(std::max<std::streamoff>(0, headerEnd));
+  } else if (dataFile.find(' ') == std::string::npos && dataFile.find('%') == std::string::npos && dataFile != "LIST") {
+    data = fs::path(dataFile).is_absolute() ? fs::path(dataFile) : path.parent_path() / dataFile;
+    have = fs::file_size(data, ec);
+    if (ec) throw InputError(path.string(), "cannot read MetaImage data file " + data.string() + ": " + ec.message());
+  } else {
+    return;  // file lists and patterns: left to MetaIO
+  }
+  if (have < need)
+    throw InputError(path.string(), "cannot read MetaImage: truncated, " + std::to_string(have) + " bytes of " +
+                                        std::to_string(need) + " expected in " + data.string());
+}
+
 // Reads header only, checks a scalar 2-D/3-D image (or `maxComponents` components).
 itk::ImageIOBase::Pointer readHeader(const fs::path& path, Format f, unsigned maxComponents = 1) {
   requireFile(path);
@@ -203,6 +322,8 @@ itk::ImageIOBase::Pointer readHeader(const fs::path& path, Format f, unsigned ma
     throw InputError(path.string(), std::string("cannot read ") + formatName(f) + " header: " +
                                         e.GetDescription());
   }
+  if (f == Format::Meta) checkMetaComplete(path, *io);
+  if (f == Format::Nrrd || f == Format::SegNrrd) checkNrrdComplete(path, *io);
   const unsigned dims = io->GetNumberOfDimensions();
   if (dims < 2 || dims > 3)
     throw InputError(path.string(), "expected a 2-D or 3-D image, got " + std::to_string(dims) +
@@ -277,6 +398,10 @@ std::string trimmed(const char* s) {
 
 HuVolume readDicomFolder(const fs::path& dir, const CtReadOptions& opt) {
   const std::string where = dir.string();
+  // GDCM's warnings go to stderr and may quote header contents: keep them out of user logs.
+  gdcm::Trace::WarningOff();
+  gdcm::Trace::DebugOff();
+  gdcm::Trace::ErrorOff();
   gdcm::Directory d;
   d.Load(dir.string(), false);
   const gdcm::Tag tSeries(0x0020, 0x000e), tPos(0x0020, 0x0032), tOrient(0x0020, 0x0037),
@@ -345,6 +470,12 @@ HuVolume readDicomFolder(const fs::path& dir, const CtReadOptions& opt) {
   for (auto& s : slices) s.along = glm::dot(s.positionMm, normal);
   std::sort(slices.begin(), slices.end(), [](const Slice& a, const Slice& b) { return a.along < b.along; });
 
+  for (const auto& sl : slices) {
+    const glm::dvec3 d0 = sl.positionMm - slices.front().positionMm;
+    if (glm::length(d0 - glm::dot(d0, normal) * normal) > 1e-2)
+      throw InputError(where, "slice positions are not stacked along the slice normal (gantry tilt or "
+                              "sheared series); expected an orthogonal stack, found offset at " + sl.file);
+  }
   double pitchMm = 1.0;
   if (slices.size() >= 2) {
     std::vector<double> gaps;
@@ -499,6 +630,9 @@ void writeTyped(const fs::path& path, const Volume<T>& volume) {
   } else {
     throw InputError(where, "cannot write this format; expected .nrrd, .nii or .nii.gz");
   }
+  std::error_code dirEc;
+  if (!fs::is_directory(path.parent_path().empty() ? fs::path(".") : path.parent_path(), dirEc))
+    throw InputError(where, "cannot write: folder " + path.parent_path().string() + " does not exist");
   auto image = ImageT::New();
   setGeometry(*image, volume.grid());
   image->Allocate();

@@ -147,6 +147,19 @@ TEST(Dicom, NonCtModalityIsRejected) {
   fs::remove_all(d);
 }
 
+TEST(Dicom, TiltedStackIsRejected) {
+  const fs::path d = freshDir("tilt");
+  SeriesSpec s;
+  writeSeries(d, s);
+  SeriesSpec shifted = s;  // one more slice, displaced sideways as a gantry tilt would
+  shifted.zMm = {10.0};
+  shifted.originXMm += 3.0;
+  shifted.filePrefix = "tilted";
+  writeSeries(d, shifted);
+  EXPECT_THAT(errorOf(d), HasSubstr("not stacked along the slice normal"));
+  fs::remove_all(d);
+}
+
 TEST(Dicom, TruncatedSliceIsAnInputError) {
   const fs::path d = freshDir("trunc");
   SeriesSpec s;

@@ -167,6 +167,35 @@ TEST(ReadBroken, TruncatedAndCorruptedFilesNameFileAndProblem) {
   EXPECT_THAT(errorOfCt(tmpDir() / "x.jpg"), HasSubstr("unknown image format"));
 }
 
+TEST(ReadFormats, MetaImageAndDetachedNrrdHeaders) {
+  // Raw int16 little-endian voxels 0..11, shared by both headers.
+  std::string raw;
+  for (int v = 0; v < 12; ++v) {
+    const auto u = std::uint16_t(std::int16_t(v * 10 - 50));
+    raw.push_back(char(u & 0xFF));
+    raw.push_back(char(u >> 8));
+  }
+  std::ofstream(tmpDir() / "vox.raw", std::ios::binary) << raw;
+  std::ofstream(tmpDir() / "m.mhd") << "ObjectType = Image\nNDims = 3\nDimSize = 3 2 2\n"
+                                       "ElementSpacing = 0.5 0.25 2\nOffset = 1 2 3\n"
+                                       "TransformMatrix = 1 0 0 0 1 0 0 0 1\nElementType = MET_SHORT\n"
+                                       "ElementByteOrderMSB = False\nElementDataFile = vox.raw\n";
+  std::ofstream(tmpDir() / "n.nhdr") << "NRRD0004\ntype: short\ndimension: 3\nspace: left-posterior-superior\n"
+                                        "sizes: 3 2 2\nspace directions: (0.5,0,0) (0,0.25,0) (0,0,2)\n"
+                                        "kinds: domain domain domain\nendian: little\nencoding: raw\n"
+                                        "space origin: (1,2,3)\ndata file: vox.raw\n";
+  for (const char* name : {"m.mhd", "n.nhdr"}) {
+    const auto ct = ablate::io::readCt(tmpDir() / name);
+    EXPECT_EQ(ct.grid().size, glm::ivec3(3, 2, 2)) << name;
+    EXPECT_EQ(ct.grid().spacingMm, glm::dvec3(0.5, 0.25, 2.0)) << name;
+    EXPECT_EQ(ct.grid().originMm, glm::dvec3(1.0, 2.0, 3.0)) << name;
+    for (int v = 0; v < 12; ++v) EXPECT_EQ(ct[std::size_t(v)], v * 10 - 50) << name;
+  }
+  fs::resize_file(tmpDir() / "vox.raw", 10);
+  EXPECT_THAT(errorOfCt(tmpDir() / "m.mhd"), HasSubstr("cannot read"));
+  EXPECT_THAT(errorOfCt(tmpDir() / "n.nhdr"), HasSubstr("cannot read"));
+}
+
 TEST(Resample, CoarserGridFollowsNearestNeighbourInWorld) {
   Grid ct;
   ct.size = {20, 6, 6};
