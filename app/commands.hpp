@@ -15,4 +15,7 @@ CommandRunner registerRun(CLI::App& app);
 CommandRunner registerValidate(CLI::App& app);
 CommandRunner registerRecord(CLI::App& app);
 CommandRunner registerDevices(CLI::App& app);
+CommandRunner registerPhantom(CLI::App& app);
+CommandRunner registerPlant(CLI::App& app);
+CommandRunner registerConvert(CLI::App& app);
 }  // namespace ablate::app

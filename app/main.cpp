@@ -14,6 +14,9 @@ int main(int argc, char** argv) {
       registerRun, registerValidate, registerRecord, registerDemo,
       registerDemo,
       registerDevices,
+      registerPhantom,
+      registerPlant,
+      registerConvert,
   };
   std::vector<CommandRunner> runners;
   for (auto reg : registrars) runners.push_back(reg(app));
