@@ -22,10 +22,9 @@ add_executable(ablate
   main.cpp
   cmd_demo.cpp
   cmd_run.cpp
+  cmd_devices.cpp
   cmd_phantom.cpp
   cmd_plant.cpp
   cmd_convert.cpp
 )
-target_link_libraries(ablate PRIVATE ablate_app ablate_defaults CLI11::CLI11)
-  cmd_devices.cpp
-target_link_libraries(ablate PRIVATE ablate::engine ablate::devices ablate_defaults CLI11::CLI11)
+target_link_libraries(ablate PRIVATE ablate_app ablate::devices ablate_defaults CLI11::CLI11)

@@ -12,7 +12,6 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   const std::vector<CommandRegistrar> registrars = {
       registerRun, registerValidate, registerRecord, registerDemo,
-      registerDemo,
       registerDevices,
       registerPhantom,
       registerPlant,
