@@ -11,7 +11,13 @@ function(ablate_add_test name)
   target_compile_definitions(${name} PRIVATE ABLATE_SHARED_DIR="${ABLATE_SHARED_DIR}"
                                              ABLATE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              ABLATE_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES LABELS "${T_LABELS}")
+  # Labels are set after discovery: gtest_discover_tests' PROPERTIES splits a list value.
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 TEST_LIST ${name}_TESTS)
+  if(T_LABELS)
+    set(script ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
+    file(WRITE ${script} "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${T_LABELS}\")\nendif()\n")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${script})
+  endif()
 endfunction()
 
 foreach(part engine io scoring render devices app)

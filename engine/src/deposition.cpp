@@ -134,6 +134,12 @@ namespace {
 
 constexpr double kReachTolerance = 1e-12;
 
+struct Material {
+  double alphaFull;  // 1 − exp(−μ·stepMm)
+  float capJ;        // threshold per voxel
+};
+
+
 struct RayResult {
   double absorbedJ = 0.0;
   double escapedJ = 0.0;
@@ -198,6 +204,7 @@ struct Marcher {
   const double* mu;
   const float* thr;
   const double* alphaFull;  // per class, for a full step
+  const Material* material;  // per class: α for a full step and the cap, packed
   std::uint32_t* brickVersion;
   std::uint32_t version;
   glm::ivec3 bricks;
@@ -355,6 +362,83 @@ struct Marcher {
     return s;
   }
 
+  // The full steps of a trilinear march: the hot loop, with every pointer that the energy
+  // stores could otherwise alias held in __restrict locals. Same arithmetic as absorb() and
+  // splatTrilinear(), bit for bit. Returns true when the ray was cut off.
+  bool fullStepsTrilinear(const Clipped& c, std::int64_t nSteps, double& e, double stopBelow,
+                          RayResult& r) {
+    T* __restrict en = energy;
+    const std::uint8_t* __restrict cl = cls;
+    const Material* __restrict mt = material;
+    std::uint32_t* __restrict bv = brickVersion;
+    const std::uint32_t ver = version;
+    const double lx = double(n.x - 1), ly = double(n.y - 1), lz = double(n.z - 1);
+    const std::size_t SY = sy, SZ = sz;
+    const int BL = AblationState::kBrickLog2;
+    const std::size_t nbx = std::size_t(bricks.x), nbxy = std::size_t(bricks.x) * std::size_t(bricks.y);
+    const double step = stepMm, t0 = c.tEnter;
+    const glm::dvec3 p0 = c.p0, d = c.dir;
+    const double keep = 1.0 - kReachTolerance;
+    auto one = [&](std::size_t idx, double rec) -> double {
+      const Material m = mt[cl[idx]];
+      const T cap = T(m.capJ);
+      const T ev = en[idx];
+      if (!(ev < cap)) return 0.0;
+      const double want = rec * m.alphaFull;
+      const double room = double(cap) - double(ev);
+      if (want >= room * keep) {
+        en[idx] = cap;
+        return room;
+      }
+      const T next = T(double(ev) + want);
+      if (next >= cap) {
+        en[idx] = cap;
+        return room;
+      }
+      en[idx] = next;
+      return double(next) - double(ev);
+    };
+    auto full = [this](std::uint8_t cc) { return alphaFull[cc]; };
+    for (std::int64_t k = 0; k < nSteps; ++k) {
+      const double t = t0 + (double(k) + 0.5) * step;
+      const glm::dvec3 p = p0 + t * d;
+      double took;
+      if (p.x >= 0.0 && p.y >= 0.0 && p.z >= 0.0 && p.x < lx && p.y < ly && p.z < lz) {
+        const int i0 = int(p.x), j0 = int(p.y), k0 = int(p.z);
+        const double fx = p.x - double(i0), fy = p.y - double(j0), fz = p.z - double(k0);
+        const std::size_t base = std::size_t(i0) + std::size_t(j0) * SY + std::size_t(k0) * SZ;
+        const double ex0 = (1.0 - fx) * e, ex1 = fx * e;
+        const double wy0z0 = (1.0 - fy) * (1.0 - fz), wy1z0 = fy * (1.0 - fz);
+        const double wy0z1 = (1.0 - fy) * fz, wy1z1 = fy * fz;
+        took = one(base, wy0z0 * ex0);
+        took += one(base + 1, wy0z0 * ex1);
+        took += one(base + SY, wy1z0 * ex0);
+        took += one(base + SY + 1, wy1z0 * ex1);
+        took += one(base + SZ, wy0z1 * ex0);
+        took += one(base + SZ + 1, wy0z1 * ex1);
+        took += one(base + SZ + SY, wy1z1 * ex0);
+        took += one(base + SZ + SY + 1, wy1z1 * ex1);
+        if (took > 0.0) {
+          const int bx = i0 >> BL, by = j0 >> BL, bz = k0 >> BL;
+          if (((bx ^ ((i0 + 1) >> BL)) | (by ^ ((j0 + 1) >> BL)) | (bz ^ ((k0 + 1) >> BL))) != 0)
+            markChanged({i0, j0, k0}, {i0 + 1, j0 + 1, k0 + 1});
+          else
+            bv[std::size_t(bx) + nbx * std::size_t(by) + nbxy * std::size_t(bz)] = ver;
+        }
+      } else {
+        took = splatTrilinear(p, e, full);
+      }
+      r.absorbedJ += took;
+      e -= took;
+      ++r.steps;
+      if (e < stopBelow || e <= 0.0) {
+        r.cutoffJ = e;  // may be a rounding residue of a few ulp below zero; kept so the ledger closes
+        return true;
+      }
+    }
+    return false;
+  }
+
   // Marches one ray; call on a per-ray copy (it caches the last marked brick box).
   RayResult march(const Ray& ray) {
     RayResult r;
@@ -369,7 +453,10 @@ struct Marcher {
     const double stopBelow = cutoffFraction * e0;
     double e = e0;
     auto full = [this](std::uint8_t cl) { return alphaFull[cl]; };
-    for (std::int64_t k = 0; k < s.full; ++k) {
+    if (kernel.type == SplatKernelType::Trilinear) {
+      if (fullStepsTrilinear(c, s.full, e, stopBelow, r)) return r;
+    }
+    for (std::int64_t k = kernel.type == SplatKernelType::Trilinear ? s.full : 0; k < s.full; ++k) {
       const double t = c.tEnter + (double(k) + 0.5) * stepMm;
       const double took = splat(c.p0 + t * c.dir, e, full);
       r.absorbedJ += took;
@@ -468,7 +555,11 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
   if (stepMm < 1e-3 * g.minSpacingMm())
     throw InputError("deposition.stepMm", "must be at least 1/1000 of the smallest voxel spacing");
   std::vector<double> alphaFull(256);
-  for (std::size_t c = 0; c < 256; ++c) alphaFull[c] = -std::expm1(-muPerMm_[c] * stepMm);
+  std::vector<Material> material(256);
+  for (std::size_t c = 0; c < 256; ++c) {
+    alphaFull[c] = -std::expm1(-muPerMm_[c] * stepMm);
+    material[c] = {alphaFull[c], thresholdJ_[c]};
+  }
 
   const Marcher<T> m{g,
                      g.size,
@@ -479,6 +570,7 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
                      muPerMm_.data(),
                      thresholdJ_.data(),
                      alphaFull.data(),
+                     material.data(),
                      brickVersion_.data(),
                      version_ + 1,
                      bricks_,
