@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(Ablate VERSION 0.1.0 LANGUAGES CXX)
+project(Ablate VERSION 0.1.0 LANGUAGES C CXX)  # C: ITK's package config probes HDF5 with a C compiler
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
