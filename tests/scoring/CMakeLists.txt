@@ -11,12 +11,5 @@ if(ABLATE_BUILD_BENCHMARKS)
   target_link_libraries(ablate_bench_scoring PRIVATE ablate::engine ablate_defaults benchmark::benchmark)
 endif()
 
-# The score on real labels (TotalSegmentator's abdominal CT): ITK's NIfTI reader is used here
-# directly, in the test only, so this test does not depend on engine/io.
-enable_language(C)  # ITKConfig's HDF5 probe needs it (see engine/scoring/CMakeLists.txt)
-find_package(ITK REQUIRED COMPONENTS ITKIOImageBase ITKIONIFTI)
-ablate_add_test(ablate_scoring_data_tests
-  SOURCES scoring_data_test.cpp
-  LIBS ablate::engine ${ITK_LIBRARIES}
-  LABELS scoring shared-data)
-target_include_directories(ablate_scoring_data_tests SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
+# The score on real labels, in its own folder so that the folder's label marks it shared-data.
+add_subdirectory(data)
