@@ -2,7 +2,7 @@
 #include "distance_map.hpp"
 
 #include <cstdint>
-#include <vector>
+#include <memory>
 
 #include <itkImage.h>
 #include <itkSignedMaurerDistanceMapImageFilter.h>
@@ -30,7 +30,6 @@ DistanceMap signedDistanceMm(const Mask& mask, const IndexBox& box, int threads)
   // The transform's sites are the mask's face-connected surface, not ITK's own (fully
   // connected, thicker) contour: a one-voxel-thin layer keeps margins within one voxel.
   std::uint8_t* buf = in->GetBufferPointer();
-  std::vector<std::uint8_t> insideMask(buf, buf + region.GetNumberOfPixels());
   const glm::ivec3 lo = glm::max(box.lo, glm::ivec3(0));
   const glm::ivec3 hi = glm::min(box.hi, grid.size - 1);
   auto inside = [&](int i, int j, int k) {
@@ -42,12 +41,11 @@ DistanceMap signedDistanceMm(const Mask& mask, const IndexBox& box, int threads)
         if (!inside(i, j, k)) {
           continue;
         }
-        const std::size_t b = box.linear({i, j, k});
-        insideMask[b] = 1;
-        buf[b] = !inside(i - 1, j, k) || !inside(i + 1, j, k) || !inside(i, j - 1, k) ||
-                         !inside(i, j + 1, k) || !inside(i, j, k - 1) || !inside(i, j, k + 1)
-                     ? 1
-                     : 0;
+        buf[box.linear({i, j, k})] = !inside(i - 1, j, k) || !inside(i + 1, j, k) ||
+                                             !inside(i, j - 1, k) || !inside(i, j + 1, k) ||
+                                             !inside(i, j, k - 1) || !inside(i, j, k + 1)
+                                         ? 1
+                                         : 0;
       }
     }
   }
@@ -64,14 +62,20 @@ DistanceMap signedDistanceMm(const Mask& mask, const IndexBox& box, int threads)
   filter->Update();
 
   // ITK gives outside points their distance to the nearest surface voxel (exact, Maurer);
-  // surface voxels are the zero level, and the mask's own voxels take the negative sign.
-  const float* values = filter->GetOutput()->GetBufferPointer();
-  DistanceMap map{box, std::vector<float>(region.GetNumberOfPixels())};
-  for (std::size_t b = 0; b < map.valuesMm.size(); ++b) {
-    const float d = buf[b] != 0 ? 0.0F : values[b];
-    map.valuesMm[b] = insideMask[b] != 0 ? -d : d;
+  // surface voxels are the zero level, and the mask's own voxels take the negative sign. The
+  // values are fixed up in ITK's buffer, which the map then shares instead of copying.
+  OutImage::Pointer out = filter->GetOutput();
+  float* values = out->GetBufferPointer();
+  for (int k = box.lo.z; k <= box.hi.z; ++k) {
+    for (int j = box.lo.y; j <= box.hi.y; ++j) {
+      for (int i = box.lo.x; i <= box.hi.x; ++i) {
+        const std::size_t b = box.linear({i, j, k});
+        const float d = buf[b] != 0 ? 0.0F : values[b];
+        values[b] = inside(i, j, k) ? -d : d;
+      }
+    }
   }
-  return map;
+  return {box, std::shared_ptr<const float>(values, [out](const float*) {})};
 }
 
 }  // namespace ablate::scoring_detail

@@ -1,7 +1,7 @@
 #pragma once
 // Internal to scoring: a signed Euclidean distance map on an index box, without ITK types.
 #include <cstddef>
-#include <vector>
+#include <memory>
 
 #include <glm/vec3.hpp>
 
@@ -33,8 +33,8 @@ struct IndexBox {
 // with one voxel of margin (or the box must reach one voxel past the grid there).
 struct DistanceMap {
   IndexBox box;
-  std::vector<float> valuesMm;
-  [[nodiscard]] float at(const glm::ivec3& p) const { return valuesMm[box.linear(p)]; }
+  std::shared_ptr<const float> valuesMm;  // box.size() voxels; keeps ITK's output buffer alive
+  [[nodiscard]] float at(const glm::ivec3& p) const { return valuesMm.get()[box.linear(p)]; }
 };
 [[nodiscard]] DistanceMap signedDistanceMm(const Mask& mask, const IndexBox& box, int threads);
 

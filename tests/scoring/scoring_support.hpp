@@ -37,7 +37,9 @@ inline Mask sphereMask(const Grid& g, glm::dvec3 centreMm, double radiusMm) {
 
 inline Mask unite(const Mask& a, const Mask& b) {
   Mask m(a.grid(), 0);
-  for (std::size_t v = 0; v < m.size(); ++v) m[v] = (a[v] != 0 || b[v] != 0) ? 1 : 0;
+  for (std::size_t v = 0; v < m.size(); ++v) {
+    m[v] = (a[v] != 0 || b[v] != 0) ? 1 : 0;
+  }
   return m;
 }
 
