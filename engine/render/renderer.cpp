@@ -156,7 +156,8 @@ bool VolumeRenderer::updateBrick(int bx, int by, int bz) {
         const std::size_t v = g.linear(i, j, k);
         const std::size_t q =
             std::size_t(i + 1) + px * std::size_t(j + 1) + pxy * std::size_t(k + 1);
-        const std::uint8_t base = baseLut_[std::size_t(int(ct_[v]) + 32768)];
+        // HU + 32768 as an unsigned 16-bit index (flipping the sign bit of the int16).
+        const std::uint8_t base = baseLut_[std::uint16_t(std::uint16_t(ct_[v]) ^ 0x8000U)];
         const bool abl = state_.ablated(v);
         const double f = state_.fill(v);
         const std::uint8_t d =

@@ -25,7 +25,8 @@ void renderLoop(benchmark::State& st, BenchScene& sc, const render::TransferFunc
   const render::RenderSettings s = benchSettings(int(st.range(0)));
   r.render(cam, s);  // derive the volumes once, outside the timing
   std::uint64_t samples = 0;
-  for (auto _ : st) {
+  for (auto _ : st)  // NOLINT(clang-analyzer-deadcode.DeadStores): benchmark idiom
+  {
     benchmark::DoNotOptimize(r.render(cam, s).pixels.data());
     samples += r.lastStats().samples;
   }
@@ -67,14 +68,16 @@ void afterLocalStep(benchmark::State& st, bool incremental) {
   DepositionSettings ds;
   ds.threads = int(st.range(0));
   std::size_t tiles = 0, updated = 0, changed = 0;
-  for (auto _ : st) {
+  for (auto _ : st)  // NOLINT(clang-analyzer-deadcode.DeadStores): benchmark idiom
+  {
     st.PauseTiming();
     sc.state->deposit(castRays(beam, tool, 60.0), ds);
     st.ResumeTiming();
-    if (incremental)
+    if (incremental) {
       benchmark::DoNotOptimize(r.renderIncremental(cam, s).pixels.data());
-    else
+    } else {
       benchmark::DoNotOptimize(r.render(cam, s).pixels.data());
+    }
     tiles += r.lastStats().tilesRendered;
     updated += r.lastStats().bricksUpdated;
     changed += r.lastStats().bricksChanged;

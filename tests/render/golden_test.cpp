@@ -20,14 +20,17 @@ using namespace render;
 using namespace testscenes;
 
 bool updating() {
-  const char* v = std::getenv("ABLATE_UPDATE_GOLDEN");
+  const char* v =
+      std::getenv("ABLATE_UPDATE_GOLDEN");  // NOLINT(concurrency-mt-unsafe): read before any thread
   return v != nullptr && std::string(v) == "1";
 }
 
 // A channel may differ by 4/255 (compilers, libm); at most 0.2 % of pixels may differ more.
 void checkGolden(const std::string& name, const Image& rendered) {
   Image img = rendered;  // compared as a PNG holds it: clamped to [0, 1]
-  for (auto& p : img.pixels) p = glm::clamp(p, glm::vec4(0.0F), glm::vec4(1.0F));
+  for (auto& p : img.pixels) {
+    p = glm::clamp(p, glm::vec4(0.0F), glm::vec4(1.0F));
+  }
   const fs::path golden = fs::path(ABLATE_SOURCE_DIR) / "tests/render/golden" / (name + ".png");
   if (updating()) {
     images::writePng(golden, img);
@@ -42,8 +45,9 @@ void checkGolden(const std::string& name, const Image& rendered) {
   EXPECT_LE(double(c.failures), 0.002 * double(img.pixels.size()))
       << name << ": " << c.failures << " pixels over tolerance, max error " << c.maxError;
   EXPECT_LT(c.meanError, 0.5 / 255.0) << name;
-  if (::testing::Test::HasFailure())
+  if (::testing::Test::HasFailure()) {
     images::writePng(fs::path(ABLATE_BINARY_DIR) / (name + ".actual.png"), img);
+  }
 }
 
 RenderSettings goldenSettings() {
@@ -56,7 +60,9 @@ RenderSettings goldenSettings() {
   return s;
 }
 
-const Camera kOblique = Camera::lookAt({45.0, -55.0, 60.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, 40.0);
+Camera oblique() {
+  return Camera::lookAt({45.0, -55.0, 60.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, 40.0);
+}
 
 void burnLayered(AblationState& st, int steps) {
   BeamSpec beam;
@@ -64,7 +70,9 @@ void burnLayered(AblationState& st, int steps) {
   const ToolState tool = toolAbove(30.0);
   const double e = 1.5 * double(castRays(beam, tool, 1.0).size());
   DepositionSettings ds;
-  for (int i = 0; i < steps; ++i) st.deposit(castRays(beam, tool, e), ds);
+  for (int i = 0; i < steps; ++i) {
+    st.deposit(castRays(beam, tool, e), ds);
+  }
 }
 
 TEST(RenderGolden, LayeredSphereStages) {
@@ -74,13 +82,13 @@ TEST(RenderGolden, LayeredSphereStages) {
   o.tumourClass = 4;
   o.ablationOutline = true;
   o.tool = toolAbove(30.0);
-  checkGolden("layered_sphere_intact", r.render(kOblique, goldenSettings(), o));
+  checkGolden("layered_sphere_intact", r.render(oblique(), goldenSettings(), o));
   burnLayered(*sc.state, 12);
-  checkGolden("layered_sphere_burnt12", r.render(kOblique, goldenSettings(), o));
+  checkGolden("layered_sphere_burnt12", r.render(oblique(), goldenSettings(), o));
   burnLayered(*sc.state, 12);
   RenderSettings s = goldenSettings();
   s.charring = true;
-  checkGolden("layered_sphere_burnt24_charred", r.render(kOblique, s, o));
+  checkGolden("layered_sphere_burnt24_charred", r.render(oblique(), s, o));
 }
 
 TEST(RenderGolden, HardCubeAfterAblation) {
@@ -94,12 +102,16 @@ TEST(RenderGolden, HardCubeAfterAblation) {
   const ToolState tool = toolAbove(30.0);
   const double e = 4.0 * double(castRays(beam, tool, 1.0).size());
   DepositionSettings ds;
-  for (int i = 0; i < 4; ++i) sc.state->deposit(castRays(beam, tool, e), ds);
+  for (int i = 0; i < 4; ++i) {
+    sc.state->deposit(castRays(beam, tool, e), ds);
+  }
   RenderSettings s = goldenSettings();
   s.gradientMix = true;
-  checkGolden("hard_cube_partly_removed", r.render(kOblique, s));
-  for (int i = 0; i < 8; ++i) sc.state->deposit(castRays(beam, tool, e), ds);
-  checkGolden("hard_cube_removed", r.render(kOblique, s));
+  checkGolden("hard_cube_partly_removed", r.render(oblique(), s));
+  for (int i = 0; i < 8; ++i) {
+    sc.state->deposit(castRays(beam, tool, e), ds);
+  }
+  checkGolden("hard_cube_removed", r.render(oblique(), s));
 }
 
 TEST(RenderGolden, SemiTransparentAndSlice) {

@@ -13,14 +13,16 @@ namespace fs = std::filesystem;
 
 render::Image gradientImage() {
   render::Image img(37, 21);
-  for (int y = 0; y < img.height; ++y)
-    for (int x = 0; x < img.width; ++x)
+  for (int y = 0; y < img.height; ++y) {
+    for (int x = 0; x < img.width; ++x) {
       img.at(x, y) = glm::vec4(float(x) / 36.0F, float(y) / 20.0F, 0.3F, 0.5F + 0.01F * float(x));
+    }
+  }
   return img;
 }
 
 fs::path scratchDir(const char* name) {
-  const fs::path d = fs::path(ABLATE_BINARY_DIR) / "test-scratch" / name;
+  fs::path d = fs::path(ABLATE_BINARY_DIR) / "test-scratch" / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
@@ -40,7 +42,9 @@ TEST(Images, PngRoundTripWithinQuantisation) {
   EXPECT_GT(c.maxError, 0.0);  // 8 bits cannot hold these values exactly
   // Only the finished file is left: the temporary was renamed over it.
   int files = 0;
-  for (const auto& e : fs::directory_iterator(d)) files += e.is_regular_file() ? 1 : 0;
+  for (const auto& e : fs::directory_iterator(d)) {
+    files += e.is_regular_file() ? 1 : 0;
+  }
   EXPECT_EQ(files, 1);
 }
 
@@ -50,7 +54,9 @@ TEST(Images, ExrRoundTripIsExact) {
   images::writeExr(d / "a.exr", img);
   const render::Image back = images::readImage(d / "a.exr");
   ASSERT_EQ(back.pixels.size(), img.pixels.size());
-  for (std::size_t i = 0; i < img.pixels.size(); ++i) ASSERT_EQ(back.pixels[i], img.pixels[i]) << i;
+  for (std::size_t i = 0; i < img.pixels.size(); ++i) {
+    ASSERT_EQ(back.pixels[i], img.pixels[i]) << i;
+  }
 }
 
 TEST(Images, CompareCountsPixelsOverTheThreshold) {

@@ -32,12 +32,16 @@ RenderSettings smallSettings(int px, bool shading = true) {
 void burn(AblationState& st, const BeamSpec& beam, const ToolState& tool, double energyJ,
           int steps = 1) {
   DepositionSettings ds;
-  for (int i = 0; i < steps; ++i) st.deposit(castRays(beam, tool, energyJ), ds);
+  for (int i = 0; i < steps; ++i) {
+    st.deposit(castRays(beam, tool, energyJ), ds);
+  }
 }
 
 // Index of the layer colour nearest to the pixel's colour (chromaticity), -1 if transparent.
 int layerOf(const glm::vec4& px) {
-  if (px.a < 0.5F) return -1;
+  if (px.a < 0.5F) {
+    return -1;
+  }
   const glm::vec3 c = glm::vec3(px) / px.a;
   const glm::vec3 ref[4] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 1, 1}};
   int best = -1;
@@ -66,8 +70,12 @@ TEST(RenderFigures, LayeredSphereShowsEachLayerInTurn) {
   for (int step = 0; step < 80; ++step) {
     const Image& img = r.render(cam, s);
     const int l = layerOf(img.at(32, 32));
-    if (l >= 0 && (seen.empty() || seen.back() != l)) seen.push_back(l);
-    if (l == -1 && img.at(32, 32).a < 0.01F) break;  // burnt through
+    if (l >= 0 && (seen.empty() || seen.back() != l)) {
+      seen.push_back(l);
+    }
+    if (l == -1 && img.at(32, 32).a < 0.01F) {
+      break;  // burnt through
+    }
     burn(*sc.state, beam, tool, 1.5 * double(nRays));
   }
   ASSERT_FALSE(seen.empty());
@@ -105,7 +113,9 @@ TEST(RenderFigures, HardInnerCubeStaysSoftOuterCubeIsRemoved) {
       ++soft;
       softAblated += sc.state->ablated(v) ? 1 : 0;
     }
-    if (c == 2) hardAblated += sc.state->ablated(v) ? 1 : 0;
+    if (c == 2) {
+      hardAblated += sc.state->ablated(v) ? 1 : 0;
+    }
   }
   EXPECT_GT(double(softAblated), 0.97 * double(soft));
   EXPECT_EQ(hardAblated, 0U);
@@ -122,16 +132,21 @@ double normalRoughness(const VolumeRenderer& r, int w, int h, double radiusPx) {
   const auto& n = r.surfaceNormals();
   double sum = 0.0;
   int count = 0;
-  for (int y = 0; y + 1 < h; ++y)
+  for (int y = 0; y + 1 < h; ++y) {
     for (int x = 0; x + 1 < w; ++x) {
-      if (std::hypot(x - 0.5 * (w - 1), y - 0.5 * (h - 1)) > radiusPx) continue;
-      const glm::vec3 a = n[std::size_t(y * w + x)];
-      const glm::vec3 b = n[std::size_t(y * w + x + 1)];
-      const glm::vec3 c = n[std::size_t((y + 1) * w + x)];
-      if (glm::length(a) < 0.5F || glm::length(b) < 0.5F || glm::length(c) < 0.5F) continue;
+      if (std::hypot(x - 0.5 * (w - 1), y - 0.5 * (h - 1)) > radiusPx) {
+        continue;
+      }
+      const glm::vec3 a = n[std::size_t(y) * std::size_t(w) + std::size_t(x)];
+      const glm::vec3 b = n[std::size_t(y) * std::size_t(w) + std::size_t(x) + 1];
+      const glm::vec3 c = n[std::size_t(y + 1) * std::size_t(w) + std::size_t(x)];
+      if (glm::length(a) < 0.5F || glm::length(b) < 0.5F || glm::length(c) < 0.5F) {
+        continue;
+      }
       sum += double(glm::dot(a - b, a - b) + glm::dot(a - c, a - c));
       ++count;
     }
+  }
   return count > 0 ? sum / count : 1e9;
 }
 
@@ -185,19 +200,24 @@ TEST(RenderFigures, GradientMixRestoresHardSurfaceNormals) {
   const auto error = [&](const VolumeRenderer& r) {
     double sum = 0.0;
     int count = 0;
-    for (int y = 0; y < 64; ++y)
+    for (int y = 0; y < 64; ++y) {
       for (int x = 0; x < 64; ++x) {
         const double wx = (x + 0.5) / 64.0 * 32.0 - 16.0;
         const double wy = 16.0 - (y + 0.5) / 64.0 * 32.0;
         const double rr = wx * wx + wy * wy;
-        if (rr > 0.64 * radiusMm * radiusMm) continue;
+        if (rr > 0.64 * radiusMm * radiusMm) {
+          continue;
+        }
         const glm::dvec3 truth(wx / radiusMm, wy / radiusMm,
                                std::sqrt(1.0 - rr / (radiusMm * radiusMm)));
-        const glm::vec3 nrm = r.surfaceNormals()[std::size_t(y * 64 + x)];
-        if (glm::length(nrm) < 0.5F) return 1e9;
+        const glm::vec3 nrm = r.surfaceNormals()[std::size_t(y) * 64 + std::size_t(x)];
+        if (glm::length(nrm) < 0.5F) {
+          return 1e9;
+        }
         sum += glm::length(glm::dvec3(nrm) - truth);
         ++count;
       }
+    }
     return sum / count;
   };
   const double ePlain = error(plain);
@@ -234,7 +254,9 @@ TEST(RenderCamera, OrthographicSilhouetteMatchesSphereArea) {
   VolumeRenderer r(sc.ct, *sc.state, layerTf());
   const Image& img = r.render(topView(60.0), smallSettings(120, false));  // 0.5 mm per px
   int covered = 0;
-  for (const auto& p : img.pixels) covered += p.a > 0.5F ? 1 : 0;
+  for (const auto& p : img.pixels) {
+    covered += p.a > 0.5F ? 1 : 0;
+  }
   const double mmPerPx = 0.5;
   // Voxel centres inside r < 20 mm; the density 0.4 iso-line sits about half a voxel out.
   const double expected = 3.14159265358979 * std::pow(20.0 / mmPerPx, 2.0);
@@ -249,7 +271,9 @@ TEST(RenderCamera, PerspectiveSilhouetteMatchesSphereRadius) {
   const Camera cam = Camera::lookAt({0.0, 0.0, dist}, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, fov);
   const Image& img = r.render(cam, smallSettings(128, false));
   int covered = 0;
-  for (int x = 64; x < 128; ++x) covered += img.at(x, 64).a > 0.5F ? 1 : 0;
+  for (int x = 64; x < 128; ++x) {
+    covered += img.at(x, 64).a > 0.5F ? 1 : 0;
+  }
   const double rPx =
       std::tan(std::asin(20.0 / dist)) / std::tan(fov * 3.14159265358979 / 360.0) * 64.0;
   EXPECT_NEAR(double(covered), rPx, 0.06 * rPx);
@@ -331,8 +355,9 @@ TEST(RenderOverlays, TumourTintAndToolAreDrawn) {
   // Burn down to the core, then the core shows tinted green-white.
   const std::size_t nRays = castRays(beam, tool, 1.0).size();
   int guard = 0;
-  while (layerOf(r.render(topView(50.0), s).at(32, 32)) != 3 && guard++ < 80)
+  while (layerOf(r.render(topView(50.0), s).at(32, 32)) != 3 && guard++ < 80) {
     burn(*sc.state, beam, tool, 1.5 * double(nRays));
+  }
   ASSERT_EQ(layerOf(r.render(topView(50.0), s).at(32, 32)), 3);
   const glm::vec4 tinted = r.render(topView(50.0), s, o).at(32, 32);
   EXPECT_LT(tinted.b, 0.8F);  // white mixed towards the tint (0.2, 0.9, 0.2)

@@ -35,26 +35,31 @@ inline Scene layeredSphere(int n = 49, double muPerMm = 0.4, double thresholdJPe
   const Grid g = centredGrid(n);
   HuVolume ct(g, std::int16_t{-1000});
   ClassVolume cls(g, std::uint8_t{0});
-  for (int k = 0; k < n; ++k)
-    for (int j = 0; j < n; ++j)
+  for (int k = 0; k < n; ++k) {
+    for (int j = 0; j < n; ++j) {
       for (int i = 0; i < n; ++i) {
         const double r = glm::length(g.indexToWorld(glm::dvec3(i, j, k)));
-        for (int l = 3; l >= 0; --l)
+        for (int l = 3; l >= 0; --l) {
           if (r < kLayerOuterMm[l]) {
             ct.at(i, j, k) = std::int16_t(kLayerHu[l]);
             cls.at(i, j, k) = std::uint8_t(l + 1);
             break;
           }
+        }
         // The outer surface blurred over 1 mm, as a CT's partial volume would.
-        if (r >= kLayerOuterMm[0] - 0.5 && r < kLayerOuterMm[0] + 0.5)
+        if (r >= kLayerOuterMm[0] - 0.5 && r < kLayerOuterMm[0] + 0.5) {
           ct.at(i, j, k) = std::int16_t(
               std::lround(kLayerHu[0] + (r - kLayerOuterMm[0] + 0.5) * (-1000.0 - kLayerHu[0])));
+        }
       }
+    }
+  }
   TissueTable t;
   t.tissues.push_back({"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
-  for (int l = 0; l < 4; ++l)
+  for (int l = 0; l < 4; ++l) {
     t.tissues.push_back(
         {"layer" + std::to_string(l), muPerMm, thresholdJPerMl, {1, 1, 1}, 1.0F, false});
+  }
   Scene s{std::move(ct), nullptr};
   s.state = std::make_unique<AblationState>(std::move(cls), t);
   return s;
@@ -66,8 +71,8 @@ inline Scene hardCubeInSoftCube(int n = 48, double outerHalfMm = 18.0, double in
   const Grid g = centredGrid(n);
   HuVolume ct(g, std::int16_t{-1000});
   ClassVolume cls(g, std::uint8_t{0});
-  for (int k = 0; k < n; ++k)
-    for (int j = 0; j < n; ++j)
+  for (int k = 0; k < n; ++k) {
+    for (int j = 0; j < n; ++j) {
       for (int i = 0; i < n; ++i) {
         const glm::dvec3 p = glm::abs(g.indexToWorld(glm::dvec3(i, j, k)));
         const double m = std::max(p.x, std::max(p.y, p.z));
@@ -79,6 +84,8 @@ inline Scene hardCubeInSoftCube(int n = 48, double outerHalfMm = 18.0, double in
           cls.at(i, j, k) = 1;
         }
       }
+    }
+  }
   TissueTable t;
   t.tissues.push_back({"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
   t.tissues.push_back({"soft", 0.3, 500.0, {1, 0, 0}, 1.0F, false});
@@ -95,12 +102,14 @@ inline Scene softBlock(int n = 49, double hardSphereMm = 0.0) {
   HuVolume ct(g, std::int16_t{-1000});
   ClassVolume cls(g, std::uint8_t{0});
   const double half = 0.5 * double(n - 1) - 4.0;
-  for (int k = 0; k < n; ++k)
-    for (int j = 0; j < n; ++j)
+  for (int k = 0; k < n; ++k) {
+    for (int j = 0; j < n; ++j) {
       for (int i = 0; i < n; ++i) {
         const glm::dvec3 p = g.indexToWorld(glm::dvec3(i, j, k));
         const glm::dvec3 a = glm::abs(p);
-        if (std::max(a.x, std::max(a.y, a.z)) > half) continue;
+        if (std::max(a.x, std::max(a.y, a.z)) > half) {
+          continue;
+        }
         ct.at(i, j, k) = 40;
         cls.at(i, j, k) = 1;
         if (hardSphereMm > 0.0) {
@@ -108,10 +117,14 @@ inline Scene softBlock(int n = 49, double hardSphereMm = 0.0) {
           const double f = std::clamp((hardSphereMm + 1.0 - r) / 2.0, 0.0, 1.0);
           if (f > 0.0) {
             ct.at(i, j, k) = std::int16_t(std::lround(40.0 + f * 960.0));
-            if (f >= 0.5) cls.at(i, j, k) = 2;
+            if (f >= 0.5) {
+              cls.at(i, j, k) = 2;
+            }
           }
         }
       }
+    }
+  }
   TissueTable t;
   t.tissues.push_back({"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
   t.tissues.push_back({"soft", 0.3, 500.0, {1, 0, 0}, 1.0F, false});

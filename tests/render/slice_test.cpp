@@ -19,14 +19,19 @@ TEST(SliceMargin, MatchesBruteForceDistance) {
   const Grid& g = cls.grid();
   const std::vector<std::uint8_t> m = marginMask(cls, 4, 5.0);
   std::vector<glm::dvec3> tumour;
-  for (std::size_t v = 0; v < cls.size(); ++v)
-    if (cls[v] == 4) tumour.push_back(g.indexToWorld(glm::dvec3(g.indexOf(v))));
+  for (std::size_t v = 0; v < cls.size(); ++v) {
+    if (cls[v] == 4) {
+      tumour.push_back(g.indexToWorld(glm::dvec3(g.indexOf(v))));
+    }
+  }
   ASSERT_FALSE(tumour.empty());
   std::size_t inside = 0;
   for (std::size_t v = 0; v < cls.size(); ++v) {
     const glm::dvec3 p = g.indexToWorld(glm::dvec3(g.indexOf(v)));
     double best = 1e300;
-    for (const auto& t : tumour) best = std::min(best, glm::length(p - t));
+    for (const auto& t : tumour) {
+      best = std::min(best, glm::length(p - t));
+    }
     const bool expected = best <= 5.0 + 1e-9;
     ASSERT_EQ(m[v] != 0, expected) << "voxel " << v << " at distance " << best;
     inside += expected ? 1 : 0;
@@ -64,12 +69,16 @@ TEST(SliceView, WindowLevelAndContoursThroughTheCentre) {
   ToolState side;
   side.tipMm = {-30.0, 0.0, 0.0};
   side.orientation = orientationFromDirection({1.0, 0.0, 0.0});
-  for (int i = 0; i < 20; ++i) sc.state->deposit(castRays(beam, side, 200.0), ds);
+  for (int i = 0; i < 20; ++i) {
+    sc.state->deposit(castRays(beam, side, 200.0), ds);
+  }
   ASSERT_GT(sc.state->ablatedCount(), 0U);
   s.tumourClass = -1;
   const Image burnt = renderSlice(sc.ct, *sc.state, s, nullptr);
   int outline = 0;
-  for (const auto& p : burnt.pixels) outline += glm::vec3(p) == s.ablationColor ? 1 : 0;
+  for (const auto& p : burnt.pixels) {
+    outline += glm::vec3(p) == s.ablationColor ? 1 : 0;
+  }
   EXPECT_GT(outline, 10);
   EXPECT_EQ(glm::vec3(burnt.at(24 - 19, 24)), s.ablationColor);  // the entry, on the beam axis
 }

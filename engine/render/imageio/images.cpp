@@ -33,7 +33,7 @@ std::filesystem::path tempBeside(const std::filesystem::path& path) {
 }
 
 void writeAtomic(const std::filesystem::path& path, const render::Image& image,
-                 OIIO::TypeDesc type) {
+                 const OIIO::TypeDesc& type) {
   if (image.width < 1 || image.height < 1 ||
       image.pixels.size() != std::size_t(image.width) * std::size_t(image.height)) {
     throw InputError(path.string(), "image is empty or its pixel count does not match its size");
