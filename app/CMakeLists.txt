@@ -3,5 +3,6 @@ find_package(CLI11 CONFIG REQUIRED)
 add_executable(ablate
   main.cpp
   cmd_demo.cpp
+  cmd_render.cpp
 )
-target_link_libraries(ablate PRIVATE ablate::engine ablate_defaults CLI11::CLI11)
+target_link_libraries(ablate PRIVATE ablate::engine ablate::images ablate_defaults CLI11::CLI11)

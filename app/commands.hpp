@@ -11,4 +11,5 @@ using CommandRunner = std::function<int()>;
 using CommandRegistrar = CommandRunner (*)(CLI::App& app);
 
 CommandRunner registerDemo(CLI::App& app);
+CommandRunner registerRender(CLI::App& app);
 }  // namespace ablate::app

@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   const std::vector<CommandRegistrar> registrars = {
       registerDemo,
+      registerRender,
   };
   std::vector<CommandRunner> runners;
   for (auto reg : registrars) runners.push_back(reg(app));
