@@ -47,7 +47,9 @@ int runRender(int steps, int threads, int sizePx, const std::string& outPrefix) 
   tool.orientation = orientationFromDirection({0.0, 0.0, -1.0});
   DepositionSettings ds;
   ds.threads = threads;
-  for (int s = 0; s < steps; ++s) state.deposit(castRays(beam, tool, 60.0), ds);
+  for (int s = 0; s < steps; ++s) {
+    state.deposit(castRays(beam, tool, 60.0), ds);
+  }
 
   render::VolumeRenderer renderer(ct, state, render::TransferFunction::semiTransparent());
   render::RenderSettings rs;
