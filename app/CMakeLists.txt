@@ -26,5 +26,6 @@ add_executable(ablate
   cmd_phantom.cpp
   cmd_plant.cpp
   cmd_convert.cpp
+  cmd_render.cpp
 )
 target_link_libraries(ablate PRIVATE ablate_app ablate::devices ablate_defaults CLI11::CLI11)

@@ -11,11 +11,8 @@ int main(int argc, char** argv) {
   CLI::App app{"Ablate: practise tumour ablation on real CT"};
   app.require_subcommand(1);
   const std::vector<CommandRegistrar> registrars = {
-      registerRun, registerValidate, registerRecord, registerDemo,
-      registerDevices,
-      registerPhantom,
-      registerPlant,
-      registerConvert,
+      registerRun,     registerValidate, registerRecord, registerDevices, registerPhantom,
+      registerPlant,   registerConvert,  registerRender, registerDemo,
   };
   std::vector<CommandRunner> runners;
   for (auto reg : registrars) runners.push_back(reg(app));
