@@ -16,7 +16,12 @@ int main(int argc, char** argv) {
   };
   std::vector<CommandRunner> runners;
   for (auto reg : registrars) runners.push_back(reg(app));
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help and --version exit 0; a bad command line is bad input: exit 2, like a bad file.
+    return app.exit(e) == 0 ? 0 : 2;
+  }
   try {
     for (auto& run : runners) {
       const int rc = run();

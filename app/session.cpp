@@ -291,7 +291,9 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
     events.push_back(m);
     if (opt.log) opt.log(m);
   };
+  if (opt.writeOutputs) fs::create_directories(opt.outDir);
   std::unique_ptr<devices::ToolDevice> dev = opt.device ? std::move(opt.device) : makeDevice(s);
+  if (opt.recordTo && opt.recordTo->has_parent_path()) fs::create_directories(opt.recordTo->parent_path());
   if (opt.recordTo) dev = std::make_unique<devices::RecordingDevice>(std::move(dev), *opt.recordTo);
   devices::SafetyConfig safetyCfg;
   safetyCfg.staleAfterS = s.device.staleAfterS;
@@ -322,7 +324,6 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   overlays.tumourClass = c.tumourClass;
   overlays.ablationOutline = true;
 
-  if (opt.writeOutputs) fs::create_directories(opt.outDir);
   std::vector<double> frameTimes = rs.framesAtS;
   frameTimes.push_back(double(steps) * s.dtS);
   std::size_t nextFrame = 0;

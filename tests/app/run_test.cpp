@@ -160,11 +160,14 @@ TEST(Cli, BadScenarioExitsWithTwoNamingFileAndField) {
     "device": {"type": "scripted", "keyframes": [{"timeS": 0, "tipMm": [0,0,-40], "direction": [0,0,1]}]},
     "simulation": {"durationS": 2}})";
   for (const char* cmd : {"run", "validate"}) {
-    const Exit e = runCli(std::string(cmd) + " " + bad.string() + " --out " + (dir / "out").string());
+    const std::string out = std::string(cmd) == "run" ? " --out " + (dir / "out").string() : "";
+    const Exit e = runCli(std::string(cmd) + " " + bad.string() + out);
     EXPECT_EQ(e.code, 2) << cmd << ": " << e.err;
     EXPECT_NE(e.err.find("bad.json: beam.profile: unknown value \"gausian\""), std::string::npos) << e.err;
     EXPECT_EQ(std::count(e.err.begin(), e.err.end(), '\n'), 1) << "one clear error: " << e.err;
   }
+  const Exit usage = runCli("run " + bad.string() + " --no-such-flag");
+  EXPECT_EQ(usage.code, 2) << usage.err;
   const Exit missing = runCli("run " + (dir / "nope.json").string());
   EXPECT_EQ(missing.code, 2);
   EXPECT_NE(missing.err.find("nope.json: cannot open the file"), std::string::npos) << missing.err;
