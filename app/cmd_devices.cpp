@@ -36,14 +36,20 @@ std::string hex4(unsigned v) {
 }
 
 std::optional<DeviceIdentity> parseId(const std::string& text) {
-  if (text.empty()) return std::nullopt;
+  if (text.empty()) {
+    return std::nullopt;
+  }
   const auto colon = text.find(':');
   try {
-    if (colon == std::string::npos) throw std::invalid_argument(text);
+    if (colon == std::string::npos) {
+      throw std::invalid_argument(text);
+    }
     std::size_t a = 0, b = 0;
     const auto vid = std::stoul(text.substr(0, colon), &a, 16);
     const auto pid = std::stoul(text.substr(colon + 1), &b, 16);
-    if (a != colon || b != text.size() - colon - 1 || vid > 0xFFFF || pid > 0xFFFF) throw std::invalid_argument(text);
+    if (a != colon || b != text.size() - colon - 1 || vid > 0xFFFF || pid > 0xFFFF) {
+      throw std::invalid_argument(text);
+    }
     return DeviceIdentity{static_cast<std::uint16_t>(vid), static_cast<std::uint16_t>(pid), ""};
   } catch (const std::exception&) {
     throw InputError("--id", "expected VID:PID in hex (e.g. 056a:0081), got \"" + text + "\"");
@@ -56,7 +62,9 @@ int listDevices() {
     return 0;
   }
   const auto all = enumerateHid();
-  if (all.empty()) std::cout << "no HID devices found\n";
+  if (all.empty()) {
+    std::cout << "no HID devices found\n";
+  }
   for (const auto& d : all) {
     std::string role;
     try {
@@ -75,7 +83,10 @@ void explain(const HidDecoder& dec, std::ostream& os) {
   os << "role: " << toString(dec.role()) << (d.usesReportIds ? "; reports carry an ID byte\n" : "; no report IDs\n");
   for (std::size_t i = 0; i < d.collections.size(); ++i) {
     int depth = 0;
-    for (int p = d.collections[i].parent; p >= 0; p = d.collections[static_cast<std::size_t>(p)].parent) ++depth;
+    for (int p = d.collections[i].parent; p >= 0;
+         p = d.collections[static_cast<std::size_t>(p)].parent) {
+      ++depth;
+    }
     static const char* types[] = {"physical", "application", "logical", "report", "named array", "usage switch", "usage modifier"};
     const auto t = d.collections[i].type;
     os << std::string(2 * static_cast<std::size_t>(depth), ' ') << "collection " << i << " ("
@@ -91,37 +102,60 @@ void explain(const HidDecoder& dec, std::ostream& os) {
     }
     os << (f.isVariable() ? "variable" : "array") << (f.isRelative() ? " relative" : "") << " logical "
        << f.logicalMin << ".." << f.logicalMax;
-    if (f.physicalMin != f.logicalMin || f.physicalMax != f.logicalMax)
+    if (f.physicalMin != f.logicalMin || f.physicalMax != f.logicalMax) {
       os << " physical " << f.physicalMin << ".." << f.physicalMax;
-    if (f.unit != 0) os << " unit 0x" << hex4(f.unit) << " exp " << f.unitExponent;
+    }
+    if (f.unit != 0) {
+      os << " unit 0x" << hex4(f.unit) << " exp " << f.unitExponent;
+    }
     os << " usages ";
-    if (f.usages.size() > 4 && !f.isVariable())
+    if (f.usages.size() > 4 && !f.isVariable()) {
       os << usageName(f.usages.front()) << " .. " << usageName(f.usages.back()) << " (" << f.usages.size() << ")";
-    else
-      for (std::size_t k = 0; k < f.usages.size(); ++k) os << (k ? ", " : "") << usageName(f.usages[k]);
+    } else {
+      for (std::size_t k = 0; k < f.usages.size(); ++k) {
+        os << (k ? ", " : "") << usageName(f.usages[k]);
+      }
+    }
     os << "\n";
   }
   for (const auto& r : {ReportKind::Input}) {
     std::vector<int> seen;
-    for (const auto& f : d.fields)
-      if (f.kind == r && std::find(seen.begin(), seen.end(), f.reportId) == seen.end()) seen.push_back(f.reportId);
-    for (const int id : seen)
-      os << "  input report " << id << ": " << d.reportBytes(r, static_cast<std::uint8_t>(id)) << " payload bytes\n";
+    for (const auto& f : d.fields) {
+      if (f.kind == r && std::find(seen.begin(), seen.end(), f.reportId) == seen.end()) {
+        seen.push_back(f.reportId);
+      }
+    }
+    for (const int id : seen) {
+      os << "  input report " << id << ": " << d.reportBytes(r, static_cast<std::uint8_t>(id))
+         << " payload bytes\n";
+    }
   }
 }
 
 int runDevices(const DevicesOptions& o) {
-  if (o.descriptor.empty() && o.reports.empty()) return listDevices();
+  if (o.descriptor.empty() && o.reports.empty()) {
+    return listDevices();
+  }
   HidRecording rec;
-  if (!o.reports.empty()) rec = readHidRecorder(o.reports);
+  if (!o.reports.empty()) {
+    rec = readHidRecorder(o.reports);
+  }
   std::vector<std::uint8_t> bytes = o.descriptor.empty() ? rec.descriptor : readDescriptorFile(o.descriptor);
-  if (bytes.empty()) throw InputError(o.reports, "no --descriptor given and no R: line in the reports file");
+  if (bytes.empty()) {
+    throw InputError(o.reports, "no --descriptor given and no R: line in the reports file");
+  }
   std::optional<DeviceIdentity> id = parseId(o.id);
-  if (!id) id = rec.identity;
+  if (!id) {
+    id = rec.identity;
+  }
   const std::string where = o.descriptor.empty() ? o.reports + ": R:" : o.descriptor;
   const HidDecoder dec(parseReportDescriptor(bytes, where), id);
-  if (o.reports.empty() || o.explain) explain(dec, o.reports.empty() ? std::cout : std::cerr);
-  if (o.reports.empty()) return 0;
+  if (o.reports.empty() || o.explain) {
+    explain(dec, o.reports.empty() ? std::cout : std::cerr);
+  }
+  if (o.reports.empty()) {
+    return 0;
+  }
   HidToolMapper mapper(dec.role(), ToolMapping{});
   int lineNo = 0;
   for (const auto& r : rec.reports) {
@@ -130,9 +164,12 @@ int runDevices(const DevicesOptions& o) {
     try {
       nlohmann::json usages = nlohmann::json::array();
       const auto values = dec.decode(r.bytes, o.reports + ": report " + std::to_string(lineNo));
-      for (const auto& v : values)
-        usages.push_back({{"usage", usageName(v.usage)}, {"code", "0x" + hex4(v.usage >> 16) + hex4(v.usage & 0xFFFFU)},
-                          {"value", v.value}, {"physical", v.physical}});
+      for (const auto& v : values) {
+        usages.push_back({{"usage", usageName(v.usage)},
+                          {"code", "0x" + hex4(v.usage >> 16) + hex4(v.usage & 0xFFFFU)},
+                          {"value", v.value},
+                          {"physical", v.physical}});
+      }
       mapper.apply(values);
       const ToolState s = mapper.advance(r.timeS);
       line["reportId"] = values.empty() ? 0 : values.front().reportId;

@@ -65,16 +65,21 @@ std::int32_t clamp32(std::int64_t v) {
 
 std::vector<std::uint32_t> ReportDescriptor::applications() const {
   std::vector<std::uint32_t> out;
-  for (const auto& c : collections)
-    if (c.parent < 0 && c.type == 1) out.push_back(c.usage);
+  for (const auto& c : collections) {
+    if (c.parent < 0 && c.type == 1) {
+      out.push_back(c.usage);
+    }
+  }
   return out;
 }
 
 std::size_t ReportDescriptor::reportBytes(ReportKind kind, std::uint8_t reportId) const {
   std::uint32_t bits = 0;
-  for (const auto& f : fields)
-    if (f.kind == kind && f.reportId == reportId)
+  for (const auto& f : fields) {
+    if (f.kind == kind && f.reportId == reportId) {
       bits = std::max(bits, f.bitOffset + f.bitSize * f.count);
+    }
+  }
   return (bits + 7) / 8;
 }
 
@@ -92,24 +97,33 @@ ReportDescriptor parseReportDescriptor(std::span<const std::uint8_t> bytes, cons
     const std::size_t itemAt = i;
     const std::uint8_t prefix = bytes[i++];
     if (prefix == 0xFE) {  // long item: HID 1.11 defines none, so one means a broken descriptor
-      if (i + 2 > bytes.size()) throw InputError(where, at(itemAt, "truncated long item"));
+      if (i + 2 > bytes.size()) {
+        throw InputError(where, at(itemAt, "truncated long item"));
+      }
       const std::size_t len = bytes[i];
-      if (i + 2 + len > bytes.size()) throw InputError(where, at(itemAt, "truncated long item"));
+      if (i + 2 + len > bytes.size()) {
+        throw InputError(where, at(itemAt, "truncated long item"));
+      }
       throw InputError(where, at(itemAt, "long items are not supported (HID 1.11 defines none)"));
     }
     const std::size_t size = (prefix & 3U) == 3U ? 4 : (prefix & 3U);
     const unsigned type = (prefix >> 2) & 3U;
     const unsigned tag = prefix >> 4;
-    if (i + size > bytes.size())
-      throw InputError(where, at(itemAt, "truncated item (needs " + std::to_string(size) +
-                                             " data bytes, " + std::to_string(bytes.size() - i) +
-                                             " left)"));
+    if (i + size > bytes.size()) {
+      throw InputError(
+          where, at(itemAt, "truncated item (needs " + std::to_string(size) + " data bytes, " +
+                                std::to_string(bytes.size() - i) + " left)"));
+    }
     std::uint32_t raw = 0;
-    for (std::size_t k = 0; k < size; ++k) raw |= std::uint32_t{bytes[i + k]} << (8 * k);
+    for (std::size_t k = 0; k < size; ++k) {
+      raw |= std::uint32_t{bytes[i + k]} << (8 * k);
+    }
     i += size;
     const std::int64_t sval = signedValue(raw, size);
 
-    if (type == 3) throw InputError(where, at(itemAt, "reserved item type"));
+    if (type == 3) {
+      throw InputError(where, at(itemAt, "reserved item type"));
+    }
     if (type == 1) {  // global
       switch (tag) {
         case 0x0: g.usagePage = static_cast<std::uint16_t>(raw); break;
@@ -123,30 +137,38 @@ ReportDescriptor parseReportDescriptor(std::span<const std::uint8_t> bytes, cons
           break;
         case 0x6: g.unit = raw; break;
         case 0x7:
-          if (raw > kMaxReportSizeBits)
+          if (raw > kMaxReportSizeBits) {
             throw InputError(where, at(itemAt, "report size " + std::to_string(raw) +
                                                    " bits is absurd (at most 256)"));
+          }
           g.reportSize = raw;
           break;
         case 0x8:
-          if (raw == 0 || raw > 255)
-            throw InputError(where, at(itemAt, "report ID " + std::to_string(raw) + " outside 1..255"));
+          if (raw == 0 || raw > 255) {
+            throw InputError(where,
+                             at(itemAt, "report ID " + std::to_string(raw) + " outside 1..255"));
+          }
           // Fields declared before the first ID stay in report 0; tolerated, as Linux does.
           g.reportId = static_cast<std::uint8_t>(raw);
           desc.usesReportIds = true;
           break;
         case 0x9:
-          if (raw > kMaxReportCount)
+          if (raw > kMaxReportCount) {
             throw InputError(where, at(itemAt, "report count " + std::to_string(raw) +
                                                    " is absurd (at most 4096)"));
+          }
           g.reportCount = raw;
           break;
         case 0xA:
-          if (globalStack.size() >= kMaxStackDepth) throw InputError(where, at(itemAt, "push nested too deep"));
+          if (globalStack.size() >= kMaxStackDepth) {
+            throw InputError(where, at(itemAt, "push nested too deep"));
+          }
           globalStack.push_back(g);
           break;
         case 0xB:
-          if (globalStack.empty()) throw InputError(where, at(itemAt, "pop without push"));
+          if (globalStack.empty()) {
+            throw InputError(where, at(itemAt, "pop without push"));
+          }
           g = globalStack.back();
           globalStack.pop_back();
           break;
@@ -158,16 +180,26 @@ ReportDescriptor parseReportDescriptor(std::span<const std::uint8_t> bytes, cons
       const std::uint32_t u = size == 4 ? raw : usage(g.usagePage, static_cast<std::uint16_t>(raw));
       switch (tag) {
         case 0x0:
-          if (local.usages.size() >= kMaxUsagesPerItem) throw InputError(where, at(itemAt, "too many usages"));
+          if (local.usages.size() >= kMaxUsagesPerItem) {
+            throw InputError(where, at(itemAt, "too many usages"));
+          }
           local.usages.push_back(u);
           break;
         case 0x1: local.usageMin = u; local.haveMin = true; break;
         case 0x2: {
-          if (!local.haveMin) throw InputError(where, at(itemAt, "usage maximum without usage minimum"));
-          if (u < local.usageMin) throw InputError(where, at(itemAt, "usage maximum below usage minimum"));
-          if (u - local.usageMin >= kMaxUsagesPerItem || local.usages.size() + (u - local.usageMin) >= kMaxUsagesPerItem)
+          if (!local.haveMin) {
+            throw InputError(where, at(itemAt, "usage maximum without usage minimum"));
+          }
+          if (u < local.usageMin) {
+            throw InputError(where, at(itemAt, "usage maximum below usage minimum"));
+          }
+          if (u - local.usageMin >= kMaxUsagesPerItem ||
+              local.usages.size() + (u - local.usageMin) >= kMaxUsagesPerItem) {
             throw InputError(where, at(itemAt, "usage range too large"));
-          for (std::uint32_t v = local.usageMin; v <= u; ++v) local.usages.push_back(v);
+          }
+          for (std::uint32_t v = local.usageMin; v <= u; ++v) {
+            local.usages.push_back(v);
+          }
           local.haveMin = false;
           break;
         }
@@ -181,10 +213,13 @@ ReportDescriptor parseReportDescriptor(std::span<const std::uint8_t> bytes, cons
         const ReportKind kind = tag == 0x8 ? ReportKind::Input : tag == 0x9 ? ReportKind::Output : ReportKind::Feature;
         const std::uint64_t bits = std::uint64_t{g.reportSize} * g.reportCount;
         auto& next = nextBit[{kind, g.reportId}];
-        if (next + bits > kMaxReportBits)
+        if (next + bits > kMaxReportBits) {
           throw InputError(where, at(itemAt, "report " + std::to_string(g.reportId) + " exceeds " +
                                                  std::to_string(kMaxReportBits / 8) + " bytes"));
-        if (desc.fields.size() >= kMaxFields) throw InputError(where, at(itemAt, "too many fields"));
+        }
+        if (desc.fields.size() >= kMaxFields) {
+          throw InputError(where, at(itemAt, "too many fields"));
+        }
         HidField f;
         f.kind = kind;
         f.reportId = g.reportId;
@@ -194,11 +229,15 @@ ReportDescriptor parseReportDescriptor(std::span<const std::uint8_t> bytes, cons
         f.flags = raw;
         std::int64_t lmax = g.logicalMax;
         // "25 ff" with a non-negative minimum means 255, not -1 (common; Linux reads it so too).
-        if (g.logicalMin >= 0 && lmax < g.logicalMin && g.logicalMaxUnsignedCandidate) lmax = g.logicalMaxRaw;
+        if (g.logicalMin >= 0 && lmax < g.logicalMin && g.logicalMaxUnsignedCandidate) {
+          lmax = g.logicalMaxRaw;
+        }
         f.logicalMin = clamp32(g.logicalMin);
         f.logicalMax = clamp32(lmax);
         std::int64_t pmin = g.physicalMin, pmax = g.physicalMax;
-        if (pmin >= 0 && pmax < pmin) pmax = g.physicalMaxRaw;
+        if (pmin >= 0 && pmax < pmin) {
+          pmax = g.physicalMaxRaw;
+        }
         if (pmin == 0 && pmax == 0) {
           pmin = f.logicalMin;
           pmax = f.logicalMax;
@@ -209,14 +248,20 @@ ReportDescriptor parseReportDescriptor(std::span<const std::uint8_t> bytes, cons
         f.unit = g.unit;
         f.usages = std::move(local.usages);
         f.collection = open.empty() ? -1 : open.back();
-        for (int c = f.collection; c >= 0; c = desc.collections[static_cast<std::size_t>(c)].parent)
-          if (desc.collections[static_cast<std::size_t>(c)].parent < 0) f.application = desc.collections[static_cast<std::size_t>(c)].usage;
+        for (int c = f.collection; c >= 0;
+             c = desc.collections[static_cast<std::size_t>(c)].parent) {
+          if (desc.collections[static_cast<std::size_t>(c)].parent < 0) {
+            f.application = desc.collections[static_cast<std::size_t>(c)].usage;
+          }
+        }
         next += static_cast<std::uint32_t>(bits);
         desc.fields.push_back(std::move(f));
         break;
       }
       case 0xA: {
-        if (open.size() >= kMaxStackDepth) throw InputError(where, at(itemAt, "collections nested too deep"));
+        if (open.size() >= kMaxStackDepth) {
+          throw InputError(where, at(itemAt, "collections nested too deep"));
+        }
         HidCollection c;
         c.usage = local.usages.empty() ? 0 : local.usages.front();
         c.type = static_cast<std::uint8_t>(raw);
@@ -226,19 +271,27 @@ ReportDescriptor parseReportDescriptor(std::span<const std::uint8_t> bytes, cons
         break;
       }
       case 0xC:
-        if (open.empty()) throw InputError(where, at(itemAt, "end collection without an open collection"));
+        if (open.empty()) {
+          throw InputError(where, at(itemAt, "end collection without an open collection"));
+        }
         open.pop_back();
         break;
       case 0x0:
-        if (prefix == 0x00) break;  // trailing zero padding, seen on real devices
+        if (prefix == 0x00) {
+          break;  // trailing zero padding, seen on real devices
+        }
         [[fallthrough]];
       default: throw InputError(where, at(itemAt, "reserved main item tag " + std::to_string(tag)));
     }
     local.clear();  // local items apply to the next main item only
   }
-  if (!open.empty())
-    throw InputError(where, "end of descriptor: " + std::to_string(open.size()) + " collection(s) left open");
-  if (desc.fields.empty()) throw InputError(where, "descriptor declares no reports");
+  if (!open.empty()) {
+    throw InputError(
+        where, "end of descriptor: " + std::to_string(open.size()) + " collection(s) left open");
+  }
+  if (desc.fields.empty()) {
+    throw InputError(where, "descriptor declares no reports");
+  }
   return desc;
 }
 
@@ -247,7 +300,9 @@ std::uint32_t extractBits(std::span<const std::uint8_t> payload, std::uint32_t b
   std::uint64_t v = 0;
   for (std::uint32_t b = 0; b < bitSize; ++b) {
     const std::uint32_t bit = bitOffset + b;
-    if ((payload[bit / 8] >> (bit % 8)) & 1U) v |= std::uint64_t{1} << b;
+    if ((payload[bit / 8] >> (bit % 8)) & 1U) {
+      v |= std::uint64_t{1} << b;
+    }
   }
   return static_cast<std::uint32_t>(v);
 }
@@ -263,7 +318,9 @@ double toPhysical(const HidField& f, std::int32_t v) {
 
 std::vector<UsageValue> decodeInputReport(const ReportDescriptor& desc, std::span<const std::uint8_t> report,
                                           const std::string& where) {
-  if (report.empty()) throw InputError(where, "empty report");
+  if (report.empty()) {
+    throw InputError(where, "empty report");
+  }
   std::uint8_t id = 0;
   std::span<const std::uint8_t> payload = report;
   if (desc.usesReportIds) {
@@ -271,22 +328,29 @@ std::vector<UsageValue> decodeInputReport(const ReportDescriptor& desc, std::spa
     payload = report.subspan(1);
   }
   const std::size_t need = desc.reportBytes(ReportKind::Input, id);
-  if (need == 0) throw InputError(where, "input report ID " + std::to_string(id) + " is not declared");
-  if (payload.size() < need)
-    throw InputError(where, "input report " + std::to_string(id) + " has " + std::to_string(payload.size()) +
+  if (need == 0) {
+    throw InputError(where, "input report ID " + std::to_string(id) + " is not declared");
+  }
+  if (payload.size() < need) {
+    throw InputError(where, "input report " + std::to_string(id) + " has " +
+                                std::to_string(payload.size()) +
                                 " payload bytes, the descriptor declares " + std::to_string(need));
+  }
   std::vector<UsageValue> out;
   for (const auto& f : desc.fields) {
     // Elements wider than 32 bits (serial numbers, vendor blobs) carry no tool usage: skipped.
-    if (f.kind != ReportKind::Input || f.reportId != id || f.isConstant() || f.bitSize == 0 || f.bitSize > 32)
+    if (f.kind != ReportKind::Input || f.reportId != id || f.isConstant() || f.bitSize == 0 ||
+        f.bitSize > 32) {
       continue;
+    }
     for (std::uint32_t e = 0; e < f.count; ++e) {
       std::uint32_t raw = extractBits(payload, f.bitOffset + e * f.bitSize, f.bitSize);
       std::int32_t v = 0;
-      if (f.isSigned() && f.bitSize < 32 && ((raw >> (f.bitSize - 1)) & 1U))
+      if (f.isSigned() && f.bitSize < 32 && ((raw >> (f.bitSize - 1)) & 1U)) {
         v = static_cast<std::int32_t>(std::int64_t{raw} - (std::int64_t{1} << f.bitSize));
-      else
+      } else {
         v = static_cast<std::int32_t>(raw);
+      }
       UsageValue uv;
       uv.logicalMin = f.logicalMin;
       uv.logicalMax = f.logicalMax;
@@ -301,9 +365,13 @@ std::vector<UsageValue> decodeInputReport(const ReportDescriptor& desc, std::spa
         out.push_back(uv);
       } else {
         const std::int64_t index = std::int64_t{v} - f.logicalMin;
-        if (index < 0 || index >= static_cast<std::int64_t>(f.usages.size())) continue;  // "no event"
+        if (index < 0 || index >= static_cast<std::int64_t>(f.usages.size())) {
+          continue;  // "no event"
+        }
         uv.usage = f.usages[static_cast<std::size_t>(index)];
-        if ((uv.usage & 0xFFFFU) == 0) continue;  // usage ID 0 = no control active
+        if ((uv.usage & 0xFFFFU) == 0) {
+          continue;  // usage ID 0 = no control active
+        }
         uv.value = 1;
         uv.physical = 1.0;
         out.push_back(uv);
@@ -337,8 +405,12 @@ std::string usageName(std::uint32_t u) {
   const auto p = pages.find(page);
   std::string out = p != pages.end() ? p->second : hex(page);
   const auto n = names.find(u);
-  if (n != names.end()) return out + "/" + n->second;
-  if (page == 0x09) return out + "/" + std::to_string(id);
+  if (n != names.end()) {
+    return out + "/" + n->second;
+  }
+  if (page == 0x09) {
+    return out + "/" + std::to_string(id);
+  }
   return out + "/" + hex(id);
 }
 

@@ -24,14 +24,20 @@ namespace {
 
 std::string narrow(const wchar_t* w) {
   std::string out;
-  if (w == nullptr) return out;
-  for (; *w != 0; ++w) out += (*w < 128 ? static_cast<char>(*w) : '?');
+  if (w == nullptr) {
+    return out;
+  }
+  for (; *w != 0; ++w) {
+    out += (*w < 128 ? static_cast<char>(*w) : '?');
+  }
   return out;
 }
 
 void initHidapi() {
   static const int rc = hid_init();  // once per process; hid_exit is left to process exit
-  if (rc != 0) throw InputError("hidapi", "hid_init failed");
+  if (rc != 0) {
+    throw InputError("hidapi", "hid_init failed");
+  }
 }
 
 // Reads on its own thread and stamps reports with the steady clock, in seconds since open.
@@ -67,7 +73,9 @@ class HidapiSource final : public ReportSource {
     std::vector<RawReport> out(std::make_move_iterator(shared_->queue.begin()),
                                std::make_move_iterator(shared_->queue.end()));
     shared_->queue.clear();
-    for (auto& r : out) r.timeS += offsetS_;
+    for (auto& r : out) {
+      r.timeS += offsetS_;
+    }
     return out;
   }
   [[nodiscard]] DeviceStatus status() const override {
@@ -96,7 +104,9 @@ class HidapiSource final : public ReportSource {
         s.disconnected = true;
         return;
       }
-      if (n == 0) continue;
+      if (n == 0) {
+        continue;
+      }
       RawReport r;
       r.timeS = s.secondsSinceStart();
       r.bytes.assign(buf.begin(), buf.begin() + n);
@@ -139,31 +149,42 @@ std::vector<std::uint8_t> readHidDescriptor(const std::string& path) {
   std::ifstream sys(std::filesystem::path("/sys/class/hidraw") / node / "device/report_descriptor", std::ios::binary);
   if (sys) {
     std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(sys)), std::istreambuf_iterator<char>());
-    if (!bytes.empty()) return bytes;
+    if (!bytes.empty()) {
+      return bytes;
+    }
   }
   const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
-  if (fd < 0) throw InputError(path, "cannot open to read its report descriptor");
+  if (fd < 0) {
+    throw InputError(path, "cannot open to read its report descriptor");
+  }
   int size = 0;
   hidraw_report_descriptor desc{};
   const bool ok = ::ioctl(fd, HIDIOCGRDESCSIZE, &size) == 0 && size > 0 && size <= HID_MAX_DESCRIPTOR_SIZE &&
                   ((desc.size = static_cast<__u32>(size)), ::ioctl(fd, HIDIOCGRDESC, &desc) == 0);
   ::close(fd);
-  if (!ok) throw InputError(path, "cannot read the report descriptor (HIDIOCGRDESC)");
+  if (!ok) {
+    throw InputError(path, "cannot read the report descriptor (HIDIOCGRDESC)");
+  }
   return {desc.value, desc.value + size};
 }
 
-std::unique_ptr<HidToolDevice> openHidDevice(const std::string& path, HidOpenOptions options) {
+std::unique_ptr<HidToolDevice> openHidDevice(const std::string& path, const HidOpenOptions& options) {
   initHidapi();
   std::optional<DeviceIdentity> id;
-  for (const auto& d : enumerateHid())
-    if (d.path == path) id = d.identity;
+  for (const auto& d : enumerateHid()) {
+    if (d.path == path) {
+      id = d.identity;
+    }
+  }
   auto desc = parseReportDescriptor(readHidDescriptor(path), path + ": report descriptor");
   hid_device* dev = hid_open_path(path.c_str());
-  if (dev == nullptr) throw InputError(path, "cannot open HID device (permissions? udev rule?)");
+  if (dev == nullptr) {
+    throw InputError(path, "cannot open HID device (permissions? udev rule?)");
+  }
   char vidpid[16];
   std::snprintf(vidpid, sizeof vidpid, "%04x:%04x", id ? id->vendorId : 0, id ? id->productId : 0);
   std::string name = std::string("hid ") + vidpid + (id && !id->product.empty() ? " " + id->product : "");
-  return std::make_unique<HidToolDevice>(HidDecoder(std::move(desc), id), std::move(options.mapping),
+  return std::make_unique<HidToolDevice>(HidDecoder(std::move(desc), id), options.mapping,
                                          std::make_unique<HidapiSource>(dev, options.readTimeoutMs), name);
 }
 

@@ -9,7 +9,8 @@ std::vector<HidDeviceInfo> enumerateHid() { return {}; }
 std::vector<std::uint8_t> readHidDescriptor(const std::string& path) {
   throw InputError(path, "this build has no hidapi backend (install libhidapi-dev and reconfigure)");
 }
-std::unique_ptr<HidToolDevice> openHidDevice(const std::string& path, HidOpenOptions /*options*/) {
+std::unique_ptr<HidToolDevice> openHidDevice(const std::string& path,
+                                             const HidOpenOptions& /*options*/) {
   throw InputError(path, "this build has no hidapi backend (install libhidapi-dev and reconfigure)");
 }
 

@@ -41,10 +41,16 @@ bool isDigitizerApp(std::uint32_t app) {
 
 // Wacom's vendor digitizer page mirrors the Digitizer page; X/Y sit at 0x130/0x131.
 std::uint32_t normalizeUsage(std::uint32_t u) {
-  if (usagePage(u) != kWacomDigitizer) return u;
+  if (usagePage(u) != kWacomDigitizer) {
+    return u;
+  }
   const auto id = static_cast<std::uint16_t>(u & 0xFFFFU);
-  if (id == 0x130) return kX;
-  if (id == 0x131) return kY;
+  if (id == 0x130) {
+    return kX;
+  }
+  if (id == 0x131) {
+    return kY;
+  }
   return usage(kDigitizer, id);
 }
 
@@ -71,24 +77,39 @@ std::string_view toString(DeviceRole r) {
 
 DeviceRole inferRole(const ReportDescriptor& desc, const std::optional<DeviceIdentity>& id) {
   if (id) {
-    for (const auto& k : kKnown)
-      if (k.vid == id->vendorId && k.pid == id->productId) return k.role;
+    for (const auto& k : kKnown) {
+      if (k.vid == id->vendorId && k.pid == id->productId) {
+        return k.role;
+      }
+    }
   }
   const auto apps = desc.applications();
-  if (std::any_of(apps.begin(), apps.end(), isDigitizerApp)) return DeviceRole::Pen;
-  if (std::find(apps.begin(), apps.end(), usage(kGenericDesktop, 0x08)) != apps.end()) return DeviceRole::SixDof;
+  if (std::any_of(apps.begin(), apps.end(), isDigitizerApp)) {
+    return DeviceRole::Pen;
+  }
+  if (std::find(apps.begin(), apps.end(), usage(kGenericDesktop, 0x08)) != apps.end()) {
+    return DeviceRole::SixDof;
+  }
   if (id) {
     std::string p = id->product;
     std::transform(p.begin(), p.end(), p.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-    if (p.find("foot") != std::string::npos || p.find("pedal") != std::string::npos) return DeviceRole::Pedal;
+    if (p.find("foot") != std::string::npos || p.find("pedal") != std::string::npos) {
+      return DeviceRole::Pedal;
+    }
   }
   // Only buttons as inputs (no axes, no keys): a pedal or a button box.
   bool anyButton = false, anyOther = false;
   for (const auto& f : desc.fields) {
-    if (f.kind != ReportKind::Input || f.isConstant()) continue;
-    for (const auto u : f.usages) (usagePage(u) == kButton ? anyButton : anyOther) = true;
+    if (f.kind != ReportKind::Input || f.isConstant()) {
+      continue;
+    }
+    for (const auto u : f.usages) {
+      (usagePage(u) == kButton ? anyButton : anyOther) = true;
+    }
   }
-  if (anyButton && !anyOther) return DeviceRole::Pedal;
+  if (anyButton && !anyOther) {
+    return DeviceRole::Pedal;
+  }
   return DeviceRole::Unknown;
 }
 
@@ -130,8 +151,12 @@ std::vector<UsageValue> HidDecoder::decode(std::span<const std::uint8_t> report,
 HidToolMapper::HidToolMapper(DeviceRole role, ToolMapping mapping)
     : role_(role), m_(std::move(mapping)), state_(m_.initial) {
   state_.energyOn = false;
-  if (role_ == DeviceRole::Pen) state_.powerW = m_.pen.powerW;
-  if (role_ == DeviceRole::SixDof) state_.powerW = m_.sixDof.powerW;
+  if (role_ == DeviceRole::Pen) {
+    state_.powerW = m_.pen.powerW;
+  }
+  if (role_ == DeviceRole::SixDof) {
+    state_.powerW = m_.sixDof.powerW;
+  }
 }
 
 void HidToolMapper::apply(const std::vector<UsageValue>& values) {
@@ -141,21 +166,34 @@ void HidToolMapper::apply(const std::vector<UsageValue>& values) {
       double tiltX = 0.0, tiltY = 0.0;
       std::optional<bool> tip, barrel, inRange;
       for (const auto& v : values) {
-        if (!isDigitizerApp(v.application)) continue;  // touch screens and mice of the same device
+        if (!isDigitizerApp(v.application)) {
+          continue;  // touch screens and mice of the same device
+        }
         const std::uint32_t u = normalizeUsage(v.usage);
         const auto tilt = [&](const UsageValue& t) {
           return t.unit == kUnitDegrees ? t.physical : centred(t) * m_.pen.maxTiltDeg;
         };
-        if (u == kX) x = normalized(v);
-        else if (u == kY) y = normalized(v);
-        else if (u == kTipPressure) pressure = normalized(v);
-        else if (u == kXTilt) tiltX = tilt(v);
-        else if (u == kYTilt) tiltY = tilt(v);
-        else if (u == kTipSwitch) tip = v.value != 0;
-        else if (u == kBarrelSwitch) barrel = v.value != 0;
-        else if (u == kInRange) inRange = v.value != 0;
+        if (u == kX) {
+          x = normalized(v);
+        } else if (u == kY) {
+          y = normalized(v);
+        } else if (u == kTipPressure) {
+          pressure = normalized(v);
+        } else if (u == kXTilt) {
+          tiltX = tilt(v);
+        } else if (u == kYTilt) {
+          tiltY = tilt(v);
+        } else if (u == kTipSwitch) {
+          tip = v.value != 0;
+        } else if (u == kBarrelSwitch) {
+          barrel = v.value != 0;
+        } else if (u == kInRange) {
+          inRange = v.value != 0;
+        }
       }
-      if (!x && !y && !inRange) return;  // not a pen report (e.g. the device's mouse collection)
+      if (!x && !y && !inRange) {
+        return;  // not a pen report (e.g. the device's mouse collection)
+      }
       if (inRange && !*inRange) {        // lifted: the pose stays, the switch opens
         state_.energyOn = false;
         return;
@@ -166,8 +204,12 @@ void HidToolMapper::apply(const std::vector<UsageValue>& values) {
       const glm::dvec3 dir = glm::normalize(normal + std::tan(tiltX * d2r) * glm::normalize(u) +
                                             std::tan(tiltY * d2r) * glm::normalize(w));
       const double p = pressure.value_or(0.0);
-      if (m_.pen.pressure == PenPressureUse::Depth) depth_ = p * m_.pen.maxDepthMm;
-      if (m_.pen.pressure == PenPressureUse::Power) state_.powerW = p * m_.pen.maxPowerW;
+      if (m_.pen.pressure == PenPressureUse::Depth) {
+        depth_ = p * m_.pen.maxDepthMm;
+      }
+      if (m_.pen.pressure == PenPressureUse::Power) {
+        state_.powerW = p * m_.pen.maxPowerW;
+      }
       const glm::dvec3 onPlane = m_.pen.originMm + u * x.value_or(0.0) + w * y.value_or(0.0);
       state_.tipMm = onPlane + dir * depth_;
       state_.orientation = orientationFromDirection(dir);
@@ -184,16 +226,24 @@ void HidToolMapper::apply(const std::vector<UsageValue>& values) {
       std::uint32_t buttons = 0;
       for (const auto& v : values) {
         const double c = centred(v);
-        if (v.usage == kX) velocity_.x = c;
-        else if (v.usage == kY) velocity_.y = c;
-        else if (v.usage == kZ) velocity_.z = c;
-        else if (v.usage == kRx) rate_.x = c;
-        else if (v.usage == kRy) rate_.y = c;
-        else if (v.usage == kRz) rate_.z = c;
-        else if (usagePage(v.usage) == kButton) {
+        if (v.usage == kX) {
+          velocity_.x = c;
+        } else if (v.usage == kY) {
+          velocity_.y = c;
+        } else if (v.usage == kZ) {
+          velocity_.z = c;
+        } else if (v.usage == kRx) {
+          rate_.x = c;
+        } else if (v.usage == kRy) {
+          rate_.y = c;
+        } else if (v.usage == kRz) {
+          rate_.z = c;
+        } else if (usagePage(v.usage) == kButton) {
           buttonsSeen = true;
           const auto b = v.usage & 0xFFFFU;
-          if (v.value != 0 && b >= 1 && b <= 32) buttons |= 1U << (b - 1);
+          if (v.value != 0 && b >= 1 && b <= 32) {
+            buttons |= 1U << (b - 1);
+          }
         }
       }
       if (buttonsSeen) {
@@ -206,11 +256,14 @@ void HidToolMapper::apply(const std::vector<UsageValue>& values) {
     case DeviceRole::Pedal: {
       bool held = false;
       for (const auto& v : values) {
-        if (v.value == 0) continue;
+        if (v.value == 0) {
+          continue;
+        }
         const auto& sw = m_.pedal.switchUsages;
         if (sw.empty() ? (usagePage(v.usage) == kKeyboard || usagePage(v.usage) == kButton)
-                       : std::find(sw.begin(), sw.end(), v.usage) != sw.end())
+                       : std::find(sw.begin(), sw.end(), v.usage) != sw.end()) {
           held = true;
+        }
       }
       state_.energyOn = held;
       state_.buttons = held ? 1U : 0U;
@@ -227,7 +280,10 @@ ToolState HidToolMapper::advance(double timeS) {
       state_.tipMm += m_.sixDof.translationSign * velocity_ * (m_.sixDof.maxSpeedMmPerS * dt);
       const glm::dvec3 w = m_.sixDof.rotationSign * rate_ * (m_.sixDof.maxRateDegPerS * std::numbers::pi / 180.0);
       const double rate = glm::length(w);
-      if (rate > 0.0) state_.orientation = glm::normalize(glm::angleAxis(rate * dt, w / rate) * state_.orientation);
+      if (rate > 0.0) {
+        state_.orientation =
+            glm::normalize(glm::angleAxis(rate * dt, w / rate) * state_.orientation);
+      }
     }
   }
   started_ = true;
@@ -237,12 +293,16 @@ ToolState HidToolMapper::advance(double timeS) {
 
 RecordedReportSource::RecordedReportSource(std::vector<RawReport> reports, double offsetS)
     : reports_(std::move(reports)) {
-  for (auto& r : reports_) r.timeS += offsetS;
+  for (auto& r : reports_) {
+    r.timeS += offsetS;
+  }
 }
 
 std::vector<RawReport> RecordedReportSource::take(double timeS) {
   std::vector<RawReport> out;
-  while (next_ < reports_.size() && reports_[next_].timeS <= timeS) out.push_back(reports_[next_++]);
+  while (next_ < reports_.size() && reports_[next_].timeS <= timeS) {
+    out.push_back(reports_[next_++]);
+  }
   return out;
 }
 
@@ -271,7 +331,9 @@ DeviceSample HidToolDevice::poll(double timeS) {
     lastInputS_ = r.timeS;
     anyInput_ = true;
   }
-  if (!anyInput_) lastInputS_ = timeS;  // not stale before the first report arrives
+  if (!anyInput_) {
+    lastInputS_ = timeS;  // not stale before the first report arrives
+  }
   s.state = mapper_.advance(timeS);
   s.status = source_->status();
   s.lastInputS = lastInputS_;

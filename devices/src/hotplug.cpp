@@ -36,7 +36,9 @@ struct UsbHotplugMonitor::Impl {
                                    void* self) {
     auto* impl = static_cast<Impl*>(self);
     const UsbEvent e = describe(dev, event == LIBUSB_HOTPLUG_EVENT_DEVICE_ARRIVED);
-    if (impl->matches(e.vendorId, e.productId)) impl->pending.push_back(e);
+    if (impl->matches(e.vendorId, e.productId)) {
+      impl->pending.push_back(e);
+    }
     return 0;  // stay registered
   }
 
@@ -46,18 +48,26 @@ struct UsbHotplugMonitor::Impl {
     std::vector<UsbEvent> now;
     for (ssize_t i = 0; i < n; ++i) {
       const UsbEvent e = describe(list[i], true);
-      if (matches(e.vendorId, e.productId)) now.push_back(e);
+      if (matches(e.vendorId, e.productId)) {
+        now.push_back(e);
+      }
     }
-    if (list != nullptr) libusb_free_device_list(list, 1);
+    if (list != nullptr) {
+      libusb_free_device_list(list, 1);
+    }
     auto same = [](const UsbEvent& a, const UsbEvent& b) { return a.bus == b.bus && a.address == b.address; };
-    for (const auto& e : now)
-      if (std::none_of(present.begin(), present.end(), [&](const UsbEvent& p) { return same(p, e); }))
+    for (const auto& e : now) {
+      if (std::none_of(present.begin(), present.end(),
+                       [&](const UsbEvent& p) { return same(p, e); })) {
         pending.push_back(e);
-    for (auto e : present)
+      }
+    }
+    for (auto e : present) {
       if (std::none_of(now.begin(), now.end(), [&](const UsbEvent& p) { return same(p, e); })) {
         e.arrived = false;
         pending.push_back(e);
       }
+    }
     present = std::move(now);
   }
 };
@@ -66,7 +76,9 @@ UsbHotplugMonitor::UsbHotplugMonitor(std::uint16_t vendorId, std::uint16_t produ
   impl_->vid = vendorId;
   impl_->pid = productId;
   const int rc = libusb_init(&impl_->ctx);
-  if (rc != 0) throw InputError("libusb", std::string("cannot start: ") + libusb_error_name(rc));
+  if (rc != 0) {
+    throw InputError("libusb", std::string("cannot start: ") + libusb_error_name(rc));
+  }
   if (libusb_has_capability(LIBUSB_CAP_HAS_HOTPLUG) != 0) {
     const int r = libusb_hotplug_register_callback(
         impl_->ctx,
@@ -79,7 +91,9 @@ UsbHotplugMonitor::UsbHotplugMonitor(std::uint16_t vendorId, std::uint16_t produ
 }
 
 UsbHotplugMonitor::~UsbHotplugMonitor() {
-  if (impl_->callbacks) libusb_hotplug_deregister_callback(impl_->ctx, impl_->handle);
+  if (impl_->callbacks) {
+    libusb_hotplug_deregister_callback(impl_->ctx, impl_->handle);
+  }
   libusb_exit(impl_->ctx);
 }
 

@@ -11,10 +11,14 @@ std::unique_ptr<ToolDevice> openDevice(const std::string& spec, const ToolMappin
   const auto colon = spec.find(':');
   const std::string kind = spec.substr(0, colon);
   const std::string arg = colon == std::string::npos ? "" : spec.substr(colon + 1);
-  if (kind == "replay" && !arg.empty()) return std::make_unique<ReplayDevice>(readRecording(arg));
+  if (kind == "replay" && !arg.empty()) {
+    return std::make_unique<ReplayDevice>(readRecording(arg));
+  }
   if (kind == "hidrec" && !arg.empty()) {
     auto rec = readHidRecorder(arg);
-    if (rec.descriptor.empty()) throw InputError(arg, "hid-recorder file has no R: descriptor line");
+    if (rec.descriptor.empty()) {
+      throw InputError(arg, "hid-recorder file has no R: descriptor line");
+    }
     HidDecoder decoder(parseReportDescriptor(rec.descriptor, arg + ": R:"), rec.identity);
     return std::make_unique<HidToolDevice>(std::move(decoder), mapping,
                                            std::make_unique<RecordedReportSource>(std::move(rec.reports)),
@@ -23,11 +27,15 @@ std::unique_ptr<ToolDevice> openDevice(const std::string& spec, const ToolMappin
   if (kind == "hid") {
     HidOpenOptions options;
     options.mapping = mapping;
-    if (!arg.empty()) return openHidDevice(arg, options);
+    if (!arg.empty()) {
+      return openHidDevice(arg, options);
+    }
     for (const auto& d : enumerateHid()) {
       try {
         const auto role = HidDecoder(parseReportDescriptor(readHidDescriptor(d.path), d.path), d.identity).role();
-        if (role != DeviceRole::Unknown) return openHidDevice(d.path, options);
+        if (role != DeviceRole::Unknown) {
+          return openHidDevice(d.path, options);
+        }
       } catch (const InputError&) {
         // unreadable interfaces (permissions, vendor blobs) are skipped
       }

@@ -1,7 +1,7 @@
 #include "ablate/devices/recording.hpp"
 
 #include <cerrno>
-#include <cstring>
+#include <system_error>
 #include <fstream>
 
 #include <nlohmann/json.hpp>
@@ -25,9 +25,13 @@ std::string toHex(const std::vector<std::uint8_t>& bytes) {
 }
 
 std::vector<std::uint8_t> fromHex(const std::string& hex, const std::string& where) {
-  if (hex.size() % 2 != 0) throw InputError(where, "hex string of odd length");
+  if (hex.size() % 2 != 0) {
+    throw InputError(where, "hex string of odd length");
+  }
   std::string spaced;
-  for (std::size_t i = 0; i < hex.size(); i += 2) spaced += hex.substr(i, 2) + " ";
+  for (std::size_t i = 0; i < hex.size(); i += 2) {
+    spaced += hex.substr(i, 2) + " ";
+  }
   return parseHexBytes(spaced, where);
 }
 
@@ -35,7 +39,9 @@ std::vector<std::uint8_t> fromHex(const std::string& hex, const std::string& whe
 nlohmann::json toJson(const DeviceSample& s) {
   const ToolState& t = s.state;
   nlohmann::json reports = nlohmann::json::array();
-  for (const auto& r : s.reports) reports.push_back({{"t", r.timeS}, {"hex", toHex(r.bytes)}});
+  for (const auto& r : s.reports) {
+    reports.push_back({{"t", r.timeS}, {"hex", toHex(r.bytes)}});
+  }
   return {{"t", t.timeS},
           {"status", std::string(toString(s.status))},
           {"lastInputS", s.lastInputS},
@@ -55,14 +61,19 @@ DeviceSample fromJson(const nlohmann::json& j, const std::string& where) {
     s.lastInputS = j.at("lastInputS").get<double>();
     const auto& tip = j.at("tipMm");
     const auto& q = j.at("orientation");
-    if (tip.size() != 3 || q.size() != 4) throw InputError(where, "tipMm needs 3 numbers, orientation 4");
+    if (tip.size() != 3 || q.size() != 4) {
+      throw InputError(where, "tipMm needs 3 numbers, orientation 4");
+    }
     s.state.tipMm = {tip.at(0).get<double>(), tip.at(1).get<double>(), tip.at(2).get<double>()};
     s.state.orientation = glm::dquat(q.at(0).get<double>(), q.at(1).get<double>(), q.at(2).get<double>(),
                                      q.at(3).get<double>());
     s.state.energyOn = j.at("energyOn").get<bool>();
     s.state.powerW = j.at("powerW").get<double>();
     s.state.buttons = j.at("buttons").get<std::uint32_t>();
-    for (const auto& r : j.at("reports")) s.reports.push_back({r.at("t").get<double>(), fromHex(r.at("hex").get<std::string>(), where)});
+    for (const auto& r : j.at("reports")) {
+      s.reports.push_back(
+          {r.at("t").get<double>(), fromHex(r.at("hex").get<std::string>(), where)});
+    }
     return s;
   } catch (const nlohmann::json::exception& e) {
     throw InputError(where, std::string("bad sample: ") + e.what());
@@ -82,29 +93,39 @@ std::string_view toString(DeviceStatus s) {
 }
 
 DeviceStatus deviceStatusFromString(std::string_view name, const std::string& where) {
-  for (auto s : {DeviceStatus::Ok, DeviceStatus::Timeout, DeviceStatus::Disconnected, DeviceStatus::Ended})
-    if (toString(s) == name) return s;
+  for (auto s :
+       {DeviceStatus::Ok, DeviceStatus::Timeout, DeviceStatus::Disconnected, DeviceStatus::Ended}) {
+    if (toString(s) == name) {
+      return s;
+    }
+  }
   throw InputError(where, "unknown status \"" + std::string(name) + "\" (expected ok, timeout, disconnected, ended)");
 }
 
 Recorder::Recorder(const std::filesystem::path& file, const std::string& deviceName) : path_(file) {
   file_ = std::fopen(file.c_str(), "wb");
-  if (file_ == nullptr) throw InputError(file.string(), std::string("cannot create: ") + std::strerror(errno));
+  if (file_ == nullptr) {
+    throw InputError(file.string(), "cannot create: " + std::error_code(errno, std::generic_category()).message());
+  }
   const std::string header =
       nlohmann::json{{"format", kFormat}, {"version", 1}, {"device", deviceName}}.dump() + "\n";
-  if (std::fputs(header.c_str(), file_) < 0 || std::fflush(file_) != 0)
+  if (std::fputs(header.c_str(), file_) < 0 || std::fflush(file_) != 0) {
     throw InputError(file.string(), "cannot write");
+  }
 }
 
 Recorder::~Recorder() {
-  if (file_ != nullptr) std::fclose(file_);
+  if (file_ != nullptr) {
+    std::fclose(file_);
+  }
 }
 
 void Recorder::write(const DeviceSample& sample) {
   const std::string line = toJson(sample).dump() + "\n";
   // One fwrite per line, then flush: a crash leaves whole lines plus at most one torn line.
-  if (std::fwrite(line.data(), 1, line.size(), file_) != line.size() || std::fflush(file_) != 0)
+  if (std::fwrite(line.data(), 1, line.size(), file_) != line.size() || std::fflush(file_) != 0) {
     throw InputError(path_.string(), "cannot write");
+  }
 }
 
 RecordingDevice::RecordingDevice(std::unique_ptr<ToolDevice> inner, const std::filesystem::path& file)
@@ -120,7 +141,9 @@ DeviceSample RecordingDevice::poll(double timeS) {
 
 Recording readRecording(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), "cannot open recording");
+  if (!in) {
+    throw InputError(file.string(), "cannot open recording");
+  }
   Recording rec;
   std::string line;
   int lineNo = 0;
@@ -138,28 +161,37 @@ Recording readRecording(const std::filesystem::path& file) {
       throw InputError(where, std::string("not JSON: ") + e.what());
     }
     if (lineNo == 1) {
-      if (!j.is_object() || j.value("format", "") != kFormat || j.value("version", 0) != 1)
+      if (!j.is_object() || j.value("format", "") != kFormat || j.value("version", 0) != 1) {
         throw InputError(where, std::string("not an ") + kFormat + " version 1 header");
+      }
       rec.deviceName = j.value("device", "");
       continue;
     }
     rec.samples.push_back(fromJson(j, where));
   }
-  if (lineNo == 0 || (lineNo == 1 && rec.truncated)) throw InputError(file.string(), "empty recording (no header)");
+  if (lineNo == 0 || (lineNo == 1 && rec.truncated)) {
+    throw InputError(file.string(), "empty recording (no header)");
+  }
   return rec;
 }
 
 ReplayDevice::ReplayDevice(Recording recording) : rec_(std::move(recording)) {
-  if (rec_.samples.empty()) throw InputError(rec_.deviceName, "recording holds no samples");
+  if (rec_.samples.empty()) {
+    throw InputError(rec_.deviceName, "recording holds no samples");
+  }
 }
 
 DeviceSample ReplayDevice::poll(double timeS) {
   std::size_t n = next_;
-  while (n < rec_.samples.size() && rec_.samples[n].state.timeS <= timeS) ++n;
+  while (n < rec_.samples.size() && rec_.samples[n].state.timeS <= timeS) {
+    ++n;
+  }
   const bool fresh = n > next_;
   next_ = n;
   DeviceSample s = rec_.samples[next_ == 0 ? 0 : next_ - 1];
-  if (!fresh) s.reports.clear();
+  if (!fresh) {
+    s.reports.clear();
+  }
   if (next_ == rec_.samples.size() && timeS > s.state.timeS) {
     s.status = DeviceStatus::Ended;
     s.state.energyOn = false;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <iterator>
 #include <vector>
 
 #include "ablate/devices/hid_descriptor.hpp"
@@ -16,7 +17,7 @@ namespace {
 // Report 1: 3 buttons (variables), 5 bits padding, X/Y signed 8-bit relative.
 // Report 2: a signed 12-bit absolute axis with physical range and unit exponent, then a
 // 2-element 8-bit keyboard array. Push/pop brackets a change of usage page.
-const Bytes kDesc = {
+constexpr std::uint8_t kDescBytes[] = {
     0x05, 0x01, 0x09, 0x02, 0xA1, 0x01,              // GD Mouse, application
     0x85, 0x01,                                      //  report ID 1
     0x05, 0x09, 0x19, 0x01, 0x29, 0x03,              //  buttons 1..3
@@ -40,6 +41,8 @@ const Bytes kDesc = {
     0xC0,
 };
 
+Bytes descBytes() { return {std::begin(kDescBytes), std::end(kDescBytes)}; }
+
 std::string reason(const Bytes& d) {
   try {
     (void)parseReportDescriptor(d, "test");
@@ -52,7 +55,7 @@ std::string reason(const Bytes& d) {
 }  // namespace
 
 TEST(HidDescriptor, FieldLayoutFollowsTheItems) {
-  const auto d = parseReportDescriptor(kDesc, "test");
+  const auto d = parseReportDescriptor(descBytes(), "test");
   EXPECT_TRUE(d.usesReportIds);
   ASSERT_EQ(d.applications(), (std::vector<std::uint32_t>{usage(1, 2), usage(1, 8)}));
   EXPECT_EQ(d.reportBytes(ReportKind::Input, 1), 3U);
@@ -70,7 +73,7 @@ TEST(HidDescriptor, FieldLayoutFollowsTheItems) {
 }
 
 TEST(HidDescriptor, DecodesVariablesSignsPhysicalAndArrays) {
-  const auto d = parseReportDescriptor(kDesc, "test");
+  const auto d = parseReportDescriptor(descBytes(), "test");
   // buttons 1 and 3, X = -2, Y = +5
   const auto a = decodeInputReport(d, Bytes{0x01, 0x05, 0xFE, 0x05}, "r");
   ASSERT_EQ(a.size(), 5U);
@@ -96,7 +99,7 @@ TEST(HidDescriptor, DecodesVariablesSignsPhysicalAndArrays) {
 }
 
 TEST(HidDescriptor, LongerReportsAreAcceptedShorterAndUnknownRejected) {
-  const auto d = parseReportDescriptor(kDesc, "test");
+  const auto d = parseReportDescriptor(descBytes(), "test");
   EXPECT_EQ(decodeInputReport(d, Bytes{0x01, 0x00, 0x00, 0x00, 0xAA, 0xBB}, "r").size(), 5U);
   EXPECT_THROW((void)decodeInputReport(d, Bytes{0x01, 0x00}, "r"), ablate::InputError);
   EXPECT_THROW((void)decodeInputReport(d, Bytes{0x07, 0x00, 0x00, 0x00}, "r"), ablate::InputError);
@@ -104,11 +107,11 @@ TEST(HidDescriptor, LongerReportsAreAcceptedShorterAndUnknownRejected) {
 }
 
 TEST(HidDescriptor, MalformedDescriptorsAreErrorsNamingTheByte) {
-  Bytes truncated = kDesc;
+  Bytes truncated = descBytes();
   truncated.resize(32);        // an item boundary (after "05 01")
   truncated.push_back(0x26);   // logical maximum announcing 2 data bytes, none follow
   EXPECT_NE(reason(truncated).find("truncated item"), std::string::npos) << reason(truncated);
-  Bytes unbalanced = kDesc;
+  Bytes unbalanced = descBytes();
   unbalanced.pop_back();
   EXPECT_NE(reason(unbalanced).find("left open"), std::string::npos);
   EXPECT_NE(reason(Bytes{0xC0}).find("end collection without"), std::string::npos);

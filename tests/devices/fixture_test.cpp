@@ -39,8 +39,11 @@ const Fixture kFixtures[] = {
 std::filesystem::path hid(const std::string& rel) { return sharedPath("data/hid/" + rel); }
 
 std::optional<UsageValue> find(const std::vector<UsageValue>& v, std::uint32_t u) {
-  for (const auto& x : v)
-    if (x.usage == u) return x;
+  for (const auto& x : v) {
+    if (x.usage == u) {
+      return x;
+    }
+  }
   return std::nullopt;
 }
 
@@ -84,16 +87,19 @@ TEST(HidFixtures, WacomTabletRecordingDecodesInsideRangesWithTipConsistentWithPr
     const auto v = dec.decode(r.bytes, "wacom");
     // The descriptor's own field: 7 vendor bytes, each within 0..255.
     int vendor = 0;
-    for (const auto& u : v)
+    for (const auto& u : v) {
       if (usagePage(u.usage) == 0xFF00) {
         ++vendor;
         EXPECT_GE(u.value, u.logicalMin);
         EXPECT_LE(u.value, u.logicalMax);
       }
+    }
     EXPECT_EQ(vendor, 7);
     const auto inRange = find(v, usage(0x0D, 0x32));
     ASSERT_TRUE(inRange.has_value());
-    if (inRange->value == 0) continue;
+    if (inRange->value == 0) {
+      continue;
+    }
     ++pen;
     for (const std::uint32_t u : {usage(1, 0x30), usage(1, 0x31), usage(0x0D, 0x30)}) {
       const auto x = find(v, u);
@@ -204,7 +210,9 @@ TEST(OpenDevice, SpecsOpenTheRightSourceOrNameTheProblem) {
   const std::string file = hid("wacom_pen_tablet_056a_0081/recording.hid").string();
   auto dev = openDevice("hidrec:" + file);
   std::size_t reports = 0;
-  for (double t = 0.0; t < 40.0; t += 0.5) reports += dev->poll(t).reports.size();  // the capture lasts 35.7 s
+  for (double t = 0.0; t < 40.0; t += 0.5) {
+    reports += dev->poll(t).reports.size();  // the capture lasts 35.7 s
+  }
   EXPECT_EQ(reports, 1273U);
   EXPECT_EQ(dev->poll(40.0).status, DeviceStatus::Ended);
   for (const char* bad : {"tablet", "replay:", "hid:/dev/no-such-hidraw", "replay:/no/such/file.jsonl"}) {

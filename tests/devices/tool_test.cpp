@@ -197,7 +197,9 @@ TEST(Recording, ReplaysBitForBit) {
   std::vector<DeviceSample> live;
   {
     RecordingDevice rec(std::make_unique<SafetyInterlock>(std::make_unique<ScriptedDevice>(keys)), file);
-    for (int i = 0; i <= 800; ++i) live.push_back(rec.poll(i * 0.01));
+    for (int i = 0; i <= 800; ++i) {
+      live.push_back(rec.poll(i * 0.01));
+    }
   }
   live.back().reports.push_back({1.25, {0x03, 0x90, 0xff}});  // raw reports round-trip too
   { Recorder r(file.string() + "2", "x"); r.write(live.back()); }

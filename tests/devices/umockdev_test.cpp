@@ -107,7 +107,9 @@ struct FakeHidraw {
     GError* error = nullptr;
     if (request == HIDIOCGRDESCSIZE) {
       UMockdevIoctlData* out = umockdev_ioctl_data_resolve(arg, 0, sizeof(int), &error);
-      if (out == nullptr) return FALSE;
+      if (out == nullptr) {
+        return FALSE;
+      }
       const int size = static_cast<int>(f->descriptor.size());
       std::memcpy(out->data, &size, sizeof size);
       umockdev_ioctl_client_complete(client, 0, 0);
@@ -116,7 +118,9 @@ struct FakeHidraw {
     }
     if (request == HIDIOCGRDESC) {
       UMockdevIoctlData* out = umockdev_ioctl_data_resolve(arg, 0, sizeof(hidraw_report_descriptor), &error);
-      if (out == nullptr) return FALSE;
+      if (out == nullptr) {
+        return FALSE;
+      }
       auto* d = reinterpret_cast<hidraw_report_descriptor*>(out->data);
       d->size = static_cast<__u32>(f->descriptor.size());
       std::memcpy(d->value, f->descriptor.data(), f->descriptor.size());
@@ -145,7 +149,9 @@ template <class Pred>
 bool waitFor(Pred pred, double seconds = 10.0) {
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
   while (std::chrono::steady_clock::now() < end) {
-    if (pred()) return true;
+    if (pred()) {
+      return true;
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   return pred();
@@ -188,19 +194,28 @@ TEST(HidapiUnderUmockdev, EnumeratesOpensReadsAndDropsEnergyOnUnplug) {
   const auto t0 = std::chrono::steady_clock::now();
   auto now = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   std::vector<RawReport> got;
-  for (const auto& r : rec.reports) fake.push(r.bytes);
+  for (const auto& r : rec.reports) {
+    fake.push(r.bytes);
+  }
   ASSERT_TRUE(waitFor([&] {
-    for (auto& r : dev.poll(now()).reports) got.push_back(std::move(r));
+    for (auto& r : dev.poll(now()).reports) {
+      got.push_back(std::move(r));
+    }
     return got.size() >= rec.reports.size();
   }));
   ASSERT_EQ(got.size(), rec.reports.size());
-  for (std::size_t i = 0; i < got.size(); ++i) ASSERT_EQ(got[i].bytes, rec.reports[i].bytes) << i;
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    ASSERT_EQ(got[i].bytes, rec.reports[i].bytes) << i;
+  }
   EXPECT_EQ(raw->badReports(), 0U);
 
   // Pen down (tip switch) -> energy on; then the device is unplugged mid-stream.
   std::vector<std::uint8_t> tipDown;
-  for (const auto& r : rec.reports)
-    if ((r.bytes[1] & 0x01) != 0 && ((r.bytes[1] >> 5) & 3) == 0) tipDown = r.bytes;
+  for (const auto& r : rec.reports) {
+    if ((r.bytes[1] & 0x01) != 0 && ((r.bytes[1] >> 5) & 3) == 0) {
+      tipDown = r.bytes;
+    }
+  }
   ASSERT_FALSE(tipDown.empty());
   fake.push(tipDown);
   ASSERT_TRUE(waitFor([&] { return dev.poll(now()).state.energyOn; }));
@@ -227,10 +242,14 @@ TEST(LibusbUnderUmockdev, HotplugSeesTheDeviceArriveAndLeave) {
   ASSERT_TRUE(umockdev_testbed_add_from_string(testbed, kTestbed, &error)) << (error ? error->message : "");
   UsbHotplugMonitor monitor(0x056a, 0x0081);
   std::vector<UsbEvent> events;
-  ASSERT_TRUE(waitFor([&] {
-    for (const auto& e : monitor.poll()) events.push_back(e);
-    return !events.empty();
-  }, 5.0));
+  ASSERT_TRUE(waitFor(
+      [&] {
+        for (const auto& e : monitor.poll()) {
+          events.push_back(e);
+        }
+        return !events.empty();
+      },
+      5.0));
   EXPECT_TRUE(events[0].arrived);
   EXPECT_EQ(events[0].vendorId, 0x056a);
   EXPECT_EQ(events[0].productId, 0x0081);
@@ -238,10 +257,15 @@ TEST(LibusbUnderUmockdev, HotplugSeesTheDeviceArriveAndLeave) {
   umockdev_testbed_uevent(testbed, "/sys/devices/pci0000:00/usb1/1-1", "remove");
   umockdev_testbed_remove_device(testbed, "/sys/devices/pci0000:00/usb1/1-1");
   events.clear();
-  EXPECT_TRUE(waitFor([&] {
-    for (const auto& e : monitor.poll()) events.push_back(e);
-    return !events.empty();
-  }, 5.0)) << (monitor.usesCallbacks() ? "hot-plug callbacks" : "polling");
+  EXPECT_TRUE(waitFor(
+      [&] {
+        for (const auto& e : monitor.poll()) {
+          events.push_back(e);
+        }
+        return !events.empty();
+      },
+      5.0))
+      << (monitor.usesCallbacks() ? "hot-plug callbacks" : "polling");
   if (!events.empty()) {
     EXPECT_FALSE(events[0].arrived);
   }

@@ -36,6 +36,7 @@ struct HidOpenOptions {
 // Opens the interface at `path`: descriptor, role, reader thread. Throws InputError when it
 // cannot be opened or its descriptor is malformed. Unplugging it makes poll() answer
 // Disconnected on the next tick; the safety interlock then turns energy off.
-[[nodiscard]] std::unique_ptr<HidToolDevice> openHidDevice(const std::string& path, HidOpenOptions options = {});
+[[nodiscard]] std::unique_ptr<HidToolDevice> openHidDevice(const std::string& path,
+                                                           const HidOpenOptions& options = {});
 
 }  // namespace ablate::devices
