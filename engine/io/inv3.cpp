@@ -27,10 +27,12 @@ struct PNode {
   std::string tag;  // "string", "integer", "real", "array", "dict", "true", "false"
   std::string text;
   std::vector<PNode> items;
-  std::vector<std::pair<std::string, PNode>> entries;
+  std::vector<std::string> keys;  // dict: keys[i] names values[i] (no pair of an incomplete type)
+  std::vector<PNode> values;
   [[nodiscard]] const PNode* get(const std::string& key) const {
-    for (const auto& [k, v] : entries)
-      if (k == key) return &v;
+    for (std::size_t i = 0; i < keys.size(); ++i) {
+      if (keys[i] == key) return &values[i];
+    }
     return nullptr;
   }
 };
@@ -86,7 +88,8 @@ class PlistParser {
         if (t == "/dict") break;
         if (t != "key") fail("expected <key> in <dict>, got <" + t + ">");
         std::string key = textUntil("key");
-        n.entries.emplace_back(std::move(key), parseValue(nextTag()));
+        n.keys.push_back(std::move(key));
+        n.values.push_back(parseValue(nextTag()));
       }
     } else if (tag == "array") {
       for (;;) {
