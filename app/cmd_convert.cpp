@@ -10,7 +10,8 @@
 namespace ablate::app {
 
 CommandRunner registerConvert(CLI::App& app) {
-  auto* cmd = app.add_subcommand("convert", "convert a CT (DICOM folder, .inv3, ...) to .nrrd/.nii/.nii.gz");
+  auto* cmd = app.add_subcommand("convert",
+                                 "convert a CT (DICOM folder, .inv3, ...) to .nrrd/.nii/.nii.gz");
   auto in = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
   auto series = std::make_shared<std::string>();
@@ -18,14 +19,17 @@ CommandRunner registerConvert(CLI::App& app) {
   cmd->add_option("out", *out, "output (.nrrd, .nii, .nii.gz)")->required();
   cmd->add_option("--series", *series, "DICOM SeriesInstanceUID when the folder holds several");
   return [cmd, in, out, series]() {
-    if (!*cmd) return -1;
+    if (!*cmd) {
+      return -1;
+    }
     io::CtReadOptions opt;
     opt.seriesUid = *series;
     const HuVolume ct = io::readCt(*in, opt);
     io::writeVolume(*out, ct);
     const Grid& g = ct.grid();
     std::cout << "converted " << g.size.x << "x" << g.size.y << "x" << g.size.z << " voxels ("
-              << g.spacingMm.x << " x " << g.spacingMm.y << " x " << g.spacingMm.z << " mm) -> " << *out << "\n";
+              << g.spacingMm.x << " x " << g.spacingMm.y << " x " << g.spacingMm.z << " mm) -> "
+              << *out << "\n";
     return 0;
   };
 }

@@ -28,8 +28,12 @@ int runPhantom(const PhantomArgs& a) {
     ph = phantoms::hardCubeInSoftCube(a.sizeVoxels > 0 ? a.sizeVoxels : 64, sp > 0 ? sp : 1.0);
   } else if (a.name == "liver") {
     phantoms::LiverPhantomSpec s;
-    if (a.sizeVoxels > 0) s.sizeVoxels = a.sizeVoxels;
-    if (sp > 0) s.spacingMm = sp;
+    if (a.sizeVoxels > 0) {
+      s.sizeVoxels = a.sizeVoxels;
+    }
+    if (sp > 0) {
+      s.spacingMm = sp;
+    }
     ph = phantoms::liverPhantom(s);
   } else if (a.name == "slab") {
     ph = phantoms::slab(a.sizeVoxels > 0 ? a.sizeVoxels : 64, 50.0, 0, sp > 0 ? sp : 1.0);
@@ -38,18 +42,23 @@ int runPhantom(const PhantomArgs& a) {
                                     "\"; expected layered-sphere, hard-cube, liver or slab");
   }
   io::writeVolume(a.out, ph.hu);
-  if (!a.labelsOut.empty()) io::writeVolume(a.labelsOut, ph.labels);
+  if (!a.labelsOut.empty()) {
+    io::writeVolume(a.labelsOut, ph.labels);
+  }
   const Grid& g = ph.hu.grid();
   std::cout << "phantom " << a.name << ": " << g.size.x << "x" << g.size.y << "x" << g.size.z
             << " voxels of " << g.spacingMm.x << " mm -> " << a.out << "\n";
-  for (const auto& [value, label] : ph.labelNames) std::cout << "  label " << value << ": " << label << "\n";
+  for (const auto& [value, label] : ph.labelNames) {
+    std::cout << "  label " << value << ": " << label << "\n";
+  }
   return 0;
 }
 
 }  // namespace
 
 CommandRunner registerPhantom(CLI::App& app) {
-  auto* cmd = app.add_subcommand("phantom", "write a procedural phantom CT (and its labels) as NRRD/NIfTI");
+  auto* cmd =
+      app.add_subcommand("phantom", "write a procedural phantom CT (and its labels) as NRRD/NIfTI");
   auto a = std::make_shared<PhantomArgs>();
   cmd->add_option("name", a->name, "layered-sphere | hard-cube | liver | slab")->required();
   cmd->add_option("--out", a->out, "CT output (.nrrd, .nii, .nii.gz)")->required();

@@ -22,7 +22,6 @@
 #include <gdcmScanner.h>
 #include <gdcmTag.h>
 #include <gdcmTrace.h>
-#include <glm/geometric.hpp>
 #include <itkGDCMImageIO.h>
 #include <itkImage.h>
 #include <itkImageFileReader.h>
@@ -33,6 +32,7 @@
 #include <itkNiftiImageIO.h>
 #include <itkNrrdImageIO.h>
 #include <itkVectorImage.h>
+#include <glm/geometric.hpp>
 
 #include "ablate/error.hpp"
 #include "ablate/io.hpp"
@@ -46,21 +46,35 @@ namespace {
 enum class Format { Dicom, Nifti, Nrrd, SegNrrd, Meta, Inv3 };
 
 std::string lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char c) { return char(std::tolower(c)); });
   return s;
 }
 bool endsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 Format formatOf(const fs::path& path) {
-  if (fs::is_directory(path)) return Format::Dicom;
+  if (fs::is_directory(path)) {
+    return Format::Dicom;
+  }
   const std::string name = lower(path.filename().string());
-  if (endsWith(name, ".seg.nrrd")) return Format::SegNrrd;
-  if (endsWith(name, ".nii") || endsWith(name, ".nii.gz")) return Format::Nifti;
-  if (endsWith(name, ".nrrd") || endsWith(name, ".nhdr")) return Format::Nrrd;
-  if (endsWith(name, ".mha") || endsWith(name, ".mhd")) return Format::Meta;
-  if (endsWith(name, ".inv3")) return Format::Inv3;
+  if (endsWith(name, ".seg.nrrd")) {
+    return Format::SegNrrd;
+  }
+  if (endsWith(name, ".nii") || endsWith(name, ".nii.gz")) {
+    return Format::Nifti;
+  }
+  if (endsWith(name, ".nrrd") || endsWith(name, ".nhdr")) {
+    return Format::Nrrd;
+  }
+  if (endsWith(name, ".mha") || endsWith(name, ".mhd")) {
+    return Format::Meta;
+  }
+  if (endsWith(name, ".inv3")) {
+    return Format::Inv3;
+  }
   throw InputError(path.string(),
                    "unknown image format; expected a DICOM folder, .nii, .nii.gz, .nrrd, .nhdr, "
                    ".seg.nrrd, .mha, .mhd or .inv3");
@@ -68,12 +82,18 @@ Format formatOf(const fs::path& path) {
 
 const char* formatName(Format f) {
   switch (f) {
-    case Format::Dicom: return "DICOM";
-    case Format::Nifti: return "NIfTI";
-    case Format::Nrrd: return "NRRD";
-    case Format::SegNrrd: return "Slicer segmentation NRRD";
-    case Format::Meta: return "MetaImage";
-    case Format::Inv3: return "InVesalius";
+    case Format::Dicom:
+      return "DICOM";
+    case Format::Nifti:
+      return "NIfTI";
+    case Format::Nrrd:
+      return "NRRD";
+    case Format::SegNrrd:
+      return "Slicer segmentation NRRD";
+    case Format::Meta:
+      return "MetaImage";
+    case Format::Inv3:
+      return "InVesalius";
   }
   return "image";
 }
@@ -81,12 +101,17 @@ const char* formatName(Format f) {
 itk::ImageIOBase::Pointer makeIo(Format f) {
   // Explicit ImageIO objects: no reliance on ITK's factory registration (ITK_USE_FILE).
   switch (f) {
-    case Format::Nifti: return itk::NiftiImageIO::New().GetPointer();
+    case Format::Nifti:
+      return itk::NiftiImageIO::New().GetPointer();
     case Format::Nrrd:
-    case Format::SegNrrd: return itk::NrrdImageIO::New().GetPointer();
-    case Format::Meta: return itk::MetaImageIO::New().GetPointer();
-    case Format::Dicom: return itk::GDCMImageIO::New().GetPointer();
-    case Format::Inv3: break;
+    case Format::SegNrrd:
+      return itk::NrrdImageIO::New().GetPointer();
+    case Format::Meta:
+      return itk::MetaImageIO::New().GetPointer();
+    case Format::Dicom:
+      return itk::GDCMImageIO::New().GetPointer();
+    case Format::Inv3:
+      break;
   }
   ABLATE_CHECK(false);
   return nullptr;
@@ -94,9 +119,12 @@ itk::ImageIOBase::Pointer makeIo(Format f) {
 
 void requireFile(const fs::path& path) {
   std::error_code ec;
-  if (!fs::exists(path, ec)) throw InputError(path.string(), "file not found");
-  if (!fs::is_directory(path, ec) && fs::file_size(path, ec) == 0)
+  if (!fs::exists(path, ec)) {
+    throw InputError(path.string(), "file not found");
+  }
+  if (!fs::is_directory(path, ec) && fs::file_size(path, ec) == 0) {
     throw InputError(path.string(), "file is empty");
+  }
 }
 
 template <class ImageT>
@@ -110,7 +138,9 @@ Grid gridOf(const ImageT& image) {
     g.size[a] = int(size[unsigned(a)]);
     g.spacingMm[a] = sp[unsigned(a)];
     g.originMm[a] = org[unsigned(a)];
-    for (int r = 0; r < 3; ++r) g.direction[a][r] = dir(unsigned(r), unsigned(a));  // column a
+    for (int r = 0; r < 3; ++r) {
+      g.direction[a][r] = dir(unsigned(r), unsigned(a));  // column a
+    }
   }
   return g;
 }
@@ -126,7 +156,9 @@ void setGeometry(ImageT& image, const Grid& g) {
     size[a] = itk::SizeValueType(g.size[int(a)]);
     sp[a] = g.spacingMm[int(a)];
     org[a] = g.originMm[int(a)];
-    for (unsigned r = 0; r < 3; ++r) dir(r, a) = g.direction[int(a)][int(r)];
+    for (unsigned r = 0; r < 3; ++r) {
+      dir(r, a) = g.direction[int(a)][int(r)];
+    }
   }
   region.SetSize(size);
   image.SetRegions(region);
@@ -140,21 +172,27 @@ void setGeometry(ImageT& image, const Grid& g) {
 void checkNiftiComplete(const fs::path& path) {
   const std::string where = path.string();
   gzFile f = gzopen(where.c_str(), "rb");
-  if (f == nullptr) throw InputError(where, "cannot open");
+  if (f == nullptr) {
+    throw InputError(where, "cannot open");
+  }
   std::vector<unsigned char> buf(1U << 16);
   std::vector<unsigned char> head;
   std::uint64_t total = 0;
   int got = 0;
   while ((got = gzread(f, buf.data(), unsigned(buf.size()))) > 0) {
-    if (head.size() < 540) head.insert(head.end(), buf.begin(), buf.begin() + std::min<int>(got, int(540 - head.size())));
+    if (head.size() < 540) {
+      head.insert(head.end(), buf.begin(),
+                  buf.begin() + std::min<int>(got, int(540 - head.size())));
+    }
     total += std::uint64_t(got);
   }
   int err = Z_OK;
   const char* msg = gzerror(f, &err);
   const std::string zmsg = msg == nullptr ? "" : msg;
   gzclose(f);
-  if (got < 0 || (err != Z_OK && err != Z_STREAM_END))
+  if (got < 0 || (err != Z_OK && err != Z_STREAM_END)) {
     throw InputError(where, "cannot read NIfTI: corrupted or truncated gzip stream (" + zmsg + ")");
+  }
   auto rd = [&](std::size_t off, std::size_t n, bool swap) {
     std::uint64_t v = 0;
     for (std::size_t b = 0; b < n; ++b) {
@@ -163,15 +201,21 @@ void checkNiftiComplete(const fs::path& path) {
     }
     return v;
   };
-  if (head.size() < 348) throw InputError(where, "cannot read NIfTI: file shorter than a NIfTI header");
+  if (head.size() < 348) {
+    throw InputError(where, "cannot read NIfTI: file shorter than a NIfTI header");
+  }
   std::uint64_t voxels = 1, voxOffset = 0, bitpix = 0;
   const auto sz = rd(0, 4, false);
   const bool swap = sz == 0x5C010000U || sz == 0x1C020000U;
   const auto hdr = rd(0, 4, swap);
   if (hdr == 348) {
     const auto dims = rd(40, 2, swap);
-    if (dims < 1 || dims > 7) throw InputError(where, "cannot read NIfTI: bad dim[0]");
-    for (std::size_t d = 1; d <= dims; ++d) voxels *= std::max<std::uint64_t>(1, rd(40 + 2 * d, 2, swap));
+    if (dims < 1 || dims > 7) {
+      throw InputError(where, "cannot read NIfTI: bad dim[0]");
+    }
+    for (std::size_t d = 1; d <= dims; ++d) {
+      voxels *= std::max<std::uint64_t>(1, rd(40 + 2 * d, 2, swap));
+    }
     bitpix = rd(72, 2, swap);
     float off = 0.0F;
     const auto bits = std::uint32_t(rd(108, 4, swap));
@@ -179,24 +223,31 @@ void checkNiftiComplete(const fs::path& path) {
     voxOffset = std::uint64_t(std::max(352.0F, off));
   } else if (hdr == 540 && head.size() >= 540) {
     const auto dims = rd(16, 8, swap);
-    if (dims < 1 || dims > 7) throw InputError(where, "cannot read NIfTI: bad dim[0]");
-    for (std::size_t d = 1; d <= dims; ++d) voxels *= std::max<std::uint64_t>(1, rd(16 + 8 * d, 8, swap));
+    if (dims < 1 || dims > 7) {
+      throw InputError(where, "cannot read NIfTI: bad dim[0]");
+    }
+    for (std::size_t d = 1; d <= dims; ++d) {
+      voxels *= std::max<std::uint64_t>(1, rd(16 + 8 * d, 8, swap));
+    }
     bitpix = rd(14, 2, swap);
     voxOffset = rd(168, 8, swap);
   } else {
     throw InputError(where, "cannot read NIfTI: not a NIfTI-1 or NIfTI-2 header");
   }
   const std::uint64_t need = voxOffset + voxels * (bitpix / 8);
-  if (total < need)
-    throw InputError(where, "cannot read NIfTI: truncated, " + std::to_string(total) + " bytes of " +
-                                std::to_string(need) + " expected");
+  if (total < need) {
+    throw InputError(where, "cannot read NIfTI: truncated, " + std::to_string(total) +
+                                " bytes of " + std::to_string(need) + " expected");
+  }
 }
 
 // Bytes a zlib/gzip stream inflates to; `complete` is false when it ends early or is corrupt.
 std::uint64_t inflatedSize(std::istream& in, bool& complete) {
   z_stream z{};
   complete = false;
-  if (inflateInit2(&z, 15 + 32) != Z_OK) return 0;  // 15 + 32: zlib or gzip header
+  if (inflateInit2(&z, 15 + 32) != Z_OK) {
+    return 0;  // 15 + 32: zlib or gzip header
+  }
   std::vector<unsigned char> inBuf(1U << 16), outBuf(1U << 16);
   std::uint64_t total = 0;
   int rc = Z_OK;
@@ -204,7 +255,9 @@ std::uint64_t inflatedSize(std::istream& in, bool& complete) {
     in.read(reinterpret_cast<char*>(inBuf.data()), std::streamsize(inBuf.size()));
     z.avail_in = unsigned(in.gcount());
     z.next_in = inBuf.data();
-    if (z.avail_in == 0) break;
+    if (z.avail_in == 0) {
+      break;
+    }
     do {
       z.avail_out = unsigned(outBuf.size());
       z.next_out = outBuf.data();
@@ -227,27 +280,48 @@ void checkNrrdComplete(const fs::path& path, const itk::ImageIOBase& io) {
   std::string line, encoding = "raw", dataFile;
   bool skips = false;
   while (std::getline(f, line)) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) break;  // the blank line ends the header
+    if (!line.empty() && line.back() == '\r') {
+      line.pop_back();
+    }
+    if (line.empty()) {
+      break;  // the blank line ends the header
+    }
     const std::size_t colon = line.find(':');
-    if (line[0] == '#' || colon == std::string::npos || line.compare(colon, 2, ":=") == 0) continue;
+    if (line[0] == '#' || colon == std::string::npos || line.compare(colon, 2, ":=") == 0) {
+      continue;
+    }
     const std::string key = lower(line.substr(0, colon));
     std::string value = line.substr(colon + 1);
-    while (!value.empty() && value.front() == ' ') value.erase(value.begin());
-    if (key == "encoding") encoding = lower(value);
-    if (key == "data file" || key == "datafile") dataFile = value;
-    if (key == "line skip" || key == "lineskip" || key == "byte skip" || key == "byteskip") skips = true;
+    while (!value.empty() && value.front() == ' ') {
+      value.erase(value.begin());
+    }
+    if (key == "encoding") {
+      encoding = lower(value);
+    }
+    if (key == "data file" || key == "datafile") {
+      dataFile = value;
+    }
+    if (key == "line skip" || key == "lineskip" || key == "byte skip" || key == "byteskip") {
+      skips = true;
+    }
   }
-  if (skips || (encoding != "raw" && encoding != "gzip" && encoding != "gz")) return;  // left to ITK
+  if (skips || (encoding != "raw" && encoding != "gzip" && encoding != "gz")) {
+    return;  // left to ITK
+  }
   std::ifstream detached;
   std::istream* data = &f;
   fs::path dataPath = path;
   if (!dataFile.empty()) {
-    if (dataFile.find(' ') != std::string::npos || dataFile.find('%') != std::string::npos || lower(dataFile) == "list")
+    if (dataFile.find(' ') != std::string::npos || dataFile.find('%') != std::string::npos ||
+        lower(dataFile) == "list") {
       return;  // file lists and patterns: left to ITK
-    dataPath = fs::path(dataFile).is_absolute() ? fs::path(dataFile) : path.parent_path() / dataFile;
+    }
+    dataPath =
+        fs::path(dataFile).is_absolute() ? fs::path(dataFile) : path.parent_path() / dataFile;
     detached.open(dataPath, std::ios::binary);
-    if (!detached) throw InputError(path.string(), "cannot read NRRD data file " + dataPath.string());
+    if (!detached) {
+      throw InputError(path.string(), "cannot read NRRD data file " + dataPath.string());
+    }
     data = &detached;
   }
   const std::uint64_t need = io.GetImageSizeInBytes();
@@ -260,10 +334,13 @@ void checkNrrdComplete(const fs::path& path, const itk::ImageIOBase& io) {
   } else {
     have = inflatedSize(*data, complete);
   }
-  if (!complete || have < need)
-    throw InputError(path.string(), std::string("cannot read NRRD: ") + (complete ? "truncated" : "truncated or corrupted gzip data") +
-                                        ", " + std::to_string(have) + " bytes of " + std::to_string(need) +
-                                        " expected in " + dataPath.string());
+  if (!complete || have < need) {
+    throw InputError(path.string(),
+                     std::string("cannot read NRRD: ") +
+                         (complete ? "truncated" : "truncated or corrupted gzip data") + ", " +
+                         std::to_string(have) + " bytes of " + std::to_string(need) +
+                         " expected in " + dataPath.string());
+  }
 }
 
 // MetaIO only warns on short data files; check uncompressed data sizes here.
@@ -274,65 +351,92 @@ void checkMetaComplete(const fs::path& path, const itk::ImageIOBase& io) {
   std::streamoff headerEnd = 0;
   while (std::getline(f, line)) {
     const std::size_t eq = line.find('=');
-    if (eq == std::string::npos) continue;
+    if (eq == std::string::npos) {
+      continue;
+    }
     std::string key = line.substr(0, eq), value = line.substr(eq + 1);
     auto trim = [](std::string& x) {
-      while (!x.empty() && std::isspace(static_cast<unsigned char>(x.back()))) x.pop_back();
-      while (!x.empty() && std::isspace(static_cast<unsigned char>(x.front()))) x.erase(x.begin());
+      while (!x.empty() && std::isspace(static_cast<unsigned char>(x.back()))) {
+        x.pop_back();
+      }
+      while (!x.empty() && std::isspace(static_cast<unsigned char>(x.front()))) {
+        x.erase(x.begin());
+      }
     };
     trim(key);
     trim(value);
-    if (key == "CompressedData") compressed = lower(value) == "true";
+    if (key == "CompressedData") {
+      compressed = lower(value) == "true";
+    }
     if (key == "ElementDataFile") {
       dataFile = value;
       headerEnd = f.tellg();
       break;
     }
   }
-  if (compressed || dataFile.empty()) return;
+  if (compressed || dataFile.empty()) {
+    return;
+  }
   const std::uintmax_t need = io.GetImageSizeInBytes();
   std::error_code ec;
   std::uintmax_t have = 0;
   fs::path data = path;
   if (dataFile == "LOCAL") {
     have = fs::file_size(path, ec) - std::uintmax_t(std::max<std::streamoff>(0, headerEnd));
-  } else if (dataFile.find(' ') == std::string::npos && dataFile.find('%') == std::string::npos && dataFile != "LIST") {
+  } else if (dataFile.find(' ') == std::string::npos && dataFile.find('%') == std::string::npos &&
+             dataFile != "LIST") {
     data = fs::path(dataFile).is_absolute() ? fs::path(dataFile) : path.parent_path() / dataFile;
     have = fs::file_size(data, ec);
-    if (ec) throw InputError(path.string(), "cannot read MetaImage data file " + data.string() + ": " + ec.message());
+    if (ec) {
+      throw InputError(path.string(),
+                       "cannot read MetaImage data file " + data.string() + ": " + ec.message());
+    }
   } else {
     return;  // file lists and patterns: left to MetaIO
   }
-  if (have < need)
-    throw InputError(path.string(), "cannot read MetaImage: truncated, " + std::to_string(have) + " bytes of " +
-                                        std::to_string(need) + " expected in " + data.string());
+  if (have < need) {
+    throw InputError(path.string(), "cannot read MetaImage: truncated, " + std::to_string(have) +
+                                        " bytes of " + std::to_string(need) + " expected in " +
+                                        data.string());
+  }
 }
 
 // Reads header only, checks a scalar 2-D/3-D image (or `maxComponents` components).
 itk::ImageIOBase::Pointer readHeader(const fs::path& path, Format f, unsigned maxComponents = 1) {
   requireFile(path);
-  if (f == Format::Nifti) checkNiftiComplete(path);
+  if (f == Format::Nifti) {
+    checkNiftiComplete(path);
+  }
   auto io = makeIo(f);
   try {
     io->SetFileName(path.string());
-    if (!io->CanReadFile(path.string().c_str()))
+    if (!io->CanReadFile(path.string().c_str())) {
       throw InputError(path.string(), std::string("not a readable ") + formatName(f) + " file");
+    }
     io->ReadImageInformation();
   } catch (const itk::ExceptionObject& e) {
-    throw InputError(path.string(), std::string("cannot read ") + formatName(f) + " header: " +
-                                        e.GetDescription());
+    throw InputError(path.string(), std::string("cannot read ") + formatName(f) +
+                                        " header: " + e.GetDescription());
   }
-  if (f == Format::Meta) checkMetaComplete(path, *io);
-  if (f == Format::Nrrd || f == Format::SegNrrd) checkNrrdComplete(path, *io);
+  if (f == Format::Meta) {
+    checkMetaComplete(path, *io);
+  }
+  if (f == Format::Nrrd || f == Format::SegNrrd) {
+    checkNrrdComplete(path, *io);
+  }
   const unsigned dims = io->GetNumberOfDimensions();
-  if (dims < 2 || dims > 3)
-    throw InputError(path.string(), "expected a 2-D or 3-D image, got " + std::to_string(dims) +
-                                        " dimensions");
-  if (io->GetNumberOfComponents() < 1 || io->GetNumberOfComponents() > maxComponents)
-    throw InputError(path.string(), "expected " +
-                                        std::string(maxComponents == 1 ? "one component per voxel"
-                                                                       : "at most " + std::to_string(maxComponents) + " layers") +
-                                        ", got " + std::to_string(io->GetNumberOfComponents()));
+  if (dims < 2 || dims > 3) {
+    throw InputError(path.string(),
+                     "expected a 2-D or 3-D image, got " + std::to_string(dims) + " dimensions");
+  }
+  if (io->GetNumberOfComponents() < 1 || io->GetNumberOfComponents() > maxComponents) {
+    throw InputError(path.string(),
+                     "expected " +
+                         std::string(maxComponents == 1
+                                         ? "one component per voxel"
+                                         : "at most " + std::to_string(maxComponents) + " layers") +
+                         ", got " + std::to_string(io->GetNumberOfComponents()));
+  }
   return io;
 }
 
@@ -354,10 +458,13 @@ typename ImageT::Pointer readImage(const fs::path& path, Format f, itk::ImageIOB
 }
 
 std::int16_t toHu(float v, const fs::path& path) {
-  if (!std::isfinite(v)) throw InputError(path.string(), "CT contains a non-finite value");
+  if (!std::isfinite(v)) {
+    throw InputError(path.string(), "CT contains a non-finite value");
+  }
   const float r = std::nearbyint(v);
-  if (r < -32768.0F || r > 32767.0F)
+  if (r < -32768.0F || r > 32767.0F) {
     throw InputError(path.string(), "CT value " + std::to_string(v) + " does not fit int16 HU");
+  }
   return std::int16_t(r);
 }
 
@@ -367,7 +474,9 @@ HuVolume huFromFloatImage(const FloatImage& image, const Grid& grid, const fs::p
   grid.validate(path.string().c_str());
   std::vector<std::int16_t> hu(grid.voxelCount());
   const float* src = image.GetBufferPointer();
-  for (std::size_t i = 0; i < hu.size(); ++i) hu[i] = toHu(src[i], path);
+  for (std::size_t i = 0; i < hu.size(); ++i) {
+    hu[i] = toHu(src[i], path);
+  }
   return {grid, std::move(hu)};
 }
 
@@ -384,15 +493,22 @@ glm::dvec3 parseVec3(const char* s, const std::string& where, const char* tag) {
   std::string str = s == nullptr ? "" : s;
   std::replace(str.begin(), str.end(), '\\', ' ');
   std::istringstream is(str);
-  for (int i = 0; i < 3; ++i)
-    if (!(is >> v[i])) throw InputError(where, std::string("missing or malformed ") + tag);
+  for (int i = 0; i < 3; ++i) {
+    if (!(is >> v[i])) {
+      throw InputError(where, std::string("missing or malformed ") + tag);
+    }
+  }
   return v;
 }
 
 std::string trimmed(const char* s) {
   std::string r = s == nullptr ? "" : s;
-  while (!r.empty() && (r.back() == ' ' || r.back() == '\0')) r.pop_back();
-  while (!r.empty() && r.front() == ' ') r.erase(r.begin());
+  while (!r.empty() && (r.back() == ' ' || r.back() == '\0')) {
+    r.pop_back();
+  }
+  while (!r.empty() && r.front() == ' ') {
+    r.erase(r.begin());
+  }
   return r;
 }
 
@@ -407,29 +523,38 @@ HuVolume readDicomFolder(const fs::path& dir, const CtReadOptions& opt) {
   const gdcm::Tag tSeries(0x0020, 0x000e), tPos(0x0020, 0x0032), tOrient(0x0020, 0x0037),
       tModality(0x0008, 0x0060), tFrames(0x0028, 0x0008);
   gdcm::Scanner scanner;
-  for (const auto& t : {tSeries, tPos, tOrient, tModality, tFrames}) scanner.AddTag(t);
-  if (d.GetFilenames().empty() || !scanner.Scan(d.GetFilenames()))
+  for (const auto& t : {tSeries, tPos, tOrient, tModality, tFrames}) {
+    scanner.AddTag(t);
+  }
+  if (d.GetFilenames().empty() || !scanner.Scan(d.GetFilenames())) {
     throw InputError(where, "folder holds no files readable as DICOM");
+  }
 
   std::map<std::string, std::vector<std::string>> bySeries;
   for (const auto& f : scanner.GetKeys()) {
-    if (scanner.GetValue(f.c_str(), tPos) == nullptr) continue;  // not an image slice
+    if (scanner.GetValue(f.c_str(), tPos) == nullptr) {
+      continue;  // not an image slice
+    }
     bySeries[trimmed(scanner.GetValue(f.c_str(), tSeries))].push_back(f);
   }
-  if (bySeries.empty()) throw InputError(where, "folder holds no DICOM image slices");
+  if (bySeries.empty()) {
+    throw InputError(where, "folder holds no DICOM image slices");
+  }
 
   auto listSeries = [&] {
     std::string s;
-    for (const auto& [uid, files] : bySeries)
+    for (const auto& [uid, files] : bySeries) {
       s += "\n  " + uid + " (" + std::to_string(files.size()) + " files, modality " +
            trimmed(scanner.GetValue(files.front().c_str(), tModality)) + ")";
+    }
     return s;
   };
   std::string uid;
   if (!opt.seriesUid.empty()) {
-    if (bySeries.count(opt.seriesUid) == 0)
+    if (bySeries.count(opt.seriesUid) == 0) {
       throw InputError(where, "no series with SeriesInstanceUID " + opt.seriesUid +
                                   "; the folder holds:" + listSeries());
+    }
     uid = opt.seriesUid;
   } else if (bySeries.size() > 1) {
     throw InputError(where, "folder holds " + std::to_string(bySeries.size()) +
@@ -445,49 +570,62 @@ HuVolume readDicomFolder(const fs::path& dir, const CtReadOptions& opt) {
     const char* f = files[i].c_str();
     const std::string fw = files[i];
     const std::string modality = trimmed(scanner.GetValue(f, tModality));
-    if (modality != "CT")
+    if (modality != "CT") {
       throw InputError(fw, "modality is \"" + modality + "\"; expected CT");
+    }
     const std::string frames = trimmed(scanner.GetValue(f, tFrames));
-    if (!frames.empty() && frames != "1")
-      throw InputError(fw, "multi-frame DICOM (" + frames + " frames) is not supported; expected one slice per file");
+    if (!frames.empty() && frames != "1") {
+      throw InputError(fw, "multi-frame DICOM (" + frames +
+                               " frames) is not supported; expected one slice per file");
+    }
     std::string o = trimmed(scanner.GetValue(f, tOrient));
     std::replace(o.begin(), o.end(), '\\', ' ');
     std::istringstream is(o);
     glm::dvec3 r, c;
-    if (!(is >> r.x >> r.y >> r.z >> c.x >> c.y >> c.z))
+    if (!(is >> r.x >> r.y >> r.z >> c.x >> c.y >> c.z)) {
       throw InputError(fw, "malformed ImageOrientationPatient");
+    }
     if (i == 0) {
       row = r;
       col = c;
     } else if (glm::length(r - row) > 1e-4 || glm::length(c - col) > 1e-4) {
       throw InputError(fw, "ImageOrientationPatient differs from the other slices of the series");
     }
-    slices.push_back({files[i], parseVec3(scanner.GetValue(f, tPos), fw, "ImagePositionPatient"), 0.0});
+    slices.push_back(
+        {files[i], parseVec3(scanner.GetValue(f, tPos), fw, "ImagePositionPatient"), 0.0});
   }
   row = glm::normalize(row);
   col = glm::normalize(col);
   const glm::dvec3 normal = glm::normalize(glm::cross(row, col));
-  for (auto& s : slices) s.along = glm::dot(s.positionMm, normal);
-  std::sort(slices.begin(), slices.end(), [](const Slice& a, const Slice& b) { return a.along < b.along; });
+  for (auto& s : slices) {
+    s.along = glm::dot(s.positionMm, normal);
+  }
+  std::sort(slices.begin(), slices.end(),
+            [](const Slice& a, const Slice& b) { return a.along < b.along; });
 
   for (const auto& sl : slices) {
     const glm::dvec3 d0 = sl.positionMm - slices.front().positionMm;
-    if (glm::length(d0 - glm::dot(d0, normal) * normal) > 1e-2)
-      throw InputError(where, "slice positions are not stacked along the slice normal (gantry tilt or "
-                              "sheared series); expected an orthogonal stack, found offset at " + sl.file);
+    if (glm::length(d0 - glm::dot(d0, normal) * normal) > 1e-2) {
+      throw InputError(where,
+                       "slice positions are not stacked along the slice normal (gantry tilt or "
+                       "sheared series); expected an orthogonal stack, found offset at " +
+                           sl.file);
+    }
   }
   double pitchMm = 1.0;
   if (slices.size() >= 2) {
     std::vector<double> gaps;
     for (std::size_t i = 1; i < slices.size(); ++i) {
       const double gap = slices[i].along - slices[i - 1].along;
-      if (gap < 1e-3)
+      if (gap < 1e-3) {
         throw InputError(where, "two slices at the same position (" + slices[i - 1].file + ", " +
                                     slices[i].file + ")");
+      }
       gaps.push_back(gap);
     }
     std::vector<double> sorted = gaps;
-    std::nth_element(sorted.begin(), sorted.begin() + std::ptrdiff_t(sorted.size() / 2), sorted.end());
+    std::nth_element(sorted.begin(), sorted.begin() + std::ptrdiff_t(sorted.size() / 2),
+                     sorted.end());
     const double median = sorted[sorted.size() / 2];
     const double tol = std::max(1e-3, opt.sliceSpacingTolerance * median);
     for (std::size_t i = 0; i < gaps.size(); ++i) {
@@ -515,13 +653,16 @@ HuVolume readDicomFolder(const fs::path& dir, const CtReadOptions& opt) {
   auto reader = itk::ImageSeriesReader<FloatImage>::New();
   reader->SetImageIO(gdcmIo);
   std::vector<std::string> names;
-  for (const auto& s : slices) names.push_back(s.file);
+  for (const auto& s : slices) {
+    names.push_back(s.file);
+  }
   reader->SetFileNames(names);
   try {
     reader->Update();
   } catch (const itk::ExceptionObject& e) {
     throw InputError(where, std::string("cannot read DICOM pixel data (truncated, corrupted or an "
-                                        "unsupported transfer syntax?): ") + e.GetDescription());
+                                        "unsupported transfer syntax?): ") +
+                                e.GetDescription());
   }
   FloatImage::Pointer image = reader->GetOutput();
   Grid g = gridOf(*image);
@@ -529,8 +670,9 @@ HuVolume readDicomFolder(const fs::path& dir, const CtReadOptions& opt) {
   g.originMm = slices.front().positionMm;
   g.spacingMm.z = pitchMm;
   g.direction = glm::dmat3(row, col, normal);
-  if (g.size.z != int(slices.size()))
+  if (g.size.z != int(slices.size())) {
     throw InputError(where, "slices have differing sizes; expected one consistent series");
+  }
   return huFromFloatImage(*image, g, dir);
 }
 
@@ -539,9 +681,10 @@ HuVolume readDicomFolder(const fs::path& dir, const CtReadOptions& opt) {
 using LabelImage = itk::Image<std::int32_t, 3>;
 
 std::uint8_t toLabel(double v, const fs::path& path) {
-  if (!std::isfinite(v) || v < 0.0 || v > 255.0 || v != std::floor(v))
-    throw InputError(path.string(), "label value " + std::to_string(v) +
-                                        " is not an integer in 0..255");
+  if (!std::isfinite(v) || v < 0.0 || v > 255.0 || v != std::floor(v)) {
+    throw InputError(path.string(),
+                     "label value " + std::to_string(v) + " is not an integer in 0..255");
+  }
   return std::uint8_t(v);
 }
 
@@ -565,8 +708,10 @@ LabelMap readSegNrrd(const fs::path& path) {
   };
   std::vector<Segment> segs;
   for (int i = 0;; ++i) {
-    const std::string p = "Segment" + std::to_string(i) + "_";
-    if (!dict.HasKey(p + "Name") && !dict.HasKey(p + "LabelValue")) break;
+    std::string p = "Segment" + std::to_string(i) + "_";
+    if (!dict.HasKey(p + "Name") && !dict.HasKey(p + "LabelValue")) {
+      break;
+    }
     Segment s;
     s.name = metaString(dict, p + "Name");
     const std::string value = metaString(dict, p + "LabelValue");
@@ -575,14 +720,20 @@ LabelMap readSegNrrd(const fs::path& path) {
       s.value = value.empty() ? i + 1 : std::stoi(value);
       s.layer = layer.empty() ? 0U : unsigned(std::stoul(layer));
     } catch (const std::exception&) {
-      throw InputError(path.string(), p + "LabelValue/Layer: expected integers, got \"" + value +
-                                          "\", \"" + layer + "\"");
+      std::string msg = p;
+      msg += "LabelValue/Layer: expected integers, got \"" + value + "\", \"" + layer + "\"";
+      throw InputError(path.string(), msg);
     }
-    if (s.value < 1 || s.value > 255)
-      throw InputError(path.string(), p + "LabelValue: expected 1..255, got " + value);
-    if (s.layer >= layers)
-      throw InputError(path.string(), p + "Layer: " + layer + " but the file has " +
-                                          std::to_string(layers) + " layer(s)");
+    if (s.value < 1 || s.value > 255) {
+      throw InputError(path.string(), p.append("LabelValue: expected 1..255, got ").append(value));
+    }
+    if (s.layer >= layers) {
+      throw InputError(path.string(), p.append("Layer: ")
+                                          .append(layer)
+                                          .append(" but the file has ")
+                                          .append(std::to_string(layers))
+                                          .append(" layer(s)"));
+    }
     segs.push_back(s);
   }
 
@@ -593,18 +744,26 @@ LabelMap readSegNrrd(const fs::path& path) {
   std::vector<std::uint8_t> flat(n, 0);
   LabelMap out;
   if (segs.empty()) {
-    if (layers != 1)
+    if (layers != 1) {
       throw InputError(path.string(), "several layers but no Segment<N>_* header fields");
-    for (std::size_t v = 0; v < n; ++v) flat[v] = toLabel(double(buf[v]), path);
+    }
+    for (std::size_t v = 0; v < n; ++v) {
+      flat[v] = toLabel(double(buf[v]), path);
+    }
   } else {
     std::set<int> values;
-    for (const auto& s : segs) values.insert(s.value);
+    for (const auto& s : segs) {
+      values.insert(s.value);
+    }
     const bool renumber = values.size() != segs.size();  // layers reuse label values
     for (std::size_t si = 0; si < segs.size(); ++si) {
       const int outValue = renumber ? int(si) + 1 : segs[si].value;
       out.names[outValue] = segs[si].name;
-      for (std::size_t v = 0; v < n; ++v)
-        if (buf[v * layers + segs[si].layer] == float(segs[si].value)) flat[v] = std::uint8_t(outValue);
+      for (std::size_t v = 0; v < n; ++v) {
+        if (buf[v * layers + segs[si].layer] == float(segs[si].value)) {
+          flat[v] = std::uint8_t(outValue);
+        }
+      }
     }
   }
   out.labels = LabelVolume(g, std::move(flat));
@@ -631,8 +790,10 @@ void writeTyped(const fs::path& path, const Volume<T>& volume) {
     throw InputError(where, "cannot write this format; expected .nrrd, .nii or .nii.gz");
   }
   std::error_code dirEc;
-  if (!fs::is_directory(path.parent_path().empty() ? fs::path(".") : path.parent_path(), dirEc))
-    throw InputError(where, "cannot write: folder " + path.parent_path().string() + " does not exist");
+  if (!fs::is_directory(path.parent_path().empty() ? fs::path(".") : path.parent_path(), dirEc)) {
+    throw InputError(where,
+                     "cannot write: folder " + path.parent_path().string() + " does not exist");
+  }
   auto image = ImageT::New();
   setGeometry(*image, volume.grid());
   image->Allocate();
@@ -640,8 +801,8 @@ void writeTyped(const fs::path& path, const Volume<T>& volume) {
 
   static std::atomic<unsigned> counter{0};
   const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
-  const fs::path tmp = dir / ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) +
-                              "-" + std::to_string(counter++) + ext);
+  const fs::path tmp = dir / ("." + path.filename().string() + ".tmp-" +
+                              std::to_string(::getpid()) + "-" + std::to_string(counter++) + ext);
   auto writer = itk::ImageFileWriter<ImageT>::New();
   writer->SetImageIO(io);
   writer->SetFileName(tmp.string());
@@ -666,14 +827,19 @@ void writeTyped(const fs::path& path, const Volume<T>& volume) {
 
 HuVolume readCt(const fs::path& path, const CtReadOptions& opt) {
   std::error_code ec;
-  if (!fs::exists(path, ec)) throw InputError(path.string(), "file or folder not found");
+  if (!fs::exists(path, ec)) {
+    throw InputError(path.string(), "file or folder not found");
+  }
   const Format f = formatOf(path);
   switch (f) {
-    case Format::Dicom: return readDicomFolder(path, opt);
-    case Format::Inv3: return detail::readInv3(path);
+    case Format::Dicom:
+      return readDicomFolder(path, opt);
+    case Format::Inv3:
+      return detail::readInv3(path);
     case Format::SegNrrd:
       throw InputError(path.string(), "a Slicer segmentation is a label map, not a CT");
-    default: break;
+    default:
+      break;
   }
   auto io = readHeader(path, f);
   auto image = readImage<FloatImage>(path, f, io.GetPointer());
@@ -688,20 +854,27 @@ LabelMap readLabels(const fs::path& path, const Grid& ctGrid) {
 
 LabelMap readLabels(const fs::path& path) {
   std::error_code ec;
-  if (!fs::exists(path, ec)) throw InputError(path.string(), "file or folder not found");
+  if (!fs::exists(path, ec)) {
+    throw InputError(path.string(), "file or folder not found");
+  }
   const Format f = formatOf(path);
-  if (f == Format::Dicom || f == Format::Inv3)
+  if (f == Format::Dicom || f == Format::Inv3) {
     throw InputError(path.string(), std::string(formatName(f)) +
                                         " label maps are not supported; expected NIfTI, NRRD, "
                                         ".seg.nrrd or MetaImage (convert DICOM SEG with dcmqi)");
-  if (f == Format::SegNrrd) return readSegNrrd(path);
+  }
+  if (f == Format::SegNrrd) {
+    return readSegNrrd(path);
+  }
   auto io = readHeader(path, f);
   auto image = readImage<itk::Image<double, 3>>(path, f, io.GetPointer());
   const Grid g = gridOf(*image);
   g.validate(path.string().c_str());
   std::vector<std::uint8_t> v(g.voxelCount());
   const double* buf = image->GetBufferPointer();
-  for (std::size_t i = 0; i < v.size(); ++i) v[i] = toLabel(buf[i], path);
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    v[i] = toLabel(buf[i], path);
+  }
   LabelMap out;
   out.labels = LabelVolume(g, std::move(v));
   return out;

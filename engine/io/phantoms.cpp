@@ -15,9 +15,12 @@ namespace {
 constexpr double kAirHu = -1000.0;
 
 Grid cubeGrid(int n, double spacingMm, const char* what) {
-  if (n < 4 || n > 1024) throw InputError(what, "sizeVoxels must be in 4..1024, got " + std::to_string(n));
-  if (!(spacingMm > 0.0) || !std::isfinite(spacingMm))
+  if (n < 4 || n > 1024) {
+    throw InputError(what, "sizeVoxels must be in 4..1024, got " + std::to_string(n));
+  }
+  if (!(spacingMm > 0.0) || !std::isfinite(spacingMm)) {
     throw InputError(what, "spacingMm must be > 0, got " + std::to_string(spacingMm));
+  }
   Grid g;
   g.size = {n, n, n};
   g.spacingMm = glm::dvec3(spacingMm);
@@ -30,7 +33,9 @@ double inside(double signedDistMm, double widthMm) {
   return 1.0 / (1.0 + std::exp(signedDistMm / (0.25 * widthMm)));
 }
 
-std::int16_t hu(double v) { return std::int16_t(std::clamp(std::nearbyint(v), -32768.0, 32767.0)); }
+std::int16_t hu(double v) {
+  return std::int16_t(std::clamp(std::nearbyint(v), -32768.0, 32767.0));
+}
 
 // Signed distance to an axis-aligned box of half-size h centred at the origin.
 double boxDistance(const glm::dvec3& p, double h) {
@@ -42,30 +47,40 @@ double boxDistance(const glm::dvec3& p, double h) {
 template <class F>
 void fill(Phantom& ph, F&& f) {
   const Grid& g = ph.hu.grid();
-  for (int k = 0; k < g.size.z; ++k)
-    for (int j = 0; j < g.size.y; ++j)
+  for (int k = 0; k < g.size.z; ++k) {
+    for (int j = 0; j < g.size.y; ++j) {
       for (int i = 0; i < g.size.x; ++i) {
         const glm::dvec3 p = g.indexToWorld(glm::dvec3(i, j, k));
         auto [h, l] = f(p);
         ph.hu.at(i, j, k) = hu(h);
         ph.labels.at(i, j, k) = std::uint8_t(l);
       }
+    }
+  }
 }
 
-Phantom make(const Grid& g) { return {HuVolume(g, hu(kAirHu)), LabelVolume(g, 0), {}}; }
+Phantom make(const Grid& g) {
+  return {HuVolume(g, hu(kAirHu)), LabelVolume(g, 0), {}};
+}
 
 }  // namespace
 
 Phantom layeredSphere(int sizeVoxels, int layers, double spacingMm) {
   const Grid g = cubeGrid(sizeVoxels, spacingMm, "phantom layered-sphere");
-  if (layers < 1 || layers > 16) throw InputError("phantom layered-sphere", "layers must be in 1..16");
+  if (layers < 1 || layers > 16) {
+    throw InputError("phantom layered-sphere", "layers must be in 1..16");
+  }
   Phantom ph = make(g);
   const double outerMm = 0.45 * double(sizeVoxels) * spacingMm;
   const double shellMm = outerMm / double(layers);
   const double edgeMm = spacingMm;
   // Layer l (0 = outermost) has HU 100 + 900·l/(layers-1): distinct and rising inward.
-  auto layerHu = [&](int l) { return layers == 1 ? 100.0 : 100.0 + 900.0 * double(l) / double(layers - 1); };
-  for (int l = 0; l < layers; ++l) ph.labelNames[l + 1] = "layer" + std::to_string(l + 1);
+  auto layerHu = [&](int l) {
+    return layers == 1 ? 100.0 : 100.0 + 900.0 * double(l) / double(layers - 1);
+  };
+  for (int l = 0; l < layers; ++l) {
+    ph.labelNames[l + 1] = "layer" + std::to_string(l + 1);
+  }
   fill(ph, [&](const glm::dvec3& p) {
     const double r = glm::length(p);
     double h = kAirHu;
@@ -75,7 +90,9 @@ Phantom layeredSphere(int sizeVoxels, int layers, double spacingMm) {
       const double radius = outerMm - double(l) * shellMm;
       h += (layerHu(l) - prev) * inside(r - radius, edgeMm);
       prev = layerHu(l);
-      if (r <= radius) label = l + 1;
+      if (r <= radius) {
+        label = l + 1;
+      }
     }
     return std::pair{h, label};
   });
@@ -92,7 +109,8 @@ Phantom hardCubeInSoftCube(int sizeVoxels, double spacingMm) {
   fill(ph, [&](const glm::dvec3& p) {
     const double ds = boxDistance(p, softHalf);
     const double dh = boxDistance(p, hardHalf);
-    const double h = kAirHu + (40.0 - kAirHu) * inside(ds, spacingMm) + (1000.0 - 40.0) * inside(dh, spacingMm);
+    const double h =
+        kAirHu + (40.0 - kAirHu) * inside(ds, spacingMm) + (1000.0 - 40.0) * inside(dh, spacingMm);
     const int label = dh <= 0.0 ? 2 : (ds <= 0.0 ? 1 : 0);
     return std::pair{h, label};
   });
@@ -101,8 +119,9 @@ Phantom hardCubeInSoftCube(int sizeVoxels, double spacingMm) {
 
 Phantom liverPhantom(const LiverPhantomSpec& s) {
   const Grid g = cubeGrid(s.sizeVoxels, s.spacingMm, "phantom liver");
-  if (!(s.tumourRadiusMm > 0.0) || !(s.vesselRadiusMm > 0.0) || !(s.vesselGapMm >= 0.0))
+  if (!(s.tumourRadiusMm > 0.0) || !(s.vesselRadiusMm > 0.0) || !(s.vesselGapMm >= 0.0)) {
     throw InputError("phantom liver", "tumour and vessel radii must be > 0 and the gap >= 0");
+  }
   Phantom ph = make(g);
   const double e = double(s.sizeVoxels) * s.spacingMm;  // extent in mm
   const glm::dvec3 bodyR(0.46 * e, 0.36 * e, 0.48 * e);
@@ -110,10 +129,13 @@ Phantom liverPhantom(const LiverPhantomSpec& s) {
   const glm::dvec3 liverR(0.24 * e, 0.22 * e, 0.3 * e);
   const glm::dvec3 tumourC = liverC + glm::dvec3(0.02 * e, -0.03 * e, 0.04 * e);
   // Vessel along z, beside the tumour in +y, its wall `vesselGapMm` from the tumour surface.
-  const glm::dvec2 vesselXy(tumourC.x, tumourC.y + s.tumourRadiusMm + s.vesselGapMm + s.vesselRadiusMm);
+  const glm::dvec2 vesselXy(tumourC.x,
+                            tumourC.y + s.tumourRadiusMm + s.vesselGapMm + s.vesselRadiusMm);
   const double w = s.spacingMm;
   const double fatMm = 2.0 * s.spacingMm;
-  if (s.tumourRadiusMm > 0.2 * e) throw InputError("phantom liver", "tumour too large for the grid");
+  if (s.tumourRadiusMm > 0.2 * e) {
+    throw InputError("phantom liver", "tumour too large for the grid");
+  }
   ph.labelNames = {{1, "body"}, {2, "liver"}, {3, "tumour"}, {4, "vessel"}};
   // Approximate signed distance to an ellipsoid in mm (exact for spheres).
   auto ellipsoid = [](const glm::dvec3& p, const glm::dvec3& c, const glm::dvec3& r) {
@@ -133,12 +155,22 @@ Phantom liverPhantom(const LiverPhantomSpec& s) {
     h += (15.0 - 55.0) * inside(dTumour, w);
     // The vessel runs through the whole body; inside the liver it replaces liver and tumour.
     const double base = dTumour <= 0.0 ? 15.0 : (dLiver <= 0.0 ? 55.0 : 40.0);
-    if (dBody <= 0.0) h += (180.0 - base) * inside(dVessel, w);
+    if (dBody <= 0.0) {
+      h += (180.0 - base) * inside(dVessel, w);
+    }
     int label = 0;
-    if (dBody <= 0.0) label = 1;
-    if (dBody <= 0.0 && dLiver <= 0.0) label = 2;
-    if (dBody <= 0.0 && dTumour <= 0.0) label = 3;
-    if (dBody <= 0.0 && dVessel <= 0.0) label = 4;
+    if (dBody <= 0.0) {
+      label = 1;
+    }
+    if (dBody <= 0.0 && dLiver <= 0.0) {
+      label = 2;
+    }
+    if (dBody <= 0.0 && dTumour <= 0.0) {
+      label = 3;
+    }
+    if (dBody <= 0.0 && dVessel <= 0.0) {
+      label = 4;
+    }
     return std::pair{h, label};
   });
   return ph;
@@ -146,18 +178,22 @@ Phantom liverPhantom(const LiverPhantomSpec& s) {
 
 Phantom slab(int sizeVoxels, double huValue, int airVoxels, double spacingMm) {
   const Grid g = cubeGrid(sizeVoxels, spacingMm, "phantom slab");
-  if (airVoxels < 0 || airVoxels >= sizeVoxels)
+  if (airVoxels < 0 || airVoxels >= sizeVoxels) {
     throw InputError("phantom slab", "airVoxels must be in 0.." + std::to_string(sizeVoxels - 1));
-  if (!(huValue >= -1024.0 && huValue <= 3071.0))
+  }
+  if (!(huValue >= -1024.0 && huValue <= 3071.0)) {
     throw InputError("phantom slab", "hu must be in -1024..3071");
+  }
   Phantom ph = make(g);
   ph.labelNames = {{1, "slab"}};
-  for (int k = airVoxels; k < g.size.z; ++k)
-    for (int j = 0; j < g.size.y; ++j)
+  for (int k = airVoxels; k < g.size.z; ++k) {
+    for (int j = 0; j < g.size.y; ++j) {
       for (int i = 0; i < g.size.x; ++i) {
         ph.hu.at(i, j, k) = hu(huValue);
         ph.labels.at(i, j, k) = 1;
       }
+    }
+  }
   return ph;
 }
 

@@ -38,14 +38,17 @@ int runAblate(const std::string& args, std::string& output) {
 TEST(Cli, PhantomWritesWhatTheLibraryBuilds) {
   std::string out;
   const fs::path ct = dir() / "liver.nrrd", lab = dir() / "liver_labels.nii.gz";
-  ASSERT_EQ(runAblate("phantom liver --out " + ct.string() + " --labels-out " + lab.string(), out), 0) << out;
+  ASSERT_EQ(runAblate("phantom liver --out " + ct.string() + " --labels-out " + lab.string(), out),
+            0)
+      << out;
   EXPECT_THAT(out, HasSubstr("label 3: tumour"));
   const auto ph = ablate::phantoms::liverPhantom();
   const auto hu = ablate::io::readCt(ct);
   EXPECT_EQ(hu.grid(), ph.hu.grid());
   EXPECT_TRUE(std::equal(hu.values().begin(), hu.values().end(), ph.hu.values().begin()));
   const auto labels = ablate::io::readLabels(lab, hu.grid());
-  EXPECT_TRUE(std::equal(labels.labels.values().begin(), labels.labels.values().end(), ph.labels.values().begin()));
+  EXPECT_TRUE(std::equal(labels.labels.values().begin(), labels.labels.values().end(),
+                         ph.labels.values().begin()));
   EXPECT_EQ(runAblate("phantom blob --out " + (dir() / "x.nrrd").string(), out), 2);
   EXPECT_THAT(out, HasSubstr("unknown phantom \"blob\""));
 }
@@ -53,25 +56,38 @@ TEST(Cli, PhantomWritesWhatTheLibraryBuilds) {
 TEST(Cli, PlantAddsALesionWithTheNextFreeLabel) {
   std::string out;
   const fs::path ct = dir() / "slab.nrrd", lab = dir() / "slab_labels.nrrd";
-  ASSERT_EQ(runAblate("phantom slab --size 40 --out " + ct.string() + " --labels-out " + lab.string(), out), 0) << out;
+  ASSERT_EQ(
+      runAblate("phantom slab --size 40 --out " + ct.string() + " --labels-out " + lab.string(),
+                out),
+      0)
+      << out;
   const fs::path pct = dir() / "planted.nii.gz", plab = dir() / "planted_labels.nrrd";
   ASSERT_EQ(runAblate("plant " + ct.string() + " --labels " + lab.string() +
-                       " --center 1,-2,0.5 --radii 8,6,5 --contrast -30 --out " + pct.string() +
-                       " --labels-out " + plab.string(), out), 0) << out;
+                          " --center 1,-2,0.5 --radii 8,6,5 --contrast -30 --out " + pct.string() +
+                          " --labels-out " + plab.string(),
+                      out),
+            0)
+      << out;
   EXPECT_THAT(out, HasSubstr("label 2"));  // slab uses 1
   const auto hu = ablate::io::readCt(pct);
   const auto labels = ablate::io::readLabels(plab, hu.grid());
   std::size_t n = 0;
-  for (std::size_t i = 0; i < hu.size(); ++i)
+  for (std::size_t i = 0; i < hu.size(); ++i) {
     if (labels.labels[i] == 2) {
       ++n;
       EXPECT_LT(hu[i], 50);
     }
+  }
   EXPECT_NEAR(double(n), 4.0 / 3.0 * M_PI * 8 * 6 * 5, 200.0);
-  EXPECT_NE(runAblate("plant " + ct.string() + " --center 0,0,0 --radii 1,1 --out a.nrrd --labels-out b.nrrd", out), 0);
+  EXPECT_NE(runAblate("plant " + ct.string() +
+                          " --center 0,0,0 --radii 1,1 --out a.nrrd --labels-out b.nrrd",
+                      out),
+            0);
   EXPECT_THAT(out, HasSubstr("radii"));  // CLI11 names the option that needs three values
-  EXPECT_EQ(runAblate("plant " + ct.string() + " --center 900,0,0 --radii 3,3,3 --out " + pct.string() +
-                       " --labels-out " + plab.string(), out), 2);
+  EXPECT_EQ(runAblate("plant " + ct.string() + " --center 900,0,0 --radii 3,3,3 --out " +
+                          pct.string() + " --labels-out " + plab.string(),
+                      out),
+            2);
   EXPECT_THAT(out, HasSubstr("outside the CT grid"));
 }
 
@@ -79,10 +95,17 @@ TEST(Cli, ConvertKeepsGeometry) {
   std::string out;
   const auto ph = ablate::phantoms::hardCubeInSoftCube(24);
   ablate::io::writeVolume(dir() / "cube.nrrd", ph.hu);
-  ASSERT_EQ(runAblate("convert " + (dir() / "cube.nrrd").string() + " " + (dir() / "cube.nii").string(), out), 0) << out;
+  ASSERT_EQ(
+      runAblate("convert " + (dir() / "cube.nrrd").string() + " " + (dir() / "cube.nii").string(),
+                out),
+      0)
+      << out;
   const auto back = ablate::io::readCt(dir() / "cube.nii");
   EXPECT_EQ(back.grid(), ph.hu.grid());
   EXPECT_TRUE(std::equal(back.values().begin(), back.values().end(), ph.hu.values().begin()));
-  EXPECT_EQ(runAblate("convert " + (dir() / "missing.nii").string() + " " + (dir() / "o.nrrd").string(), out), 2);
+  EXPECT_EQ(
+      runAblate("convert " + (dir() / "missing.nii").string() + " " + (dir() / "o.nrrd").string(),
+                out),
+      2);
   EXPECT_THAT(out, HasSubstr("not found"));
 }

@@ -28,7 +28,9 @@ struct SeriesSpec {
 };
 
 // HU of voxel (i, j) in slice s: a pattern that makes misordered slices visible.
-inline std::int16_t fixtureHu(int i, int j, int s) { return std::int16_t(-1000 + 37 * i + 11 * j + 300 * s); }
+inline std::int16_t fixtureHu(int i, int j, int s) {
+  return std::int16_t(-1000 + 37 * i + 11 * j + 300 * s);
+}
 
 inline void writeSeries(const std::filesystem::path& dir, const SeriesSpec& spec) {
   std::filesystem::create_directories(dir);
@@ -67,7 +69,9 @@ inline void writeSeries(const std::filesystem::path& dir, const SeriesSpec& spec
     }
     // The writer hands the image's dictionary to the ImageIO, so the tags go on the image.
     itk::MetaDataDictionary& d = img->GetMetaDataDictionary();
-    auto set = [&](const char* tag, const std::string& v) { itk::EncapsulateMetaData<std::string>(d, tag, v); };
+    auto set = [&](const char* tag, const std::string& v) {
+      itk::EncapsulateMetaData<std::string>(d, tag, v);
+    };
     set("0008|0060", spec.modality);
     set("0008|0016", "1.2.840.10008.5.1.4.1.1.2");  // CT Image Storage
     set("0020|000d", "1.2.826.0.1.3680043.9.7777.0");

@@ -4,8 +4,8 @@
 #include <string>
 
 #include <gmock/gmock.h>
-#include <zlib.h>
 #include <gtest/gtest.h>
+#include <zlib.h>
 
 #include "ablate/error.hpp"
 #include "ablate/io.hpp"
@@ -21,7 +21,8 @@ using ::testing::HasSubstr;
 namespace {
 
 fs::path freshDir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("ablate_dicom_" + name + "_" + std::to_string(::getpid()));
+  fs::path d =
+      fs::temp_directory_path() / ("ablate_dicom_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
@@ -36,10 +37,14 @@ std::string slurp(const fs::path& p) {
 std::string slurpInflated(const fs::path& p) {
   gzFile f = gzopen(p.string().c_str(), "rb");
   std::string out;
-  if (f == nullptr) return out;
+  if (f == nullptr) {
+    return out;
+  }
   char buf[65536];
   int n = 0;
-  while ((n = gzread(f, buf, sizeof buf)) > 0) out.append(buf, std::size_t(n));
+  while ((n = gzread(f, buf, sizeof buf)) > 0) {
+    out.append(buf, std::size_t(n));
+  }
   gzclose(f);
   return out;
 }
@@ -60,9 +65,13 @@ void expectFixture(const ablate::HuVolume& ct, const SeriesSpec& s) {
   EXPECT_NEAR(ct.grid().spacingMm.z, s.zMm[1] - s.zMm[0], 1e-9);
   EXPECT_EQ(ct.grid().originMm, glm::dvec3(s.originXMm, s.originYMm, s.zMm.front()));
   EXPECT_EQ(ct.grid().direction, glm::dmat3(1.0));
-  for (int k = 0; k < ct.grid().size.z; ++k)
-    for (int j = 0; j < s.ny; ++j)
-      for (int i = 0; i < s.nx; ++i) ASSERT_EQ(ct.at(i, j, k), fixtureHu(i, j, k)) << i << "," << j << "," << k;
+  for (int k = 0; k < ct.grid().size.z; ++k) {
+    for (int j = 0; j < s.ny; ++j) {
+      for (int i = 0; i < s.nx; ++i) {
+        ASSERT_EQ(ct.at(i, j, k), fixtureHu(i, j, k)) << i << "," << j << "," << k;
+      }
+    }
+  }
 }
 
 }  // namespace
@@ -82,8 +91,9 @@ TEST(Dicom, DecodesJpeg2000CompressedSlices) {
   writeSeries(d, s);
   // The files really carry a JPEG 2000 transfer syntax (1.2.840.10008.1.2.4.90/.91).
   bool compressed = false;
-  for (const auto& e : fs::directory_iterator(d))
+  for (const auto& e : fs::directory_iterator(d)) {
     compressed = compressed || slurp(e.path()).find("1.2.840.10008.1.2.4.9") != std::string::npos;
+  }
   EXPECT_TRUE(compressed);
   expectFixture(ablate::io::readCt(d), s);
   fs::remove_all(d);
@@ -189,7 +199,8 @@ TEST(Dicom, WrittenImagesAndErrorsCarryNoPatientAttributes) {
   s.birthDate = "19450704";
   s.accession = "ACC271828";
   writeSeries(d / "dicom", s);
-  ASSERT_THAT(slurp(d / "dicom" / "slice100.dcm"), HasSubstr("SECRETNAME"));  // the fixture has them
+  ASSERT_THAT(slurp(d / "dicom" / "slice100.dcm"),
+              HasSubstr("SECRETNAME"));  // the fixture has them
   const auto ct = ablate::io::readCt(d / "dicom");
   ablate::Volume<float> energy(ct.grid(), 1.5F);
   ablate::LabelVolume mask(ct.grid(), 1);
@@ -213,11 +224,15 @@ TEST(Dicom, WrittenImagesAndErrorsCarryNoPatientAttributes) {
   for (const auto& e : fs::directory_iterator(out)) {
     ++files;
     const std::string bytes = slurpInflated(e.path());
-    for (const std::string& secret : {s.patientName, std::string("SECRETNAME"), s.patientId, s.birthDate, s.accession})
+    for (const std::string& secret :
+         {s.patientName, std::string("SECRETNAME"), s.patientId, s.birthDate, s.accession}) {
       EXPECT_EQ(bytes.find(secret), std::string::npos) << e.path() << " carries " << secret;
+    }
   }
   EXPECT_EQ(files, 5);  // and no temporary files were left behind
-  for (const std::string& secret : {std::string("SECRETNAME"), s.patientId, s.birthDate, s.accession})
+  for (const std::string& secret :
+       {std::string("SECRETNAME"), s.patientId, s.birthDate, s.accession}) {
     EXPECT_EQ(logs.find(secret), std::string::npos) << "error text carries " << secret;
+  }
   fs::remove_all(d);
 }

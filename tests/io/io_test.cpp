@@ -6,10 +6,10 @@
 #include <fstream>
 #include <string>
 
-#include <glm/gtc/matrix_transform.hpp>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <zlib.h>
+#include <glm/gtc/matrix_transform.hpp>
 
 #include "ablate/error.hpp"
 #include "ablate/io.hpp"
@@ -26,7 +26,7 @@ namespace {
 
 fs::path tmpDir() {
   static const fs::path d = [] {
-    const fs::path p = fs::temp_directory_path() / ("ablate_io_" + std::to_string(::getpid()));
+    fs::path p = fs::temp_directory_path() / ("ablate_io_" + std::to_string(::getpid()));
     fs::remove_all(p);
     fs::create_directories(p);
     return p;
@@ -39,7 +39,8 @@ Grid obliqueGrid() {
   g.size = {7, 5, 4};
   g.spacingMm = {0.8125371, 1.3, 2.70000001};
   g.originMm = {-123.456789012, 45.6, -0.1};
-  const glm::dmat4 r = glm::rotate(glm::rotate(glm::dmat4(1.0), 0.3, glm::dvec3(0, 0, 1)), -0.2, glm::dvec3(1, 0, 0));
+  const glm::dmat4 r = glm::rotate(glm::rotate(glm::dmat4(1.0), 0.3, glm::dvec3(0, 0, 1)), -0.2,
+                                   glm::dvec3(1, 0, 0));
   g.direction = glm::dmat3(r);
   return g;
 }
@@ -57,7 +58,9 @@ Grid floatExactGrid() {
 template <class T>
 Volume<T> pattern(const Grid& g, double scale, double offset) {
   Volume<T> v(g);
-  for (std::size_t i = 0; i < v.size(); ++i) v[i] = T(offset + scale * double(i % 97));
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    v[i] = T(offset + scale * double(i % 97));
+  }
   return v;
 }
 
@@ -83,7 +86,9 @@ void expectSameGeometry(const Grid& a, const Grid& b) {
   for (int i = 0; i < 3; ++i) {
     EXPECT_EQ(a.spacingMm[i], b.spacingMm[i]) << "spacing " << i;
     EXPECT_EQ(a.originMm[i], b.originMm[i]) << "origin " << i;
-    for (int j = 0; j < 3; ++j) EXPECT_NEAR(a.direction[i][j], b.direction[i][j], 1e-15) << "direction " << i << j;
+    for (int j = 0; j < 3; ++j) {
+      EXPECT_NEAR(a.direction[i][j], b.direction[i][j], 1e-15) << "direction " << i << j;
+    }
   }
 }
 
@@ -102,12 +107,15 @@ TEST(WriteRead, NrrdKeepsArbitraryGeometryAndValuesExactly) {
   EXPECT_TRUE(std::equal(ct.values().begin(), ct.values().end(), ct2.values().begin()));
   const auto mask2 = ablate::io::readLabels(tmpDir() / "mask.nrrd");
   expectSameGeometry(mask2.labels.grid(), g);
-  EXPECT_TRUE(std::equal(mask.values().begin(), mask.values().end(), mask2.labels.values().begin()));
+  EXPECT_TRUE(
+      std::equal(mask.values().begin(), mask.values().end(), mask2.labels.values().begin()));
   // Float volumes come back through the label reader only as integers; check the file via
   // readCt's float path instead: rounding to HU must equal rounding the written floats.
   const auto e2 = ablate::io::readCt(tmpDir() / "energy.nrrd");
   expectSameGeometry(e2.grid(), g);
-  for (std::size_t i = 0; i < energy.size(); ++i) ASSERT_EQ(e2[i], std::int16_t(std::nearbyint(energy[i])));
+  for (std::size_t i = 0; i < energy.size(); ++i) {
+    ASSERT_EQ(e2[i], std::int16_t(std::nearbyint(energy[i])));
+  }
 }
 
 TEST(WriteRead, NiftiKeepsFloatExactGeometryAndValues) {
@@ -124,7 +132,8 @@ TEST(WriteRead, NiftiKeepsFloatExactGeometryAndValues) {
     expectSameGeometry(ct2.grid(), g);
     EXPECT_TRUE(std::equal(ct.values().begin(), ct.values().end(), ct2.values().begin())) << ext;
     const auto m2 = ablate::io::readLabels(pm, g);  // same grid: no resampling
-    EXPECT_TRUE(std::equal(mask.values().begin(), mask.values().end(), m2.labels.values().begin())) << ext;
+    EXPECT_TRUE(std::equal(mask.values().begin(), mask.values().end(), m2.labels.values().begin()))
+        << ext;
   }
 }
 
@@ -145,8 +154,9 @@ TEST(WriteRead, BadTargetsAreInputErrors) {
   EXPECT_THROW(ablate::io::writeVolume(tmpDir() / "x.png", v), InputError);
   EXPECT_THROW(ablate::io::writeVolume(tmpDir() / "no" / "such" / "dir" / "x.nrrd", v), InputError);
   // No temporary files remain after successful or failed writes.
-  for (const auto& e : fs::directory_iterator(tmpDir()))
+  for (const auto& e : fs::directory_iterator(tmpDir())) {
     EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+  }
 }
 
 TEST(ReadBroken, TruncatedAndCorruptedFilesNameFileAndProblem) {
@@ -176,20 +186,24 @@ TEST(ReadFormats, MetaImageAndDetachedNrrdHeaders) {
     raw.push_back(char(u >> 8));
   }
   std::ofstream(tmpDir() / "vox.raw", std::ios::binary) << raw;
-  std::ofstream(tmpDir() / "m.mhd") << "ObjectType = Image\nNDims = 3\nDimSize = 3 2 2\n"
-                                       "ElementSpacing = 0.5 0.25 2\nOffset = 1 2 3\n"
-                                       "TransformMatrix = 1 0 0 0 1 0 0 0 1\nElementType = MET_SHORT\n"
-                                       "ElementByteOrderMSB = False\nElementDataFile = vox.raw\n";
-  std::ofstream(tmpDir() / "n.nhdr") << "NRRD0004\ntype: short\ndimension: 3\nspace: left-posterior-superior\n"
-                                        "sizes: 3 2 2\nspace directions: (0.5,0,0) (0,0.25,0) (0,0,2)\n"
-                                        "kinds: domain domain domain\nendian: little\nencoding: raw\n"
-                                        "space origin: (1,2,3)\ndata file: vox.raw\n";
+  std::ofstream(tmpDir() / "m.mhd")
+      << "ObjectType = Image\nNDims = 3\nDimSize = 3 2 2\n"
+         "ElementSpacing = 0.5 0.25 2\nOffset = 1 2 3\n"
+         "TransformMatrix = 1 0 0 0 1 0 0 0 1\nElementType = MET_SHORT\n"
+         "ElementByteOrderMSB = False\nElementDataFile = vox.raw\n";
+  std::ofstream(tmpDir() / "n.nhdr")
+      << "NRRD0004\ntype: short\ndimension: 3\nspace: left-posterior-superior\n"
+         "sizes: 3 2 2\nspace directions: (0.5,0,0) (0,0.25,0) (0,0,2)\n"
+         "kinds: domain domain domain\nendian: little\nencoding: raw\n"
+         "space origin: (1,2,3)\ndata file: vox.raw\n";
   for (const char* name : {"m.mhd", "n.nhdr"}) {
     const auto ct = ablate::io::readCt(tmpDir() / name);
     EXPECT_EQ(ct.grid().size, glm::ivec3(3, 2, 2)) << name;
     EXPECT_EQ(ct.grid().spacingMm, glm::dvec3(0.5, 0.25, 2.0)) << name;
     EXPECT_EQ(ct.grid().originMm, glm::dvec3(1.0, 2.0, 3.0)) << name;
-    for (int v = 0; v < 12; ++v) EXPECT_EQ(ct[std::size_t(v)], v * 10 - 50) << name;
+    for (int v = 0; v < 12; ++v) {
+      EXPECT_EQ(ct[std::size_t(v)], v * 10 - 50) << name;
+    }
   }
   fs::resize_file(tmpDir() / "vox.raw", 10);
   EXPECT_THAT(errorOfCt(tmpDir() / "m.mhd"), HasSubstr("cannot read"));
@@ -205,12 +219,16 @@ TEST(Resample, CoarserGridFollowsNearestNeighbourInWorld) {
   lab.spacingMm = glm::dvec3(2.0);
   lab.originMm = {0.25, 0.25, 0.25};  // no CT centre falls on a tie
   LabelVolume src(lab);
-  for (int k = 0; k < 3; ++k)
-    for (int j = 0; j < 3; ++j)
-      for (int i = 0; i < 10; ++i) src.at(i, j, k) = std::uint8_t(1 + i + 10 * j);
+  for (int k = 0; k < 3; ++k) {
+    for (int j = 0; j < 3; ++j) {
+      for (int i = 0; i < 10; ++i) {
+        src.at(i, j, k) = std::uint8_t(1 + i + 10 * j);
+      }
+    }
+  }
   const LabelVolume out = ablate::io::resampleNearest(src, ct, "test");
-  for (int k = 0; k < 6; ++k)
-    for (int j = 0; j < 6; ++j)
+  for (int k = 0; k < 6; ++k) {
+    for (int j = 0; j < 6; ++j) {
       for (int i = 0; i < 20; ++i) {
         const int si = int(std::floor((double(i) - 0.25) / 2.0 + 0.5));
         const int sj = int(std::floor((double(j) - 0.25) / 2.0 + 0.5));
@@ -218,6 +236,8 @@ TEST(Resample, CoarserGridFollowsNearestNeighbourInWorld) {
         const bool in = si >= 0 && si < 10 && sj >= 0 && sj < 3 && sk >= 0 && sk < 3;
         ASSERT_EQ(out.at(i, j, k), in ? 1 + si + 10 * sj : 0) << i << "," << j << "," << k;
       }
+    }
+  }
 }
 
 TEST(Resample, KnownShiftMovesLabelsByExactlyThatShift) {
@@ -228,16 +248,22 @@ TEST(Resample, KnownShiftMovesLabelsByExactlyThatShift) {
   Grid lab = ct;
   lab.originMm += glm::dvec3(0.0, 3 * 1.5, -2 * 1.5);  // +3 voxels in y, -2 in z
   LabelVolume src(lab);
-  for (int k = 4; k < 7; ++k)
-    for (int j = 2; j < 5; ++j)
-      for (int i = 1; i < 9; ++i) src.at(i, j, k) = 9;
+  for (int k = 4; k < 7; ++k) {
+    for (int j = 2; j < 5; ++j) {
+      for (int i = 1; i < 9; ++i) {
+        src.at(i, j, k) = 9;
+      }
+    }
+  }
   const auto out = ablate::io::resampleNearest(src, ct, "test");
-  for (int k = 0; k < 12; ++k)
-    for (int j = 0; j < 12; ++j)
+  for (int k = 0; k < 12; ++k) {
+    for (int j = 0; j < 12; ++j) {
       for (int i = 0; i < 12; ++i) {
         const bool in = i >= 1 && i < 9 && j >= 5 && j < 8 && k >= 2 && k < 5;
         ASSERT_EQ(out.at(i, j, k), in ? 9 : 0) << i << "," << j << "," << k;
       }
+    }
+  }
 }
 
 TEST(Resample, RotatedLabelGridMapsThroughWorldCoordinates) {
@@ -249,21 +275,25 @@ TEST(Resample, RotatedLabelGridMapsThroughWorldCoordinates) {
   lab.direction = glm::dmat3(glm::dvec3(0, 1, 0), glm::dvec3(-1, 0, 0), glm::dvec3(0, 0, 1));
   lab.originMm = {4.5, -4.5, 0.0};
   LabelVolume src(lab);
-  for (int k = 0; k < 4; ++k)
-    for (int j = 0; j < 10; ++j)
+  for (int k = 0; k < 4; ++k) {
+    for (int j = 0; j < 10; ++j) {
       for (int i = 0; i < 10; ++i) {
         const glm::dvec3 w = lab.indexToWorld(glm::dvec3(i, j, k));
         src.at(i, j, k) = std::uint8_t(w.x > 1.0 && w.y < -2.0 ? 3 : 0);
       }
+    }
+  }
   const auto out = ablate::io::resampleNearest(src, ct, "test");
   std::size_t n = 0;
-  for (int k = 0; k < 4; ++k)
-    for (int j = 0; j < 10; ++j)
+  for (int k = 0; k < 4; ++k) {
+    for (int j = 0; j < 10; ++j) {
       for (int i = 0; i < 10; ++i) {
         const glm::dvec3 w = ct.indexToWorld(glm::dvec3(i, j, k));
         ASSERT_EQ(out.at(i, j, k), w.x > 1.0 && w.y < -2.0 ? 3 : 0) << i << "," << j << "," << k;
         n += out.at(i, j, k) == 3;
       }
+    }
+  }
   EXPECT_EQ(n, std::size_t(4 * 3 * 4));
 }
 
@@ -287,14 +317,16 @@ TEST(Labels, ValuesOutsideUint8AreRejected) {
 
 namespace {
 // A Slicer-style .seg.nrrd written by hand: `layers` > 1 adds a leading list axis.
-void writeSegNrrd(const fs::path& p, int layers, const std::string& segments, const std::vector<std::uint8_t>& data) {
+void writeSegNrrd(const fs::path& p, int layers, const std::string& segments,
+                  const std::vector<std::uint8_t>& data) {
   std::ofstream f(p, std::ios::binary);
   f << "NRRD0004\ntype: unsigned char\n";
   if (layers == 1) {
     f << "dimension: 3\nspace: left-posterior-superior\nsizes: 3 2 2\n"
          "space directions: (2,0,0) (0,2,0) (0,0,3)\nkinds: domain domain domain\n";
   } else {
-    f << "dimension: 4\nspace: left-posterior-superior\nsizes: " << layers << " 3 2 2\n"
+    f << "dimension: 4\nspace: left-posterior-superior\nsizes: " << layers
+      << " 3 2 2\n"
          "space directions: none (2,0,0) (0,2,0) (0,0,3)\nkinds: list domain domain domain\n";
   }
   f << "encoding: raw\nspace origin: (10,20,30)\n" << segments << "\n";
@@ -304,10 +336,11 @@ void writeSegNrrd(const fs::path& p, int layers, const std::string& segments, co
 
 TEST(Labels, SlicerSegmentationGivesNamesAndValues) {
   const fs::path p = tmpDir() / "one.seg.nrrd";
-  writeSegNrrd(p, 1,
-               "Segment0_ID:=Segment_1\nSegment0_Name:=liver\nSegment0_LabelValue:=1\nSegment0_Layer:=0\n"
-               "Segment1_ID:=Segment_2\nSegment1_Name:=tumour\nSegment1_LabelValue:=3\nSegment1_Layer:=0\n",
-               {0, 1, 1, 3, 1, 0, 0, 0, 3, 3, 1, 1});
+  writeSegNrrd(
+      p, 1,
+      "Segment0_ID:=Segment_1\nSegment0_Name:=liver\nSegment0_LabelValue:=1\nSegment0_Layer:=0\n"
+      "Segment1_ID:=Segment_2\nSegment1_Name:=tumour\nSegment1_LabelValue:=3\nSegment1_Layer:=0\n",
+      {0, 1, 1, 3, 1, 0, 0, 0, 3, 3, 1, 1});
   const auto m = ablate::io::readLabels(p);
   EXPECT_EQ(m.names, (std::map<int, std::string>{{1, "liver"}, {3, "tumour"}}));
   EXPECT_EQ(m.labels.grid().originMm, glm::dvec3(10, 20, 30));
@@ -319,7 +352,8 @@ TEST(Labels, SlicerSegmentationGivesNamesAndValues) {
 TEST(Labels, SlicerLayersAreFlattenedWithUniqueValues) {
   const fs::path p = tmpDir() / "two.seg.nrrd";
   // Interleaved (layer fastest): layer 0 = liver (1), layer 1 = vessel (1), overlapping in voxel 2.
-  const std::vector<std::uint8_t> data{1, 0, 1, 0, 1, 1, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 1};
+  const std::vector<std::uint8_t> data{1, 0, 1, 0, 1, 1, 0, 1, 0, 0, 0, 0,
+                                       0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 1};
   writeSegNrrd(p, 2,
                "Segment0_Name:=liver\nSegment0_LabelValue:=1\nSegment0_Layer:=0\n"
                "Segment1_Name:=vessel\nSegment1_LabelValue:=1\nSegment1_Layer:=1\n",
@@ -346,7 +380,9 @@ void tarMember(std::string& tar, const std::string& name, const std::string& dat
   std::memcpy(h.data() + 263, "00", 2);
   std::memset(h.data() + 148, ' ', 8);
   unsigned sum = 0;
-  for (char c : h) sum += unsigned(static_cast<unsigned char>(c));
+  for (char c : h) {
+    sum += unsigned(static_cast<unsigned char>(c));
+  }
   std::snprintf(h.data() + 148, 8, "%06o", sum);
   tar.append(h.data(), h.size());
   tar += data;
@@ -393,11 +429,14 @@ TEST(Inv3, ReadsSyntheticProject) {
   const auto ct = ablate::io::readCt(p);
   EXPECT_EQ(ct.grid().size, glm::ivec3(4, 3, 2));  // shape is (z, y, x)
   EXPECT_EQ(ct.grid().spacingMm, glm::dvec3(0.5, 0.75, 1.5));
-  for (int v = 0; v < 24; ++v) EXPECT_EQ(ct[std::size_t(v)], -1000 + 100 * v);
+  for (int v = 0; v < 24; ++v) {
+    EXPECT_EQ(ct[std::size_t(v)], -1000 + 100 * v);
+  }
   EXPECT_EQ(ct.at(3, 0, 0), -700);  // x fastest
 
   writeInv3(tmpDir() / "short.inv3", kPlist, raw.substr(0, 40));
-  EXPECT_THAT(errorOfCt(tmpDir() / "short.inv3"), HasSubstr("matrix.dat holds 40 bytes; expected 48"));
+  EXPECT_THAT(errorOfCt(tmpDir() / "short.inv3"),
+              HasSubstr("matrix.dat holds 40 bytes; expected 48"));
   const fs::path cut = tmpDir() / "cut.inv3";
   fs::copy_file(p, cut, fs::copy_options::overwrite_existing);
   fs::resize_file(cut, fs::file_size(cut) / 2);
@@ -407,7 +446,9 @@ TEST(Inv3, ReadsSyntheticProject) {
 // The head CT that cmake/setup-debian.sh fetches into data/ (not shared data; skipped when absent).
 TEST(Inv3, ReadsDebianCraniumWhenFetched) {
   const fs::path p = fs::path(ABLATE_SOURCE_DIR) / "data" / "Cranium.inv3";
-  if (!fs::exists(p)) GTEST_SKIP() << p << " absent: run cmake/setup-debian.sh";
+  if (!fs::exists(p)) {
+    GTEST_SKIP() << p << " absent: run cmake/setup-debian.sh";
+  }
   const auto ct = ablate::io::readCt(p);
   EXPECT_EQ(ct.grid().size, glm::ivec3(256, 256, 108));
   EXPECT_NEAR(ct.grid().spacingMm.x, 0.957, 1e-3);

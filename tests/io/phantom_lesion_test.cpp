@@ -2,8 +2,8 @@
 #include <cmath>
 #include <numbers>
 
-#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
+#include <glm/geometric.hpp>
 
 #include "ablate/error.hpp"
 #include "ablate/lesion.hpp"
@@ -68,8 +68,11 @@ TEST(Phantoms, LiverPhantomHasTumourAndAVesselPassingNearIt) {
   phantoms::LiverPhantomSpec s;
   const auto ph = phantoms::liverPhantom(s);
   const Grid& g = ph.hu.grid();
-  EXPECT_EQ(ph.labelNames, (std::map<int, std::string>{{1, "body"}, {2, "liver"}, {3, "tumour"}, {4, "vessel"}}));
-  for (int l = 1; l <= 4; ++l) EXPECT_GT(countLabel(ph.labels, l), 100U) << l;
+  EXPECT_EQ(ph.labelNames,
+            (std::map<int, std::string>{{1, "body"}, {2, "liver"}, {3, "tumour"}, {4, "vessel"}}));
+  for (int l = 1; l <= 4; ++l) {
+    EXPECT_GT(countLabel(ph.labels, l), 100U) << l;
+  }
   const double voxMm3 = g.voxelVolumeMm3();
   const double r = s.tumourRadiusMm;
   EXPECT_NEAR(double(countLabel(ph.labels, 3)) * voxMm3, 4.0 / 3.0 * std::numbers::pi * r * r * r,
@@ -77,19 +80,29 @@ TEST(Phantoms, LiverPhantomHasTumourAndAVesselPassingNearIt) {
   // Smallest distance between tumour and vessel voxel centres: the requested gap, ±1 voxel.
   std::vector<glm::dvec3> tumour, vessel;
   for (std::size_t i = 0; i < ph.labels.size(); ++i) {
-    if (ph.labels[i] == 3) tumour.push_back(g.indexToWorld(glm::dvec3(g.indexOf(i))));
-    if (ph.labels[i] == 4) vessel.push_back(g.indexToWorld(glm::dvec3(g.indexOf(i))));
+    if (ph.labels[i] == 3) {
+      tumour.push_back(g.indexToWorld(glm::dvec3(g.indexOf(i))));
+    }
+    if (ph.labels[i] == 4) {
+      vessel.push_back(g.indexToWorld(glm::dvec3(g.indexOf(i))));
+    }
   }
   double best = 1e300;
-  for (const auto& a : tumour)
-    for (const auto& b : vessel) best = std::min(best, glm::length(a - b));
+  for (const auto& a : tumour) {
+    for (const auto& b : vessel) {
+      best = std::min(best, glm::length(a - b));
+    }
+  }
   EXPECT_NEAR(best, s.vesselGapMm, 1.5 * g.spacingMm.x);
   // HU by tissue: tumour hypodense to liver, vessel enhanced.
   auto meanHu = [&](int l) {
     double sum = 0;
     std::size_t n = 0;
-    for (std::size_t i = 0; i < ph.labels.size(); ++i)
-      if (ph.labels[i] == l) sum += ph.hu[i], ++n;
+    for (std::size_t i = 0; i < ph.labels.size(); ++i) {
+      if (ph.labels[i] == l) {
+        sum += ph.hu[i], ++n;
+      }
+    }
     return sum / double(n);
   };
   EXPECT_LT(meanHu(3), meanHu(2) - 20.0);
@@ -98,12 +111,14 @@ TEST(Phantoms, LiverPhantomHasTumourAndAVesselPassingNearIt) {
 
 TEST(Phantoms, SlabIsHomogeneousBelowItsAirLayer) {
   const auto ph = phantoms::slab(32, 55.0, 4);
-  for (int k = 0; k < 32; ++k)
-    for (int j = 0; j < 32; ++j)
+  for (int k = 0; k < 32; ++k) {
+    for (int j = 0; j < 32; ++j) {
       for (int i = 0; i < 32; ++i) {
         ASSERT_EQ(ph.hu.at(i, j, k), k < 4 ? -1000 : 55);
         ASSERT_EQ(ph.labels.at(i, j, k), k < 4 ? 0 : 1);
       }
+    }
+  }
   EXPECT_THROW(phantoms::slab(32, 55.0, 40), InputError);
   EXPECT_THROW(phantoms::layeredSphere(2), InputError);
 }
@@ -137,7 +152,9 @@ TEST(Lesion, EllipsoidHasRequestedVolumeAndContrastAndLeavesOutsideUnchanged) {
     const glm::dvec3 q = (g.indexToWorld(glm::dvec3(g.indexOf(i))) - s.centerMm) / s.radiiMm;
     const double rho = glm::length(q);
     // Radial distance outside is at least (rho - 1)·(smallest radius).
-    if ((rho - 1.0) * 6.0 > 0.5 * s.edgeMm + 1e-9) changedOutside += p.after[i] != p.before[i];
+    if ((rho - 1.0) * 6.0 > 0.5 * s.edgeMm + 1e-9) {
+      changedOutside += p.after[i] != p.before[i];
+    }
     if ((1.0 - rho) * 6.0 > 0.5 * s.edgeMm + 1e-9) {
       ++inner;
       ASSERT_EQ(p.after[i], 50 - 40);  // surroundings 50 HU, contrast -40, no texture
@@ -154,19 +171,24 @@ TEST(Lesion, LobulatedLesionKeepsVolumeAndIsDeterministicForASeed) {
   s.seed = 42;
   const auto a = plant(s);
   const auto b = plant(s);
-  EXPECT_TRUE(std::equal(a.after.values().begin(), a.after.values().end(), b.after.values().begin()));
-  EXPECT_TRUE(std::equal(a.labels.values().begin(), a.labels.values().end(), b.labels.values().begin()));
+  EXPECT_TRUE(
+      std::equal(a.after.values().begin(), a.after.values().end(), b.after.values().begin()));
+  EXPECT_TRUE(
+      std::equal(a.labels.values().begin(), a.labels.values().end(), b.labels.values().begin()));
   const double want = 4.0 / 3.0 * std::numbers::pi * 10.0 * 9.0 * 8.0;
   EXPECT_NEAR(double(a.count), want, ellipsoidAreaMm2(s.radiiMm));
   s.seed = 43;
   const auto c = plant(s);
-  EXPECT_FALSE(std::equal(a.labels.values().begin(), a.labels.values().end(), c.labels.values().begin()));
+  EXPECT_FALSE(
+      std::equal(a.labels.values().begin(), a.labels.values().end(), c.labels.values().begin()));
   EXPECT_NEAR(double(c.count), want, ellipsoidAreaMm2(s.radiiMm));
   // Lobulation really changes the shape: it is not the plain ellipsoid.
   s.lobulation = 0.0;
   const auto e = plant(s);
   std::size_t differ = 0;
-  for (std::size_t i = 0; i < e.labels.size(); ++i) differ += e.labels[i] != a.labels[i];
+  for (std::size_t i = 0; i < e.labels.size(); ++i) {
+    differ += e.labels[i] != a.labels[i];
+  }
   EXPECT_GT(differ, 100U);
 }
 

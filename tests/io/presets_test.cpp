@@ -1,6 +1,7 @@
 // Every tissue preset in scenarios/presets parses, has exactly the documented fields, values
 // in physical ranges, HU rules covering every int16 HU once, and agrees with the anchors it
 // cites (physics-anchors.md): RF zone calibration, ultrasound attenuation per mm.
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -15,7 +16,8 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-const std::vector<std::string> kPresets = {"rf-liver", "hifu-abdomen", "hifu-transcranial", "paper-heat"};
+constexpr std::array<const char*, 4> kPresets = {"rf-liver", "hifu-abdomen", "hifu-transcranial",
+                                                 "paper-heat"};
 
 json load(const std::string& name) {
   const fs::path p = fs::path(ABLATE_SOURCE_DIR) / "scenarios" / "presets" / (name + ".json");
@@ -25,8 +27,11 @@ json load(const std::string& name) {
 }
 
 const json& tissue(const json& preset, const std::string& name) {
-  for (const auto& t : preset["tissues"])
-    if (t["name"] == name) return t;
+  for (const auto& t : preset["tissues"]) {
+    if (t["name"] == name) {
+      return t;
+    }
+  }
   ADD_FAILURE() << preset["preset"] << " has no tissue " << name;
   static const json none;
   return none;
@@ -34,8 +39,9 @@ const json& tissue(const json& preset, const std::string& name) {
 }  // namespace
 
 TEST(Presets, EveryFileHasTheDocumentedShapeAndPhysicalValues) {
-  const std::set<std::string> allowed = {"name", "label", "huRange", "attenuationPerMm", "thresholdJPerMl",
-                                         "color", "opacity", "heatSink", "source"};
+  const std::set<std::string> allowed = {
+      "name",    "label",    "huRange", "attenuationPerMm", "thresholdJPerMl", "color",
+      "opacity", "heatSink", "source"};
   for (const auto& name : kPresets) {
     SCOPED_TRACE(name);
     const json p = load(name);
@@ -52,7 +58,9 @@ TEST(Presets, EveryFileHasTheDocumentedShapeAndPhysicalValues) {
     for (std::size_t i = 0; i < ts.size(); ++i) {
       const json& t = ts[i];
       SCOPED_TRACE(t.value("name", "?"));
-      for (const auto& [k, v] : t.items()) EXPECT_TRUE(allowed.count(k)) << "unknown key " << k;
+      for (const auto& [k, v] : t.items()) {
+        EXPECT_TRUE(allowed.count(k)) << "unknown key " << k;
+      }
       EXPECT_TRUE(names.insert(t.at("name").get<std::string>()).second) << "duplicate name";
       EXPECT_NE(t.contains("label"), t.contains("huRange")) << "exactly one of label / huRange";
       if (t.contains("label")) {
@@ -73,7 +81,9 @@ TEST(Presets, EveryFileHasTheDocumentedShapeAndPhysicalValues) {
       EXPECT_LE(thr, 1e6);
       const auto c = t.at("color").get<std::vector<double>>();
       ASSERT_EQ(c.size(), 3U);
-      for (double x : c) EXPECT_TRUE(x >= 0.0 && x <= 1.0);
+      for (double x : c) {
+        EXPECT_TRUE(x >= 0.0 && x <= 1.0);
+      }
       const double op = t.at("opacity").get<double>();
       EXPECT_TRUE(op >= 0.0 && op <= 1.0);
       const bool sink = t.at("heatSink").get<bool>();
@@ -81,7 +91,8 @@ TEST(Presets, EveryFileHasTheDocumentedShapeAndPhysicalValues) {
         EXPECT_GT(thr, 0.0) << "a heat sink must take energy in";
       }
       EXPECT_GT(t.at("source").get<std::string>().size(), 40U) << "each value needs its source";
-      table.tissues.push_back({t["name"], mu, thr, {float(c[0]), float(c[1]), float(c[2])}, float(op), sink});
+      table.tissues.push_back(
+          {t["name"], mu, thr, {float(c[0]), float(c[1]), float(c[2])}, float(op), sink});
     }
     EXPECT_NO_THROW(table.validate(name));  // the engine accepts the values
     // Background first: air, never ablated, invisible.
@@ -93,7 +104,9 @@ TEST(Presets, EveryFileHasTheDocumentedShapeAndPhysicalValues) {
     ASSERT_FALSE(ranges.empty());
     EXPECT_EQ(ranges.front().first, -32768);
     EXPECT_EQ(ranges.back().second, 32767);
-    for (std::size_t i = 1; i < ranges.size(); ++i) EXPECT_EQ(ranges[i].first, ranges[i - 1].second + 1);
+    for (std::size_t i = 1; i < ranges.size(); ++i) {
+      EXPECT_EQ(ranges[i].first, ranges[i - 1].second + 1);
+    }
   }
 }
 
@@ -108,14 +121,15 @@ TEST(Presets, ClinicalPresetsMakeVesselsHeatSinksAndBoneHard) {
     EXPECT_GE(tissue(p, "bone")["thresholdJPerMl"].get<double>(), 10.0 * soft);
   }
   const json rf = load("rf-liver");
-  EXPECT_LT(tissue(rf, "bone")["attenuationPerMm"].get<double>(), tissue(rf, "liver")["attenuationPerMm"].get<double>());
+  EXPECT_LT(tissue(rf, "bone")["attenuationPerMm"].get<double>(),
+            tissue(rf, "liver")["attenuationPerMm"].get<double>());
 }
 
 TEST(Presets, RfLiverThresholdMakesAThreeCentimetreZoneInAboutTwelveMinutes) {
   const json rf = load("rf-liver");
   const double thr = tissue(rf, "liver")["thresholdJPerMl"].get<double>();
   const double sphereMl = 4.0 / 3.0 * M_PI * 1.5 * 1.5 * 1.5;  // 14.1 mL
-  const double powerW = thr * sphereMl / 720.0;                 // power that fills it in 12 min
+  const double powerW = thr * sphereMl / 720.0;                // power that fills it in 12 min
   EXPECT_GT(powerW, 20.0);  // a typical RF generator's mean delivered power
   EXPECT_LT(powerW, 100.0);
   // Between the delivered energy per ablated volume ex vivo and in vivo (Song 2015).
@@ -149,6 +163,9 @@ TEST(Presets, HifuAttenuationMatchesTheDecibelAnchors) {
 
 TEST(Presets, PaperHardMaterialAbsorbsFarLessThanSoft) {
   const json p = load("paper-heat");
-  EXPECT_LT(tissue(p, "hard")["attenuationPerMm"].get<double>() * 10.0, tissue(p, "soft")["attenuationPerMm"].get<double>());
-  for (const char* l : {"layer1", "layer2", "layer3", "layer4"}) EXPECT_EQ(tissue(p, l)["label"], l);
+  EXPECT_LT(tissue(p, "hard")["attenuationPerMm"].get<double>() * 10.0,
+            tissue(p, "soft")["attenuationPerMm"].get<double>());
+  for (const char* l : {"layer1", "layer2", "layer3", "layer4"}) {
+    EXPECT_EQ(tissue(p, l)["label"], l);
+  }
 }

@@ -12,23 +12,30 @@ using ablate::testing::sharedPath;
 
 TEST(SharedCt, TotalSegmentatorPairLoadsWithLiverAboutOneLitre) {
   ABLATE_REQUIRE_SHARED("data/ct/totalseg-abdomen-3mm");
-  const auto ct = ablate::io::readCt(sharedPath("data/ct/totalseg-abdomen-3mm/example_ct_sm.nii.gz"));
+  const auto ct =
+      ablate::io::readCt(sharedPath("data/ct/totalseg-abdomen-3mm/example_ct_sm.nii.gz"));
   EXPECT_EQ(ct.grid().size, glm::ivec3(122, 101, 30));
-  for (int a = 0; a < 3; ++a) EXPECT_NEAR(ct.grid().spacingMm[a], 3.0, 1e-4);
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(ct.grid().spacingMm[a], 3.0, 1e-4);
+  }
   const auto [lo, hi] = std::minmax_element(ct.values().begin(), ct.values().end());
   EXPECT_EQ(*lo, -1100);
   EXPECT_EQ(*hi, 1207);
-  const auto seg = ablate::io::readLabels(sharedPath("data/ct/totalseg-abdomen-3mm/example_seg.nii.gz"), ct.grid());
-  const auto native = ablate::io::readLabels(sharedPath("data/ct/totalseg-abdomen-3mm/example_seg.nii.gz"));
+  const auto seg = ablate::io::readLabels(
+      sharedPath("data/ct/totalseg-abdomen-3mm/example_seg.nii.gz"), ct.grid());
+  const auto native =
+      ablate::io::readLabels(sharedPath("data/ct/totalseg-abdomen-3mm/example_seg.nii.gz"));
   // One grid and one affine: resampling must be the identity.
-  EXPECT_TRUE(std::equal(native.labels.values().begin(), native.labels.values().end(), seg.labels.values().begin()));
+  EXPECT_TRUE(std::equal(native.labels.values().begin(), native.labels.values().end(),
+                         seg.labels.values().begin()));
   std::size_t liver = 0;
   double sumHu = 0.0;
-  for (std::size_t i = 0; i < ct.size(); ++i)
+  for (std::size_t i = 0; i < ct.size(); ++i) {
     if (seg.labels[i] == 5) {
       ++liver;
       sumHu += ct[i];
     }
+  }
   const double litres = double(liver) * ct.grid().voxelVolumeMl() * 1e-3;
   EXPECT_GT(litres, 0.8);
   EXPECT_LT(litres, 1.2);
@@ -46,23 +53,29 @@ TEST(SharedCt, DcmqiDicomSlicesAndNrrdSegmentationAlignVoxelForVoxel) {
   const auto [lo, hi] = std::minmax_element(ct.values().begin(), ct.values().end());
   EXPECT_EQ(*lo, -3024);
   EXPECT_EQ(*hi, 1381);
-  const auto native = ablate::io::readLabels(sharedPath("data/ct/dcmqi-liver-3slice/liver_seg.nrrd"));
+  const auto native =
+      ablate::io::readLabels(sharedPath("data/ct/dcmqi-liver-3slice/liver_seg.nrrd"));
   const ablate::Grid& lg = native.labels.grid();
   EXPECT_EQ(lg.size, g.size);
   for (int a = 0; a < 3; ++a) {
     EXPECT_NEAR(lg.originMm[a], g.originMm[a], 1e-4) << a;
     EXPECT_NEAR(lg.spacingMm[a], g.spacingMm[a], 1e-6) << a;
-    for (int b = 0; b < 3; ++b) EXPECT_NEAR(lg.direction[a][b], g.direction[a][b], 1e-9);
+    for (int b = 0; b < 3; ++b) {
+      EXPECT_NEAR(lg.direction[a][b], g.direction[a][b], 1e-9);
+    }
   }
-  const auto onCt = ablate::io::readLabels(sharedPath("data/ct/dcmqi-liver-3slice/liver_seg.nrrd"), g);
-  EXPECT_TRUE(std::equal(native.labels.values().begin(), native.labels.values().end(), onCt.labels.values().begin()));
+  const auto onCt =
+      ablate::io::readLabels(sharedPath("data/ct/dcmqi-liver-3slice/liver_seg.nrrd"), g);
+  EXPECT_TRUE(std::equal(native.labels.values().begin(), native.labels.values().end(),
+                         onCt.labels.values().begin()));
   std::size_t n = 0;
   double sumHu = 0.0;
-  for (std::size_t i = 0; i < ct.size(); ++i)
+  for (std::size_t i = 0; i < ct.size(); ++i) {
     if (onCt.labels[i] != 0) {
       ++n;
       sumHu += ct[i];
     }
+  }
   ASSERT_GT(n, 1000U);
   EXPECT_GT(sumHu / double(n), 20.0);  // liver parenchyma, not air or the -3024 padding
   EXPECT_LT(sumHu / double(n), 200.0);
@@ -71,15 +84,17 @@ TEST(SharedCt, DcmqiDicomSlicesAndNrrdSegmentationAlignVoxelForVoxel) {
 TEST(SharedCt, LesionPlantedInRealLiverTakesContrastFromItsSurroundings) {
   ABLATE_REQUIRE_SHARED("data/ct/totalseg-abdomen-3mm");
   auto ct = ablate::io::readCt(sharedPath("data/ct/totalseg-abdomen-3mm/example_ct_sm.nii.gz"));
-  auto seg = ablate::io::readLabels(sharedPath("data/ct/totalseg-abdomen-3mm/example_seg.nii.gz"), ct.grid());
+  auto seg = ablate::io::readLabels(sharedPath("data/ct/totalseg-abdomen-3mm/example_seg.nii.gz"),
+                                    ct.grid());
   // Centre of mass of the liver.
   glm::dvec3 c(0.0);
   std::size_t n = 0;
-  for (std::size_t i = 0; i < ct.size(); ++i)
+  for (std::size_t i = 0; i < ct.size(); ++i) {
     if (seg.labels[i] == 5) {
       c += ct.grid().indexToWorld(glm::dvec3(ct.grid().indexOf(i)));
       ++n;
     }
+  }
   c /= double(n);
   const auto before = ct;
   ablate::LesionSpec s;
@@ -90,11 +105,12 @@ TEST(SharedCt, LesionPlantedInRealLiverTakesContrastFromItsSurroundings) {
   EXPECT_GT(planted, 0U);
   double dIn = 0.0;
   std::size_t m = 0;
-  for (std::size_t i = 0; i < ct.size(); ++i)
+  for (std::size_t i = 0; i < ct.size(); ++i) {
     if (seg.labels[i] == 200) {
       dIn += double(ct[i]);
       ++m;
     }
+  }
   // Surroundings are liver (about 45 HU): the lesion sits about 40 HU below.
   EXPECT_NEAR(dIn / double(m), 45.0 - 40.0, 15.0);
 }

@@ -15,9 +15,9 @@ struct LesionSpec {
   glm::dvec3 radiiMm{10.0};  // semi-axes along world x, y, z
   double lobulation = 0;     // 0 = ellipsoid; up to 0.5: seeded bumps of that relative height
   std::uint64_t seed = 1;
-  double contrastHu = -40;   // lesion HU minus the median HU of its surroundings
-  double edgeMm = 1.5;       // width of the smooth boundary
-  int label = 1;             // label value written inside the boundary (1..255)
+  double contrastHu = -40;  // lesion HU minus the median HU of its surroundings
+  double edgeMm = 1.5;      // width of the smooth boundary
+  int label = 1;            // label value written inside the boundary (1..255)
   std::string name = "tumour";
   void validate(const std::string& where) const;  // throws InputError naming the field
 };
