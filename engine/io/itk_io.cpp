@@ -721,7 +721,7 @@ LabelMap readSegNrrd(const fs::path& path) {
       s.layer = layer.empty() ? 0U : unsigned(std::stoul(layer));
     } catch (const std::exception&) {
       std::string msg = p;
-      msg += "LabelValue/Layer: expected integers, got \"" + value + "\", \"" + layer + "\"";
+      msg.append("LabelValue/Layer: expected integers, got \"").append(value).append("\", \"").append(layer).append("\"");
       throw InputError(path.string(), msg);
     }
     if (s.value < 1 || s.value > 255) {
