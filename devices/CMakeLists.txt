@@ -4,10 +4,6 @@
 find_package(nlohmann_json CONFIG REQUIRED)
 find_package(PkgConfig)
 
-# The engine's error types are the one engine header the devices need; only that file is
-# exposed (copied into the build tree), so no other engine header is reachable from here.
-configure_file(${PROJECT_SOURCE_DIR}/engine/include/ablate/error.hpp
-               ${CMAKE_CURRENT_BINARY_DIR}/error_include/ablate/error.hpp COPYONLY)
 
 # Sources without third-party dependencies; the fuzz script compiles these with clang.
 set(ABLATE_DEVICES_PARSER_SOURCES
@@ -24,11 +20,10 @@ add_library(ablate_devices STATIC
   src/open.cpp
 )
 add_library(ablate::devices ALIAS ablate_devices)
-target_include_directories(ablate_devices PUBLIC
-  ${CMAKE_CURRENT_SOURCE_DIR}/include
-  ${CMAKE_CURRENT_BINARY_DIR}/error_include)
+target_include_directories(ablate_devices PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# The devices see the engine only through its plain value types: ToolState and the error types.
 target_link_libraries(ablate_devices
-  PUBLIC ablate::tool_state nlohmann_json::nlohmann_json
+  PUBLIC ablate::tool_state ablate::error nlohmann_json::nlohmann_json
   PRIVATE ablate_defaults)
 
 set(ABLATE_HAVE_HIDAPI OFF)

@@ -9,6 +9,11 @@ add_library(ablate::tool_state ALIAS ablate_tool_state)
 target_include_directories(ablate_tool_state INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/tool_state/include)
 target_link_libraries(ablate_tool_state INTERFACE glm::glm)
 
+# ablate::error — InputError and the check macros (header only), shared by every layer.
+add_library(ablate_error INTERFACE)
+add_library(ablate::error ALIAS ablate_error)
+target_include_directories(ablate_error INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/error/include)
+
 add_library(ablate_engine STATIC
   src/grid.cpp
   src/tissue.cpp
@@ -18,7 +23,7 @@ add_library(ablate_engine STATIC
 add_library(ablate::engine ALIAS ablate_engine)
 target_include_directories(ablate_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ablate_engine
-  PUBLIC glm::glm ablate_tool_state
+  PUBLIC glm::glm ablate_tool_state ablate_error
   PRIVATE ablate_defaults OpenMP::OpenMP_CXX)
 target_compile_definitions(ablate_engine PUBLIC $<$<CONFIG:Debug>:ABLATE_CHECK_STATE_EVERY_STEP=1>)
 

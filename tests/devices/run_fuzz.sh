@@ -7,7 +7,7 @@ src=$1 bin=$2 shared=$3 seconds=$4
 out="$bin/fuzz_hid"
 mkdir -p "$out/corpus"
 clang++ -std=c++20 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
-  -I"$src/devices/include" -I"$bin/devices/error_include" -I"$src/engine/tool_state/include" \
+  -I"$src/devices/include" -I"$src/engine/error/include" -I"$src/engine/tool_state/include" \
   "$src/devices/fuzz/fuzz_hid.cpp" "$src/devices/src/hid_descriptor.cpp" "$src/devices/src/hid_files.cpp" \
   "$src/devices/src/hid_tool.cpp" -o "$out/fuzz_hid"
 # Seeds: mode 0, descriptor length, descriptor, a 16-byte report of its first ID (or zeros).
