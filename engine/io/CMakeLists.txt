@@ -11,7 +11,7 @@ add_library(ablate_io OBJECT
 )
 target_include_directories(ablate_io SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
 target_include_directories(ablate_io PRIVATE $<TARGET_PROPERTY:ablate_engine,INTERFACE_INCLUDE_DIRECTORIES>)
-target_link_libraries(ablate_io PRIVATE glm::glm ablate_defaults ZLIB::ZLIB)
+target_link_libraries(ablate_io PRIVATE glm::glm ablate_tool_state ablate_error ablate_defaults ZLIB::ZLIB)
 set_target_properties(ablate_io PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 target_sources(ablate_engine PRIVATE $<TARGET_OBJECTS:ablate_io>)

@@ -13,7 +13,7 @@ add_library(ablate_scoring_itk_flags INTERFACE)
 if(ABLATE_SANITIZE)
   target_compile_options(ablate_scoring_itk_flags INTERFACE -fno-sanitize=pointer-overflow)
 endif()
-target_link_libraries(ablate_scoring PRIVATE glm::glm ablate_tool_state ablate_defaults
+target_link_libraries(ablate_scoring PRIVATE glm::glm ablate_tool_state ablate_error ablate_defaults
                                              ablate_scoring_itk_flags)
 
 target_sources(ablate_engine PRIVATE $<TARGET_OBJECTS:ablate_scoring>)
