@@ -11,6 +11,9 @@ add_library(ablate_app STATIC
   session.cpp
   hid_factory.cpp
   plot.cpp
+  plot_loglog.cpp
+  exact_cases.cpp
+  study.cpp
 )
 target_include_directories(ablate_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(ablate_app PRIVATE ABLATE_PRESETS_DIR="${PROJECT_SOURCE_DIR}/scenarios/presets")
@@ -26,5 +29,6 @@ add_executable(ablate
   cmd_phantom.cpp
   cmd_plant.cpp
   cmd_convert.cpp
+  cmd_bench.cpp
 )
 target_link_libraries(ablate PRIVATE ablate_app ablate::devices ablate_defaults CLI11::CLI11)

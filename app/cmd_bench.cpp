@@ -1,0 +1,46 @@
+// `ablate bench`: the speed-against-error study (study.hpp), written as CSV, Markdown and PNG.
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include "commands.hpp"
+#include "study.hpp"
+
+namespace ablate::app {
+namespace {
+
+int runBench(const std::string& outDir, bool quick) {
+  study::StudyOptions opt;
+  opt.quick = quick;
+  opt.log = &std::cout;
+  const std::string machine = study::machineDescription();
+  std::cout << "ablate bench" << (quick ? " --quick" : "") << " on " << machine << "\n";
+  const study::StudyResult r = study::runStudy(opt);
+  study::writeStudy(r, outDir, machine);
+  std::cout << "wrote " << outDir << "/speed_vs_error.{csv,md,png}\n";
+  for (const study::Row& row : r.rows)
+    if (row.knee)
+      std::cout << "knee of " << row.caseName << ": " << row.family << ", h " << row.knobs.voxelMm << " mm\n";
+  if (!r.allConverged()) {
+    std::cerr << "ablate bench: an exact case does not converge (see the observed orders above)\n";
+    return 1;
+  }
+  if (!r.threadIndependent()) {
+    std::cerr << "ablate bench: results depend on the thread count\n";
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace
+
+CommandRunner registerBench(CLI::App& app) {
+  auto* cmd = app.add_subcommand("bench", "speed against error of the deposition settings (CSV, Markdown, PNG)");
+  auto out = std::make_shared<std::string>("bench");
+  auto quick = std::make_shared<bool>(false);
+  cmd->add_option("--out", *out, "output folder");
+  cmd->add_flag("--quick", *quick, "the reduced study run in CI (about a minute)");
+  return [cmd, out, quick]() { return *cmd ? runBench(*out, *quick) : -1; };
+}
+
+}  // namespace ablate::app

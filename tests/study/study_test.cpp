@@ -1,0 +1,110 @@
+#include "study.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "exact_cases.hpp"
+
+using namespace ablate;
+namespace fs = std::filesystem;
+
+namespace {
+exact::Knobs knobs(double h, double rayFactor = 0.5, double stepFactor = 0.5) {
+  exact::Knobs k;
+  k.voxelMm = h;
+  k.raySpacingFactor = rayFactor;
+  k.stepFactor = stepFactor;
+  return k;
+}
+}  // namespace
+
+TEST(ExactCases, ChainConvergesAtSecondOrder) {
+  // Mean discrete length Q/τ − h/α + h/2 = L − μh²/12 + O(h⁴): order 2.
+  double prev = INFINITY;
+  for (double h : {1.0, 0.5, 0.25}) {
+    const exact::Outcome o = exact::chainLength(knobs(h, 0.5, 1.0));
+    EXPECT_NEAR(o.exact, 16.0 + 0.5 * h, 1e-12);  // L averaged over one period
+    const double err = std::abs(o.value - o.exact);
+    EXPECT_NEAR(err, 0.25 * h * h / 12.0, 0.3 * 0.25 * h * h / 12.0) << "h " << h;
+    EXPECT_LT(err, prev);
+    prev = err;
+  }
+}
+
+TEST(ExactCases, HalfSpaceAndGaussianBeamConvergeWithRaysAtHalfTheVoxelSize) {
+  for (int c = 0; c < 3; ++c) {
+    double prev = INFINITY;
+    for (double h : {1.0, 0.5, 0.25}) {
+      const exact::Outcome o = c == 0 ? exact::halfSpaceDepth(knobs(h))
+                                      : exact::gaussianBeamVolume(knobs(h), c == 1 ? 0.0 : 30.0);
+      EXPECT_LT(o.relativeError(), prev) << "case " << c << " h " << h;
+      prev = o.relativeError();
+    }
+    EXPECT_LT(prev, 0.03) << "case " << c;
+  }
+}
+
+TEST(ExactCases, ThreadCountDoesNotChangeTheResult) {
+  exact::Knobs one = knobs(0.5), two = knobs(0.5);
+  two.threads = 2;
+  const exact::Outcome a = exact::gaussianBeamVolume(one, 30.0, 1);
+  const exact::Outcome b = exact::gaussianBeamVolume(two, 30.0, 1);
+  EXPECT_EQ(a.stateHash, b.stateHash);
+  EXPECT_EQ(a.value, b.value);
+}
+
+TEST(Study, MarkFrontKeepsOnlyUndominatedRowsAndOneKnee) {
+  std::vector<study::Row> rows;
+  auto add = [&](const char* c, double t, double e) {
+    study::Row r;
+    r.caseName = c;
+    r.secondsPerSimS = t;
+    r.error = e;
+    rows.push_back(r);
+  };
+  // An L-shaped front: 1e-1 @ 1, 1e-3 @ 2 (the knee), 1e-4 @ 100; and two dominated rows.
+  add("a", 1.0, 1e-1);
+  add("a", 2.0, 1e-3);
+  add("a", 100.0, 1e-4);
+  add("a", 3.0, 1e-2);   // slower and worse than the knee
+  add("a", 200.0, 1e-3); // dominated
+  add("b", 5.0, 0.5);    // a case of its own: its own front
+  study::markFront(rows);
+  EXPECT_TRUE(rows[0].pareto && rows[1].pareto && rows[2].pareto);
+  EXPECT_FALSE(rows[3].pareto || rows[4].pareto);
+  EXPECT_TRUE(rows[1].knee);
+  EXPECT_FALSE(rows[0].knee || rows[2].knee);
+  EXPECT_TRUE(rows[5].pareto && rows[5].knee);
+}
+
+TEST(Study, WritesCsvMarkdownAndPng) {
+  study::StudyResult r;
+  r.quick = true;
+  for (double h : {1.0, 0.5}) {
+    study::Row row;
+    row.caseName = "1-D chain";
+    row.family = "trilinear, rays h/2, step h/2, double";
+    row.knobs = knobs(h);
+    row.error = 0.01 * h * h;
+    row.secondsPerSimS = 1e-5 / h;
+    r.rows.push_back(row);
+  }
+  study::markFront(r.rows);
+  const fs::path dir = fs::path(ABLATE_BINARY_DIR) / "study-test-out";
+  fs::remove_all(dir);
+  study::writeStudy(r, dir, "test machine");
+  std::ifstream csv(dir / "speed_vs_error.csv");
+  std::string line;
+  int lines = 0;
+  while (std::getline(csv, line)) ++lines;
+  EXPECT_EQ(lines, 3);  // header + two rows
+  std::ifstream md(dir / "speed_vs_error.md");
+  const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("test machine"), std::string::npos);
+  EXPECT_NE(text.find("### 1-D chain"), std::string::npos);
+  EXPECT_GT(fs::file_size(dir / "speed_vs_error.png"), 1000u);
+}
