@@ -1,7 +1,9 @@
 #include "exact_cases.hpp"
 
 #include <chrono>
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include <glm/glm.hpp>
@@ -77,7 +79,7 @@ Outcome halfSpaceDepth(const Knobs& k, int fluenceOffsets) {
     const double f = fluence + i * eth * h / fluenceOffsets;
     AblationState st = homogeneousBlock(n, h, mu, eth * 1000.0, k.precision);  // J/mm³ -> J/mL
     const auto rays = castRays(b, pose, f * w * w);
-    o.depositS += timedDeposit(st, rays, ds) / fluenceOffsets;
+    o.depositS = std::min(o.depositS, timedDeposit(st, rays, ds));
     const double d = double(st.ablatedCount()) * h * h * h / (w * w);
     signedErr += (d - (f / eth - 1.0 / mu)) / fluenceOffsets;
     o.stateHash = st.stateHash();
@@ -110,7 +112,7 @@ Outcome gaussianBeamVolume(const Knobs& k, double incidenceDeg, int offsets) {
     const glm::dvec3 entry(0.5 * (n.x - 1) * h - 2.0 * std::tan(th) + shift,
                            0.5 * (n.y - 1) * h + shift, -0.5 * h);
     const auto rays = castRays(b, poseAt(entry - 5.0 * dir, dir), q);
-    o.depositS += timedDeposit(st, rays, ds) / offsets;
+    o.depositS = std::min(o.depositS, timedDeposit(st, rays, ds));
     sum += double(st.ablatedCount()) * h * h * h / offsets;
     o.stateHash = st.stateHash();
   }
@@ -125,12 +127,10 @@ Outcome chainLength(const Knobs& k) {
   const double thresholdJPerMl = tauJPerMm * h / (h * h * h * 1e-3);
   const DepositionSettings ds = k.deposition();
   Outcome o;
-  int runs = 0;
   auto count = [&](double energyJ) {
     AblationState st = homogeneousBlock({voxels, 1, 1}, h, mu, thresholdJPerMl, k.precision);
     const std::vector<Ray> rays{Ray{{-2.0, 0.0, 0.0}, {1.0, 0.0, 0.0}, energyJ}};
-    o.depositS += timedDeposit(st, rays, ds);
-    ++runs;
+    o.depositS = std::min(o.depositS, timedDeposit(st, rays, ds));
     o.stateHash = st.stateHash();
     return double(st.ablatedCount());
   };
@@ -147,7 +147,6 @@ Outcome chainLength(const Knobs& k) {
     return self(self, a, m, na, nm) + self(self, m, b, nm, nb);
   };
   const double meanCount = integrate(integrate, q, q + period, count(q), count(q + period)) / period;
-  o.depositS /= runs;
   // Over the same period the exact length averages Q/τ + h/2 − 1/μ.
   o.exact = (q + 0.5 * period) / tauJPerMm - 1.0 / mu;
   o.value = meanCount * h;

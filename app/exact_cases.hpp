@@ -3,6 +3,8 @@
 // speed-against-error study (`ablate bench`) and the tests share one definition of each case.
 // Each case returns the measured quantity, its exact value and the wall time of deposition only
 // (state construction and ray casting are excluded: they are not per-step work).
+#include <limits>
+
 #include "ablate/beam.hpp"
 #include "ablate/deposition.hpp"
 
@@ -23,7 +25,8 @@ struct Knobs {
 struct Outcome {
   double value = 0.0;   // what the discrete model gives (mm or mm³)
   double exact = 0.0;   // the closed form
-  double depositS = 0.0;  // wall time of the deposition steps, averaged per run
+  // Wall time of one deposition step, the fastest of the case's runs (robust on a busy machine).
+  double depositS = std::numeric_limits<double>::infinity();
   std::uint64_t stateHash = 0;  // of the last run, for thread-count checks
   [[nodiscard]] double relativeError() const;
 };

@@ -39,9 +39,10 @@ struct Canvas {
       dot(int(std::lround(x + r * std::cos(t))), int(std::lround(y + r * std::sin(t))), c);
     }
   }
+  std::string font;
   // Text needs a font; where none is installed the plot is still written, unlabelled.
   void text(int x, int y, const std::string& s, const float* c, int size = 13) {
-    (void)OIIO::ImageBufAlgo::render_text(img, x, y, s, size, "", {c, 3});
+    (void)OIIO::ImageBufAlgo::render_text(img, x, y, s, size, font, {c, 3});
   }
 };
 
@@ -88,7 +89,10 @@ void writeLogLogPlot(const std::filesystem::path& file, const std::string& title
   const int legendRows = int((legend.size() + 2) / 3);
   const int width = columns * panelWidthPx;
   const int height = 40 + rows * panelHeightPx + 20 + (legendRows + 1) * 18;
-  Canvas cv{OIIO::ImageBuf(OIIO::ImageSpec(width, height, 3, OIIO::TypeDesc::UINT8))};
+  Canvas cv{OIIO::ImageBuf(OIIO::ImageSpec(width, height, 3, OIIO::TypeDesc::UINT8)), {}};
+  // OpenImageIO's default font name is not installed on Debian; DejaVu (fonts-dejavu-core) is.
+  const std::filesystem::path dejavu = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+  if (std::filesystem::exists(dejavu)) cv.font = dejavu.string();
   const float white[3] = {1.0F, 1.0F, 1.0F};
   const float black[3] = {0.0F, 0.0F, 0.0F};
   const float grey[3] = {0.85F, 0.85F, 0.85F};

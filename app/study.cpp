@@ -77,6 +77,7 @@ std::vector<Family> families(bool quick) {
   v.push_back(family(kTwoThreads, 0.5, 0.5, {}, EnergyPrecision::Double, 2));
   v.push_back(family("trilinear, rays h, step h, double", 1.0, 1.0));
   v.push_back(family("trilinear, rays 0.7h, step h/2, double", 0.7, 0.5));
+  v.push_back(family("trilinear, rays 0.35h, step h/2, double", 0.35, 0.5));
   v.push_back(family("gauss s0.6 r1, rays h/2, step h/2, double", 0.5, 0.5, gaussianKernel(0.6, 1)));
   v.push_back(family("gauss s1.0 r2, rays h/2, step h/2, double", 0.5, 0.5, gaussianKernel(1.0, 2)));
   if (!quick) {
@@ -188,7 +189,7 @@ CtSetup ctSetup(bool quick) {
   out.pose.energyOn = true;
   out.pose.powerW = 300.0;
   out.dtS = s.dtS;
-  out.durationS = quick ? 4.0 : 10.0;
+  out.durationS = 10.0;  // the first sonication
   out.nativeMm = out.classes.grid().spacingMm.x;
   return out;
 }
@@ -227,10 +228,16 @@ CtRun runCt(const CtSetup& setup, double voxelMm, double raySpacingMm, double st
   ds.threads = threads;
   const auto rays = castRays(b, setup.pose, setup.pose.powerW * setup.dtS);
   const int steps = int(std::lround(setup.durationS / setup.dtS));
-  const auto t0 = Clock::now();
-  for (int i = 0; i < steps; ++i) st.deposit(rays, ds);
+  std::vector<double> t;
+  for (int i = 0; i < steps; ++i) {
+    const auto t0 = Clock::now();
+    st.deposit(rays, ds);
+    t.push_back(secondsSince(t0));
+  }
   CtRun r;
-  r.secondsPerSimS = secondsSince(t0) / setup.durationS;
+  // The median step (robust on a busy machine), per simulated second.
+  std::nth_element(t.begin(), t.begin() + std::ptrdiff_t(t.size() / 2), t.end());
+  r.secondsPerSimS = t[t.size() / 2] / setup.dtS;
   r.ablated = LabelVolume(st.grid(), std::uint8_t{0});
   for (std::size_t v = 0; v < r.ablated.size(); ++v) r.ablated[v] = st.ablated(v) ? 1 : 0;
   r.ablatedMl = double(st.ablatedCount()) * st.grid().voxelVolumeMl();
@@ -337,7 +344,8 @@ StudyResult runStudy(const StudyOptions& o) {
     say(o, std::string("case: ") + c.name);
     for (const Family& f : fams) {
       if (!c.usesRays && (f.knobs.raySpacingFactor != 0.5 || f.raySpacingQuadratic)) continue;  // one ray
-      const bool convLike = f.convergence || f.name == kTwoThreads || f.knobs.raySpacingFactor == 0.7;
+      const bool convLike = f.convergence || f.name == kTwoThreads || f.knobs.raySpacingFactor == 0.7 ||
+                            f.knobs.raySpacingFactor == 0.35;
       Convergence conv{c.name, f.name, {}, {}, {}, false};
       for (double h : convLike ? hConv : hOther) {
         if (estimatedSamples(c, f, h) > sampleBudget) continue;
@@ -400,7 +408,7 @@ StudyResult runStudy(const StudyOptions& o) {
                gen(h0 / 4.0, 3) + " mm, double: ablated " + fix(ref.ablatedMl, 3) + " mL, " +
                gen(ref.secondsPerSimS * 1e3, 3) + " ms per simulated s");
     if (!(ref.ablatedMl > 0.0)) throw InternalError("bench: the CT reference run ablated nothing");
-    const std::vector<double> hs = o.quick ? std::vector<double>{h0, 2.0 * h0}
+    const std::vector<double> hs = o.quick ? std::vector<double>{h0, 1.5 * h0}
                                            : std::vector<double>{h0, 1.5 * h0, 2.0 * h0};
     for (const Family& f : fams) {
       if (f.raySpacingQuadratic) continue;

@@ -14,6 +14,7 @@ packages=(
   libglfw3-dev libgl-dev libgl1-mesa-dri libimgui-dev xvfb xauth
   libgtest-dev libgmock-dev libbenchmark-dev
   clang clang-tidy clang-format libclang-rt-14-dev
+  fonts-dejavu-core
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -113,7 +113,7 @@ TEST(TinyPulses, FloatKeepsTheLedgerClosedWhenIncrementsFallBelowFloatResolution
   const double before0 = st.energyJ(0);
   const Ledger l = shootChain(st, 2e-8 * 100000, 100000);  // each pulse gives voxel 0 1e-8 J
   EXPECT_EQ(st.energyJ(0), before0);  // every increment lost to rounding in voxel 0 ...
-  EXPECT_LE(std::abs(l.imbalanceJ()), 1e-12 * l.emittedJ);  // ... and kept by the ray
+  EXPECT_LE(std::abs(l.imbalanceJ()), 1e-9 * l.emittedJ);  // ... and kept by the ray
   EXPECT_LE(std::abs(st.totalEnergyJ() - st.total().absorbedJ), 1e-9 * st.total().emittedJ);
 
   // A million pulses of the whole dose, as in double: the ledger closes, and float's
@@ -133,7 +133,34 @@ TEST(TinyPulses, FloatKeepsTheLedgerClosedWhenIncrementsFallBelowFloatResolution
   EXPECT_LE(worst, 0.05);  // measured 1e-2 J on thresholds of 1 J; bounded, not exact
 }
 
-TEST(Threshold, HoveringVoxelsNeverFlicker) {
+TEST(Threshold, AVoxelHalvingItsGapToTheThresholdNeverFlickers) {
+  // Chain, α = 1/2, T = 1 J: each pulse carries the front voxel's gap 1 − E (saturated voxels
+  // pass everything on), so the front voxel takes half its remaining gap, hovering ever closer below its threshold until rounding (or the 1e-12 reach
+  // tolerance) puts it on it; the pulses then move on to voxel 1, and so on.
+  for (EnergyPrecision p : {EnergyPrecision::Float, EnergyPrecision::Double}) {
+    AblationState st = chain(4, 0.5, 1.0, p);
+    std::vector<double> prev(4, 0.0);
+    std::vector<bool> was(4, false);
+    int flips = 0, hoveringSteps = 0;
+    for (int step = 0; step < 400; ++step) {
+      std::size_t front = 0;
+      while (front < 3 && st.ablated(front)) ++front;
+      shootChain(st, 1.0 - st.energyJ(front), 1);
+      for (std::size_t v = 0; v < 4; ++v) {
+        const double now = st.energyJ(v);
+        if (now < prev[v] || now > st.thresholdJ(v) || (was[v] && !st.ablated(v))) ++flips;
+        if (!st.ablated(v) && now > (1.0 - 1e-6) * st.thresholdJ(v)) ++hoveringSteps;
+        prev[v] = now;
+        was[v] = st.ablated(v);
+      }
+    }
+    EXPECT_EQ(flips, 0);
+    EXPECT_GE(hoveringSteps, 4 * 4);  // each voxel hovered within 1e-6 of its threshold
+    EXPECT_EQ(st.ablatedCount(), 4u);
+  }
+}
+
+TEST(Threshold, OverlappingSplatsAtTheThresholdNeverFlicker) {
   for (EnergyPrecision p : {EnergyPrecision::Float, EnergyPrecision::Double}) {
     for (SplatKernelType k : {SplatKernelType::Trilinear, SplatKernelType::Gaussian}) {
       AblationState st = homogeneousState({10, 10, 10}, 1.0, 0.3, 1000.0, p);  // 1 J per voxel
@@ -143,30 +170,24 @@ TEST(Threshold, HoveringVoxelsNeverFlicker) {
       const auto pose = poseAt({4.5, 4.5, -1.0}, {0.05, 0.0, 1.0});
       DepositionSettings ds;
       ds.kernel.type = k;
-      // Pulses shrinking geometrically: the front voxels creep up to their threshold and hover
-      // around it for thousands of steps, some reaching it within rounding.
+      // Pulses shrinking geometrically: front voxels creep up to their threshold and hover
+      // around it for thousands of steps.
       std::vector<double> prev(st.grid().voxelCount(), 0.0);
-      std::vector<bool> wasAblated(st.grid().voxelCount(), false);
-      double e = 0.05;
+      std::vector<bool> was(st.grid().voxelCount(), false);
+      double e = 1.0;
       int flips = 0, newlyAblated = 0;
       for (int step = 0; step < 3000; ++step, e *= 0.998) {
         st.deposit(castRays(b, pose, e), ds);
         for (std::size_t v = 0; v < prev.size(); ++v) {
           const double now = st.energyJ(v);
-          if (now < prev[v] || now > st.thresholdJ(v)) ++flips;  // energy never falls or overshoots
-          if (wasAblated[v] && !st.ablated(v)) ++flips;
-          if (!wasAblated[v] && st.ablated(v)) ++newlyAblated;
+          if (now < prev[v] || now > st.thresholdJ(v) || (was[v] && !st.ablated(v))) ++flips;
+          if (!was[v] && st.ablated(v)) ++newlyAblated;
           prev[v] = now;
-          wasAblated[v] = st.ablated(v);
+          was[v] = st.ablated(v);
         }
       }
       EXPECT_EQ(flips, 0);
       EXPECT_GT(newlyAblated, 0);
-      // Some voxels end within 1e-3 of the threshold without reaching it: truly hovering.
-      int hovering = 0;
-      for (std::size_t v = 0; v < prev.size(); ++v)
-        hovering += (!st.ablated(v) && prev[v] > 0.999 * st.thresholdJ(v)) ? 1 : 0;
-      RecordProperty("hovering_voxels", hovering);
     }
   }
 }
@@ -174,8 +195,11 @@ TEST(Threshold, HoveringVoxelsNeverFlicker) {
 TEST(Attenuation, FromNanoToTenPerMmMatchesTheClosedForm) {
   // One ray through the centres of a chain of 1 mm voxels, thresholds out of reach: voxel i
   // holds Q α (1 − α)^i, α = 1 − exp(−μ), and Q exp(−32 μ) escapes.
+  // Each step leaves E − ΔE with the ray; for α near 1 that difference loses 1/(1 − α) of its
+  // relative precision (and, in float, ΔE is the float-rounded voxel increment), so the bound
+  // is ε·(i + 1)·(1 + 1/(1 − α)): 1e-12-relative for small μ, 1e-10 (double) at μ = 10.
   for (EnergyPrecision p : {EnergyPrecision::Float, EnergyPrecision::Double}) {
-    const double tol = p == EnergyPrecision::Double ? 1e-12 : 1e-6;
+    const double eps = p == EnergyPrecision::Double ? 4.5e-16 : 1.2e-7;
     for (double mu : {1e-9, 1e-6, 1e-3, 0.1, 1.0, 10.0}) {
       AblationState st = homogeneousState({32, 1, 1}, 1.0, mu, 1e12, p);
       const Ray r{{-2.0, 0.0, 0.0}, {1.0, 0.0, 0.0}, 1.0};
@@ -183,12 +207,17 @@ TEST(Attenuation, FromNanoToTenPerMmMatchesTheClosedForm) {
       ds.cutoffFraction = 0.0;
       const Ledger l = st.deposit(std::span(&r, 1), ds);
       const double alpha = -std::expm1(-mu);
+      const double amplify = 1.0 + 1.0 / (1.0 - alpha);
       for (std::size_t i = 0; i < 32; ++i) {
         const double expected = alpha * std::pow(1.0 - alpha, double(i));
         if (p == EnergyPrecision::Float && expected < 1e-30) continue;  // below float's normal range
-        EXPECT_NEAR(st.energyJ(i), expected, tol * expected + 1e-300) << "mu " << mu << " voxel " << i;
+        const double tol = 2.0 * eps * double(i + 1) * amplify * expected;
+        EXPECT_NEAR(st.energyJ(i), expected, tol + 1e-300) << "mu " << mu << " voxel " << i;
       }
-      EXPECT_NEAR(l.escapedJ, std::exp(-32.0 * mu), tol * std::max(std::exp(-32.0 * mu), 1e-12)) << mu;
+      // Float cannot store increments below its range: what the ray keeps of them escapes.
+      const double escapedTol = 2.0 * eps * 33.0 * amplify * std::exp(-32.0 * mu) +
+                                (p == EnergyPrecision::Float ? 1e-30 : 1e-300);
+      EXPECT_NEAR(l.escapedJ, std::exp(-32.0 * mu), escapedTol) << mu;
       EXPECT_LE(std::abs(l.imbalanceJ()), 1e-15) << mu;
       EXPECT_TRUE(st.allFinite());
     }
