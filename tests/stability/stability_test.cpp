@@ -2,6 +2,8 @@
 // pulses equal one, voxels at their threshold never flicker, extreme attenuations and thresholds
 // stay exact, and no NaN or Inf ever appears in a state.
 #include <cmath>
+#include <cstdio>
+#include <string>
 #include <random>
 #include <vector>
 
@@ -17,6 +19,12 @@ using ablate::testing::homogeneousState;
 using ablate::testing::poseAt;
 
 namespace {
+
+std::string sci(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3e", v);
+  return buf;
+}
 
 // A small beam (9 rays, 1.5 mm radius) entering a 12³ block of 1 mm voxels at a slant.
 struct SmallBeam {
@@ -70,7 +78,7 @@ TEST(LongSession, LedgerDriftOver1e5StepsIsBelow1e9InDouble) {
   EXPECT_LE(std::abs(t.imbalanceJ()) / t.emittedJ, 1e-9);
   EXPECT_LE(std::abs(stateJ - t.absorbedJ) / t.emittedJ, 1e-9);
   EXPECT_GT(ablated, 0u);  // the session saturates voxels, so the cap logic is exercised too
-  RecordProperty("double_relative_imbalance", std::to_string(std::abs(t.imbalanceJ()) / t.emittedJ));
+  RecordProperty("double_relative_imbalance", sci(std::abs(t.imbalanceJ()) / t.emittedJ));
 }
 
 TEST(LongSession, FloatLedgerClosesAndStaysWithinItsStatedBoundOfDouble) {
@@ -84,7 +92,7 @@ TEST(LongSession, FloatLedgerClosesAndStaysWithinItsStatedBoundOfDouble) {
   EXPECT_LE(std::abs(f.imbalanceJ()) / f.emittedJ, 1e-9);
   EXPECT_LE(std::abs(stateF - f.absorbedJ) / f.emittedJ, 1e-9);
   const double drift = std::abs(f.absorbedJ - d.absorbedJ) / d.emittedJ;
-  RecordProperty("float_vs_double_absorbed", std::to_string(drift));
+  RecordProperty("float_vs_double_absorbed", sci(drift));
   EXPECT_LE(drift, 1e-4);
   EXPECT_NEAR(double(ablatedF), double(ablatedD), 0.02 * double(ablatedD) + 1.0);
 }
@@ -127,10 +135,10 @@ TEST(TinyPulses, FloatKeepsTheLedgerClosedWhenIncrementsFallBelowFloatResolution
   EXPECT_LE(std::abs(f.totalEnergyJ() - lf.absorbedJ) / lf.emittedJ, 1e-9);
   double worst = 0.0;
   for (std::size_t i = 0; i < 16; ++i) worst = std::max(worst, std::abs(f.energyJ(i) - d.energyJ(i)));
-  RecordProperty("float_million_pulses_worst_voxel_error_J", std::to_string(worst));
-  RecordProperty("float_million_pulses_escaped_minus_double_J", std::to_string(lf.escapedJ - d.total().escapedJ));
+  RecordProperty("float_million_pulses_worst_voxel_error_J", sci(worst));
+  RecordProperty("float_million_pulses_escaped_minus_double_J", sci(lf.escapedJ - d.total().escapedJ));
   EXPECT_EQ(f.ablatedCount(), d.ablatedCount());
-  EXPECT_LE(worst, 0.05);  // measured 1e-2 J on thresholds of 1 J; bounded, not exact
+  EXPECT_LE(worst, 0.01);  // measured 1.1e-3 J on thresholds of 1 J: bounded, not exact
 }
 
 TEST(Threshold, AVoxelHalvingItsGapToTheThresholdNeverFlickers) {

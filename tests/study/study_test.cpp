@@ -108,3 +108,14 @@ TEST(Study, WritesCsvMarkdownAndPng) {
   EXPECT_NE(text.find("### 1-D chain"), std::string::npos);
   EXPECT_GT(fs::file_size(dir / "speed_vs_error.png"), 1000u);
 }
+
+TEST(Aliasing, IncommensurateRaysAtAFixedRatioStallWhileHalfVoxelRaysConverge) {
+  // Documents the known bias: with trilinear splats, rays at 0.7 h alias the fluence over voxel
+  // columns; refining h at that fixed ratio does not remove it, while rays at h/2 converge.
+  const double stalled05 = exact::halfSpaceDepth(knobs(0.5, 0.7)).relativeError();
+  const double stalled025 = exact::halfSpaceDepth(knobs(0.25, 0.7)).relativeError();
+  const double half025 = exact::halfSpaceDepth(knobs(0.25, 0.5)).relativeError();
+  RecordProperty("alias_bias_h0.25", std::to_string(stalled025));
+  EXPECT_GT(stalled025, 0.7 * stalled05);  // first order would halve it
+  EXPECT_GT(stalled025, 5.0 * half025);
+}
