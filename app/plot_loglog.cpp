@@ -136,7 +136,7 @@ void writeLogLogPlot(const std::filesystem::path& file, const std::string& title
     cv.line(left, top, left, bottom, black);
     cv.text(left, oy + 14, p.title, black, 13);
     cv.text(left + (right - left) / 2 - 40, bottom + 32, xLabel, black, 11);
-    cv.text(ox + 4, top - 6, yLabel, black, 11);
+    cv.text(left + 6, top + 14, yLabel, black, 11);
     for (const auto& c : p.curves) {
       const float col[3] = {c.color.r, c.color.g, c.color.b};
       for (std::size_t i = 0; i < c.points.size(); ++i) {

@@ -100,18 +100,18 @@ glm::vec3 familyColor(std::size_t i) {
 enum class ExactCase { HalfSpace, GaussNormal, GaussOblique, Chain };
 
 struct CaseInfo {
-  ExactCase id;
   const char* name;
-  double areaMm2;   // aperture area (rays = area / spacing²)
-  double depthMm;   // path length per ray inside the block
+  double areaMm2;  // aperture area (rays = area / spacing²)
+  double depthMm;  // path length per ray inside the block
+  ExactCase id;
   bool usesRays;
 };
 
 const CaseInfo kExactCases[] = {
-    {ExactCase::HalfSpace, "half-space depth", 16.0, 14.0, true},
-    {ExactCase::GaussNormal, "Gaussian beam 0 deg", 3.14159 * 81.0, 12.0, true},
-    {ExactCase::GaussOblique, "Gaussian beam 30 deg", 3.14159 * 81.0, 14.0, true},
-    {ExactCase::Chain, "1-D chain", 0.0, 30.0, false},
+    {"half-space depth", 16.0, 14.0, ExactCase::HalfSpace, true},
+    {"Gaussian beam 0 deg", 3.14159 * 81.0, 12.0, ExactCase::GaussNormal, true},
+    {"Gaussian beam 30 deg", 3.14159 * 81.0, 14.0, ExactCase::GaussOblique, true},
+    {"1-D chain", 0.0, 30.0, ExactCase::Chain, false},
 };
 
 double raySpacingOf(const Family& f, double h) {
@@ -548,13 +548,19 @@ std::string markdownOf(const StudyResult& r, const std::string& machine) {
   for (const std::string& c : cases) {
     os << "### " << c << "\n\n| family | h (mm) | rays (mm) | step (mm) | rel. error | Dice | ms per sim. s | knee |\n"
        << "|---|---|---|---|---|---|---|---|\n";
+    std::vector<const Row*> front;
     for (const Row& x : r.rows)
-      if (x.caseName == c && x.pareto)
+      if (x.caseName == c && x.pareto) front.push_back(&x);
+    std::sort(front.begin(), front.end(),
+              [](const Row* a, const Row* b) { return a->secondsPerSimS < b->secondsPerSimS; });
+    for (const Row* p : front) {
+      const Row& x = *p;
         os << "| " << x.family << " | " << gen(x.knobs.voxelMm, 4) << " | "
            << (x.raySpacingMm > 0.0 ? gen(x.raySpacingMm, 4) : std::string("-")) << " | "
            << gen(x.stepMm, 4) << " | " << sci(x.error, 3) << " | "
            << (x.dice >= 0.0 ? fix(x.dice, 4) : std::string("-")) << " | "
            << gen(x.secondsPerSimS * 1e3, 3) << " | " << (x.knee ? "**knee**" : "") << " |\n";
+    }
     os << "\n";
   }
   os << "## Model only what a scene needs (small beam, 1 mm voxels, median time per step)\n\n"

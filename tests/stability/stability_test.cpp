@@ -234,7 +234,8 @@ TEST(Attenuation, FromNanoToTenPerMmMatchesTheClosedForm) {
 
 TEST(Threshold, FromPicoToTeraJoulesPerMlFollowsTheClosedForm) {
   for (EnergyPrecision p : {EnergyPrecision::Float, EnergyPrecision::Double}) {
-    for (double t = 1e-12; t <= 1.5e12; t *= 1e3) {
+    for (int e = -12; e <= 12; e += 3) {
+      const double t = std::pow(10.0, double(e));
       AblationState st = chain(16, 0.5, t, p);  // 1 mL voxels: t J per voxel
       const double tj = st.thresholdJ(0);      // as stored (float)
       const Ledger l = shootChain(st, 5.3 * tj, 1);
