@@ -18,9 +18,12 @@ int runBench(const std::string& outDir, bool quick) {
   const study::StudyResult r = study::runStudy(opt);
   study::writeStudy(r, outDir, machine);
   std::cout << "wrote " << outDir << "/speed_vs_error.{csv,md,png}\n";
-  for (const study::Row& row : r.rows)
-    if (row.knee)
-      std::cout << "knee of " << row.caseName << ": " << row.family << ", h " << row.knobs.voxelMm << " mm\n";
+  for (const study::Row& row : r.rows) {
+    if (row.knee) {
+      std::cout << "knee of " << row.caseName << ": " << row.family << ", h " << row.knobs.voxelMm
+                << " mm\n";
+    }
+  }
   if (!r.allConverged()) {
     std::cerr << "ablate bench: an exact case does not converge (see the observed orders above)\n";
     return 1;
@@ -35,7 +38,8 @@ int runBench(const std::string& outDir, bool quick) {
 }  // namespace
 
 CommandRunner registerBench(CLI::App& app) {
-  auto* cmd = app.add_subcommand("bench", "speed against error of the deposition settings (CSV, Markdown, PNG)");
+  auto* cmd = app.add_subcommand(
+      "bench", "speed against error of the deposition settings (CSV, Markdown, PNG)");
   auto out = std::make_shared<std::string>("bench");
   auto quick = std::make_shared<bool>(false);
   cmd->add_option("--out", *out, "output folder");

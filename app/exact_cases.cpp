@@ -1,7 +1,7 @@
 #include "exact_cases.hpp"
 
-#include <chrono>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -37,7 +37,9 @@ DepositionSettings Knobs::deposition() const {
   return ds;
 }
 
-double Outcome::relativeError() const { return std::abs(value - exact) / std::abs(exact); }
+double Outcome::relativeError() const {
+  return std::abs(value - exact) / std::abs(exact);
+}
 
 AblationState homogeneousBlock(glm::ivec3 size, double voxelMm, double muPerMm,
                                double thresholdJPerMl, EnergyPrecision precision) {
@@ -91,7 +93,8 @@ Outcome halfSpaceDepth(const Knobs& k, int fluenceOffsets) {
 Outcome gaussianBeamVolume(const Knobs& k, double incidenceDeg, int offsets) {
   ABLATE_CHECK(offsets >= 1);
   const double h = k.voxelMm, sigma = 2.0, f0 = 10.0, mu = 0.5, eth = 1.0;
-  const glm::ivec3 n(int(std::lround(24.0 / h)), int(std::lround(24.0 / h)), int(std::lround(12.0 / h)));
+  const glm::ivec3 n(int(std::lround(24.0 / h)), int(std::lround(24.0 / h)),
+                     int(std::lround(12.0 / h)));
   BeamSpec b;
   b.shape = ParallelBeam{ApertureShape::Disk, 4.5 * sigma};
   b.profile = Profile::Gaussian;
@@ -102,7 +105,8 @@ Outcome gaussianBeamVolume(const Knobs& k, double incidenceDeg, int offsets) {
   const glm::dvec3 dir(std::sin(th), 0.0, std::cos(th));
   const DepositionSettings ds = k.deposition();
   Outcome o;
-  o.exact = q / eth - (2.0 * std::numbers::pi * sigma * sigma / mu) * (1.0 + std::log(f0 * mu / eth));
+  o.exact =
+      q / eth - (2.0 * std::numbers::pi * sigma * sigma / mu) * (1.0 + std::log(f0 * mu / eth));
   double sum = 0.0;
   for (int i = 0; i < offsets; ++i) {
     AblationState st = homogeneousBlock(n, h, mu, eth * 1000.0, k.precision);
@@ -140,13 +144,18 @@ Outcome chainLength(const Knobs& k) {
   const double period = tauJPerMm * h;
   const double tol = 1e-9 * period;
   auto integrate = [&](auto&& self, double a, double b, double na, double nb) -> double {
-    if (na == nb) return na * (b - a);
-    if (b - a < tol) return 0.5 * (na + nb) * (b - a);
+    if (na == nb) {
+      return na * (b - a);
+    }
+    if (b - a < tol) {
+      return 0.5 * (na + nb) * (b - a);
+    }
     const double m = 0.5 * (a + b);
     const double nm = count(m);
     return self(self, a, m, na, nm) + self(self, m, b, nm, nb);
   };
-  const double meanCount = integrate(integrate, q, q + period, count(q), count(q + period)) / period;
+  const double meanCount =
+      integrate(integrate, q, q + period, count(q), count(q + period)) / period;
   // Over the same period the exact length averages Q/τ + h/2 − 1/μ.
   o.exact = (q + 0.5 * period) / tauJPerMm - 1.0 / mu;
   o.value = meanCount * h;

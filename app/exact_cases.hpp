@@ -23,8 +23,8 @@ struct Knobs {
 };
 
 struct Outcome {
-  double value = 0.0;   // what the discrete model gives (mm or mm³)
-  double exact = 0.0;   // the closed form
+  double value = 0.0;  // what the discrete model gives (mm or mm³)
+  double exact = 0.0;  // the closed form
   // Wall time of one deposition step, the fastest of the case's runs (robust on a busy machine).
   double depositS = std::numeric_limits<double>::infinity();
   std::uint64_t stateHash = 0;  // of the last run, for thread-count checks

@@ -22,16 +22,23 @@ struct Canvas {
             int dashPx = 0) {
     const int n = int(std::ceil(std::max(std::abs(x1 - x0), std::abs(y1 - y0)))) + 1;
     for (int i = 0; i <= n; ++i) {
-      if (dashPx > 0 && (i / dashPx) % 2 == 1) continue;
+      if (dashPx > 0 && (i / dashPx) % 2 == 1) {
+        continue;
+      }
       const double t = double(i) / double(n);
       const int x = int(std::lround(x0 + t * (x1 - x0)));
       const int y = int(std::lround(y0 + t * (y1 - y0)));
-      for (int d = 0; d < width; ++d) dot(x, y + d, c);
+      for (int d = 0; d < width; ++d) {
+        dot(x, y + d, c);
+      }
     }
   }
   void square(double x, double y, int r, const float* c) {
-    for (int dy = -r; dy <= r; ++dy)
-      for (int dx = -r; dx <= r; ++dx) dot(int(std::lround(x)) + dx, int(std::lround(y)) + dy, c);
+    for (int dy = -r; dy <= r; ++dy) {
+      for (int dx = -r; dx <= r; ++dx) {
+        dot(int(std::lround(x)) + dx, int(std::lround(y)) + dy, c);
+      }
+    }
   }
   void ring(double x, double y, double r, const float* c) {
     for (int a = 0; a < 64; ++a) {
@@ -69,7 +76,9 @@ struct Range {
     }
     lo = std::pow(10.0, std::floor(std::log10(lo)));
     hi = std::pow(10.0, std::ceil(std::log10(hi)));
-    if (hi <= lo) hi = lo * 10.0;
+    if (hi <= lo) {
+      hi = lo * 10.0;
+    }
   }
 };
 
@@ -81,10 +90,14 @@ void writeLogLogPlot(const std::filesystem::path& file, const std::string& title
                      int panelHeightPx) {
   ABLATE_CHECK(columns >= 1);
   std::vector<std::pair<std::string, glm::vec3>> legend;
-  for (const auto& p : panels)
-    for (const auto& c : p.curves)
-      if (std::none_of(legend.begin(), legend.end(), [&](const auto& l) { return l.first == c.name; }))
+  for (const auto& p : panels) {
+    for (const auto& c : p.curves) {
+      if (std::none_of(legend.begin(), legend.end(),
+                       [&](const auto& l) { return l.first == c.name; })) {
         legend.emplace_back(c.name, c.color);
+      }
+    }
+  }
   const int rows = int((panels.size() + std::size_t(columns) - 1) / std::size_t(columns));
   const int legendRows = int((legend.size() + 2) / 3);
   const int width = columns * panelWidthPx;
@@ -92,7 +105,9 @@ void writeLogLogPlot(const std::filesystem::path& file, const std::string& title
   Canvas cv{OIIO::ImageBuf(OIIO::ImageSpec(width, height, 3, OIIO::TypeDesc::UINT8)), {}};
   // OpenImageIO's default font name is not installed on Debian; DejaVu (fonts-dejavu-core) is.
   const std::filesystem::path dejavu = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
-  if (std::filesystem::exists(dejavu)) cv.font = dejavu.string();
+  if (std::filesystem::exists(dejavu)) {
+    cv.font = dejavu.string();
+  }
   const float white[3] = {1.0F, 1.0F, 1.0F};
   const float black[3] = {0.0F, 0.0F, 0.0F};
   const float grey[3] = {0.85F, 0.85F, 0.85F};
@@ -104,30 +119,36 @@ void writeLogLogPlot(const std::filesystem::path& file, const std::string& title
     const LogLogPanel& p = panels[pi];
     const int ox = int(pi % std::size_t(columns)) * panelWidthPx;
     const int oy = 40 + int(pi / std::size_t(columns)) * panelHeightPx;
-    const int left = ox + 60, right = ox + panelWidthPx - 15, top = oy + 22, bottom = oy + panelHeightPx - 40;
+    const int left = ox + 60, right = ox + panelWidthPx - 15, top = oy + 22,
+              bottom = oy + panelHeightPx - 40;
     Range rx, ry;
-    for (const auto& c : p.curves)
+    for (const auto& c : p.curves) {
       for (const auto& q : c.points) {
         rx.add(q.x);
         ry.add(q.y);
       }
+    }
     const double xFloor = rx.lo, yFloor = ry.lo;  // clamp targets for zero errors
     rx.finish();
     ry.finish();
     auto px = [&](double x) {
       x = x > 0.0 ? x : xFloor;
-      return left + (right - left) * (std::log10(x) - std::log10(rx.lo)) / (std::log10(rx.hi) - std::log10(rx.lo));
+      return left + (right - left) * (std::log10(x) - std::log10(rx.lo)) /
+                        (std::log10(rx.hi) - std::log10(rx.lo));
     };
     auto py = [&](double y) {
       y = y > 0.0 ? y : yFloor;
-      return bottom - (bottom - top) * (std::log10(y) - std::log10(ry.lo)) / (std::log10(ry.hi) - std::log10(ry.lo));
+      return bottom - (bottom - top) * (std::log10(y) - std::log10(ry.lo)) /
+                          (std::log10(ry.hi) - std::log10(ry.lo));
     };
-    for (int e = int(std::lround(std::log10(rx.lo))); e <= int(std::lround(std::log10(rx.hi))); ++e) {
+    for (int e = int(std::lround(std::log10(rx.lo))); e <= int(std::lround(std::log10(rx.hi)));
+         ++e) {
       const double x = px(std::pow(10.0, e));
       cv.line(x, top, x, bottom, grey);
       cv.text(int(x) - 12, bottom + 16, decade(e), black, 11);
     }
-    for (int e = int(std::lround(std::log10(ry.lo))); e <= int(std::lround(std::log10(ry.hi))); ++e) {
+    for (int e = int(std::lround(std::log10(ry.lo))); e <= int(std::lround(std::log10(ry.hi)));
+         ++e) {
       const double y = py(std::pow(10.0, e));
       cv.line(left, y, right, y, grey);
       cv.text(ox + 8, int(y) + 4, decade(e), black, 11);
@@ -141,14 +162,18 @@ void writeLogLogPlot(const std::filesystem::path& file, const std::string& title
       const float col[3] = {c.color.r, c.color.g, c.color.b};
       for (std::size_t i = 0; i < c.points.size(); ++i) {
         cv.square(px(c.points[i].x), py(c.points[i].y), 2, col);
-        if (i > 0)
-          cv.line(px(c.points[i - 1].x), py(c.points[i - 1].y), px(c.points[i].x), py(c.points[i].y), col);
+        if (i > 0) {
+          cv.line(px(c.points[i - 1].x), py(c.points[i - 1].y), px(c.points[i].x),
+                  py(c.points[i].y), col);
+        }
       }
     }
     for (std::size_t i = 0; i < p.front.size(); ++i) {
       cv.ring(px(p.front[i].x), py(p.front[i].y), 5.0, black);
-      if (i > 0)
-        cv.line(px(p.front[i - 1].x), py(p.front[i - 1].y), px(p.front[i].x), py(p.front[i].y), black, 1, 4);
+      if (i > 0) {
+        cv.line(px(p.front[i - 1].x), py(p.front[i - 1].y), px(p.front[i].x), py(p.front[i].y),
+                black, 1, 4);
+      }
     }
     for (const auto& k : p.knee) {
       const double x = px(k.x), y = py(k.y);
@@ -172,8 +197,9 @@ void writeLogLogPlot(const std::filesystem::path& file, const std::string& title
   cv.text(width - 150, fy, "knee", black, 12);
 
   const std::filesystem::path tmp = file.string() + ".tmp.png";
-  if (!cv.img.write(tmp.string(), OIIO::TypeDesc::UINT8, "png"))
+  if (!cv.img.write(tmp.string(), OIIO::TypeDesc::UINT8, "png")) {
     throw InputError(file.string(), "cannot write the plot: " + cv.img.geterror());
+  }
   std::filesystem::rename(tmp, file);
 }
 

@@ -29,7 +29,7 @@ struct LogLogPanel {
 // atomically.
 void writeLogLogPlot(const std::filesystem::path& file, const std::string& title,
                      const std::string& xLabel, const std::string& yLabel,
-                     const std::vector<LogLogPanel>& panels, int columns = 3, int panelWidthPx = 420,
-                     int panelHeightPx = 320);
+                     const std::vector<LogLogPanel>& panels, int columns = 3,
+                     int panelWidthPx = 420, int panelHeightPx = 320);
 
 }  // namespace ablate::app

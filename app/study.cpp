@@ -78,8 +78,10 @@ std::vector<Family> families(bool quick) {
   v.push_back(family("trilinear, rays h, step h, double", 1.0, 1.0));
   v.push_back(family("trilinear, rays 0.7h, step h/2, double", 0.7, 0.5));
   v.push_back(family("trilinear, rays 0.35h, step h/2, double", 0.35, 0.5));
-  v.push_back(family("gauss s0.6 r1, rays h/2, step h/2, double", 0.5, 0.5, gaussianKernel(0.6, 1)));
-  v.push_back(family("gauss s1.0 r2, rays h/2, step h/2, double", 0.5, 0.5, gaussianKernel(1.0, 2)));
+  v.push_back(
+      family("gauss s0.6 r1, rays h/2, step h/2, double", 0.5, 0.5, gaussianKernel(0.6, 1)));
+  v.push_back(
+      family("gauss s1.0 r2, rays h/2, step h/2, double", 0.5, 0.5, gaussianKernel(1.0, 2)));
   if (!quick) {
     v.push_back(family("trilinear, rays 0.7h^2/mm, step h/2, double", 0.7, 0.5));
     v.back().raySpacingQuadratic = true;
@@ -91,9 +93,9 @@ std::vector<Family> families(bool quick) {
 
 glm::vec3 familyColor(std::size_t i) {
   static const glm::vec3 palette[] = {
-      {0.12F, 0.47F, 0.71F}, {1.0F, 0.5F, 0.05F},  {0.17F, 0.63F, 0.17F}, {0.84F, 0.15F, 0.16F},
+      {0.12F, 0.47F, 0.71F}, {1.0F, 0.5F, 0.05F},   {0.17F, 0.63F, 0.17F}, {0.84F, 0.15F, 0.16F},
       {0.58F, 0.4F, 0.74F},  {0.55F, 0.34F, 0.29F}, {0.89F, 0.47F, 0.76F}, {0.5F, 0.5F, 0.5F},
-      {0.74F, 0.74F, 0.13F}, {0.09F, 0.75F, 0.81F}, {0.0F, 0.0F, 0.5F},   {0.3F, 0.3F, 0.0F}};
+      {0.74F, 0.74F, 0.13F}, {0.09F, 0.75F, 0.81F}, {0.0F, 0.0F, 0.5F},    {0.3F, 0.3F, 0.0F}};
   return palette[i % (sizeof palette / sizeof palette[0])];
 }
 
@@ -121,30 +123,40 @@ double raySpacingOf(const Family& f, double h) {
 // Samples splatted by one run (rays × steps), to keep the study inside its time budget.
 double estimatedSamples(const CaseInfo& c, const Family& f, double h) {
   const double steps = c.depthMm / (f.knobs.stepFactor * h);
-  if (!c.usesRays) return steps;
+  if (!c.usesRays) {
+    return steps;
+  }
   const double s = raySpacingOf(f, h);
   return c.areaMm2 / (s * s) * steps;
 }
 
 exact::Outcome runExact(ExactCase c, const exact::Knobs& k) {
   switch (c) {
-    case ExactCase::HalfSpace: return exact::halfSpaceDepth(k);
-    case ExactCase::GaussNormal: return exact::gaussianBeamVolume(k, 0.0);
-    case ExactCase::GaussOblique: return exact::gaussianBeamVolume(k, 30.0);
-    case ExactCase::Chain: return exact::chainLength(k);
+    case ExactCase::HalfSpace:
+      return exact::halfSpaceDepth(k);
+    case ExactCase::GaussNormal:
+      return exact::gaussianBeamVolume(k, 0.0);
+    case ExactCase::GaussOblique:
+      return exact::gaussianBeamVolume(k, 30.0);
+    case ExactCase::Chain:
+      return exact::chainLength(k);
   }
   return {};
 }
 
 void say(const StudyOptions& o, const std::string& line) {
-  if (o.log) *o.log << line << "\n" << std::flush;
+  if (o.log) {
+    *o.log << line << "\n" << std::flush;
+  }
 }
 
 std::string rowLine(const Row& r) {
   std::ostringstream os;
   os << "  " << r.caseName << " | " << r.family << " | h " << r.knobs.voxelMm << " mm | error "
      << sci(r.error, 3);
-  if (r.dice >= 0.0) os << " | Dice " << fix(r.dice, 4);
+  if (r.dice >= 0.0) {
+    os << " | Dice " << fix(r.dice, 4);
+  }
   os << " | " << gen(r.secondsPerSimS * 1e3, 3) << " ms per simulated s";
   return os.str();
 }
@@ -169,13 +181,18 @@ CtSetup ctSetup(bool quick) {
   nlohmann::json j = {
       {"version", 1},
       {"name", "bench: HIFU in the liver phantom"},
-      {"volume", {{"phantom", "liver"}, {"sizeVoxels", quick ? 64 : 96}, {"spacingMm", quick ? 2.25 : 1.5}}},
+      {"volume",
+       {{"phantom", "liver"}, {"sizeVoxels", quick ? 64 : 96}, {"spacingMm", quick ? 2.25 : 1.5}}},
       {"tissues", {{"preset", "hifu-abdomen"}}},
-      {"beam", {{"type", "focused"}, {"radiusMm", 30.0}, {"focusDepthMm", 70.0}, {"raySpacingMm", 1.0}}},
+      {"beam",
+       {{"type", "focused"}, {"radiusMm", 30.0}, {"focusDepthMm", 70.0}, {"raySpacingMm", 1.0}}},
       {"device",
        {{"type", "scripted"},
-        {"keyframes", nlohmann::json::array({{{"timeS", 0}, {"tipMm", {-18.4, -74.3, 5.8}}, {"direction", {0, 1, 0}},
-                                              {"energyOn", true}, {"powerW", 300}}})}}},
+        {"keyframes", nlohmann::json::array({{{"timeS", 0},
+                                              {"tipMm", {-18.4, -74.3, 5.8}},
+                                              {"direction", {0, 1, 0}},
+                                              {"energyOn", true},
+                                              {"powerW", 300}}})}}},
       {"simulation", {{"dtS", 0.5}, {"durationS", 10.0}}},
   };
   const app::Scenario s = app::parseScenario(j, "bench:hifu-liver");
@@ -217,8 +234,9 @@ struct CtRun {
 CtRun runCt(const CtSetup& setup, double voxelMm, double raySpacingMm, double stepMm,
             const SplatKernel& kernel, EnergyPrecision precision, int threads) {
   const Grid g = resampledGrid(setup.classes.grid(), voxelMm);
-  ClassVolume cls = std::abs(voxelMm - setup.nativeMm) < 1e-9 ? setup.classes
-                                                              : io::resampleNearest(setup.classes, g, "ct");
+  ClassVolume cls = std::abs(voxelMm - setup.nativeMm) < 1e-9
+                        ? setup.classes
+                        : io::resampleNearest(setup.classes, g, "ct");
   AblationState st(std::move(cls), setup.table, precision);
   BeamSpec b = setup.beam;
   b.raySpacingMm = raySpacingMm;
@@ -239,7 +257,9 @@ CtRun runCt(const CtSetup& setup, double voxelMm, double raySpacingMm, double st
   std::nth_element(t.begin(), t.begin() + std::ptrdiff_t(t.size() / 2), t.end());
   r.secondsPerSimS = t[t.size() / 2] / setup.dtS;
   r.ablated = LabelVolume(st.grid(), std::uint8_t{0});
-  for (std::size_t v = 0; v < r.ablated.size(); ++v) r.ablated[v] = st.ablated(v) ? 1 : 0;
+  for (std::size_t v = 0; v < r.ablated.size(); ++v) {
+    r.ablated[v] = st.ablated(v) ? 1 : 0;
+  }
   r.ablatedMl = double(st.ablatedCount()) * st.grid().voxelVolumeMl();
   r.hash = st.stateHash();
   return r;
@@ -281,20 +301,25 @@ double smallBeamStepS(int n, double muPerMm, int threads, int steps) {
 }  // namespace
 
 bool StudyResult::allConverged() const {
-  return !convergence.empty() &&
-         std::all_of(convergence.begin(), convergence.end(), [](const Convergence& c) { return c.converged; });
+  return !convergence.empty() && std::all_of(convergence.begin(), convergence.end(),
+                                             [](const Convergence& c) { return c.converged; });
 }
 
 bool StudyResult::threadIndependent() const {
-  return std::all_of(threadChecks.begin(), threadChecks.end(), [](const ThreadCheck& c) { return c.identical; });
+  return std::all_of(threadChecks.begin(), threadChecks.end(),
+                     [](const ThreadCheck& c) { return c.identical; });
 }
 
 void markFront(std::vector<Row>& rows) {
   std::map<std::string, std::vector<std::size_t>> byCase;
-  for (std::size_t i = 0; i < rows.size(); ++i) byCase[rows[i].caseName].push_back(i);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    byCase[rows[i].caseName].push_back(i);
+  }
   for (auto& [name, idx] : byCase) {
     std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) {
-      if (rows[a].secondsPerSimS != rows[b].secondsPerSimS) return rows[a].secondsPerSimS < rows[b].secondsPerSimS;
+      if (rows[a].secondsPerSimS != rows[b].secondsPerSimS) {
+        return rows[a].secondsPerSimS < rows[b].secondsPerSimS;
+      }
       return rows[a].plotError() < rows[b].plotError();
     });
     std::vector<std::size_t> front;
@@ -308,7 +333,9 @@ void markFront(std::vector<Row>& rows) {
         front.push_back(i);
       }
     }
-    if (front.empty()) continue;
+    if (front.empty()) {
+      continue;
+    }
     // Knee: farthest from the chord between the front's ends in (log time, log error).
     auto pt = [&](std::size_t i) {
       return glm::dvec2(std::log10(std::max(rows[i].secondsPerSimS, 1e-12)),
@@ -335,23 +362,30 @@ StudyResult runStudy(const StudyOptions& o) {
   StudyResult res;
   res.quick = o.quick;
   const std::vector<Family> fams = families(o.quick);
-  const std::vector<double> hConv = o.quick ? std::vector<double>{1.0, 0.5, 0.25}
-                                            : std::vector<double>{1.0, 0.5, 0.25, 0.125};
-  const std::vector<double> hOther = o.quick ? std::vector<double>{1.0, 0.5} : std::vector<double>{1.0, 0.5, 0.25};
+  const std::vector<double> hConv =
+      o.quick ? std::vector<double>{1.0, 0.5, 0.25} : std::vector<double>{1.0, 0.5, 0.25, 0.125};
+  const std::vector<double> hOther =
+      o.quick ? std::vector<double>{1.0, 0.5} : std::vector<double>{1.0, 0.5, 0.25};
   const double sampleBudget = o.quick ? 4e6 : 1.2e8;
 
   for (const CaseInfo& c : kExactCases) {
     say(o, std::string("case: ") + c.name);
     for (const Family& f : fams) {
-      if (!c.usesRays && (f.knobs.raySpacingFactor != 0.5 || f.raySpacingQuadratic)) continue;  // one ray
-      const bool convLike = f.convergence || f.name == kTwoThreads || f.knobs.raySpacingFactor == 0.7 ||
-                            f.knobs.raySpacingFactor == 0.35;
+      if (!c.usesRays && (f.knobs.raySpacingFactor != 0.5 || f.raySpacingQuadratic)) {
+        continue;  // one ray
+      }
+      const bool convLike = f.convergence || f.name == kTwoThreads ||
+                            f.knobs.raySpacingFactor == 0.7 || f.knobs.raySpacingFactor == 0.35;
       Convergence conv{c.name, f.name, {}, {}, {}, false};
       for (double h : convLike ? hConv : hOther) {
-        if (estimatedSamples(c, f, h) > sampleBudget) continue;
+        if (estimatedSamples(c, f, h) > sampleBudget) {
+          continue;
+        }
         exact::Knobs k = f.knobs;
         k.voxelMm = h;
-        if (f.raySpacingQuadratic) k.raySpacingFactor = f.knobs.raySpacingFactor * h;
+        if (f.raySpacingQuadratic) {
+          k.raySpacingFactor = f.knobs.raySpacingFactor * h;
+        }
         const exact::Outcome out = runExact(c.id, k);
         Row r;
         r.caseName = c.name;
@@ -369,15 +403,20 @@ StudyResult runStudy(const StudyOptions& o) {
         conv.voxelMm.push_back(h);
         conv.error.push_back(r.error);
       }
-      for (std::size_t i = 1; i < conv.error.size(); ++i)
+      for (std::size_t i = 1; i < conv.error.size(); ++i) {
         conv.order.push_back(std::log(conv.error[i - 1] / conv.error[i]) /
                              std::log(conv.voxelMm[i - 1] / conv.voxelMm[i]));
+      }
       conv.converged = conv.error.size() >= 2;
-      for (std::size_t i = 1; i < conv.error.size(); ++i) conv.converged = conv.converged && conv.error[i] < conv.error[i - 1];
+      for (std::size_t i = 1; i < conv.error.size(); ++i) {
+        conv.converged = conv.converged && conv.error[i] < conv.error[i - 1];
+      }
       if (f.convergence) {
         std::ostringstream os;
         os << "  observed order (" << c.name << ", " << f.name << "):";
-        for (double p : conv.order) os << " " << fix(p, 2);
+        for (double p : conv.order) {
+          os << " " << fix(p, 2);
+        }
         os << (conv.converged ? "  converges" : "  DOES NOT CONVERGE");
         say(o, os.str());
       }
@@ -385,11 +424,14 @@ StudyResult runStudy(const StudyOptions& o) {
     }
     // Thread-count independence: the state hash of the 2-thread runs equals the 1-thread ones.
     ThreadCheck tc{c.name, true};
-    for (const Row& a : res.rows)
-      for (const Row& b : res.rows)
-        if (a.caseName == c.name && b.caseName == c.name && a.family == kConvergence && b.family == kTwoThreads &&
-            a.knobs.voxelMm == b.knobs.voxelMm)
+    for (const Row& a : res.rows) {
+      for (const Row& b : res.rows) {
+        if (a.caseName == c.name && b.caseName == c.name && a.family == kConvergence &&
+            b.family == kTwoThreads && a.knobs.voxelMm == b.knobs.voxelMm) {
           tc.identical = tc.identical && a.stateHash == b.stateHash && a.value == b.value;
+        }
+      }
+    }
     res.threadChecks.push_back(tc);
   }
   // Only the convergence family must converge; the others are shown, not required (the
@@ -407,19 +449,28 @@ StudyResult runStudy(const StudyOptions& o) {
     say(o, "  reference: h " + gen(h0, 3) + " mm, rays " + gen(refRays, 3) + " mm, step " +
                gen(h0 / 4.0, 3) + " mm, double: ablated " + fix(ref.ablatedMl, 3) + " mL, " +
                gen(ref.secondsPerSimS * 1e3, 3) + " ms per simulated s");
-    if (!(ref.ablatedMl > 0.0)) throw InternalError("bench: the CT reference run ablated nothing");
-    const std::vector<double> hs = o.quick ? std::vector<double>{h0, 1.5 * h0}
-                                           : std::vector<double>{h0, 1.5 * h0, 2.0 * h0};
+    if (!(ref.ablatedMl > 0.0)) {
+      throw InternalError("bench: the CT reference run ablated nothing");
+    }
+    const std::vector<double> hs =
+        o.quick ? std::vector<double>{h0, 1.5 * h0} : std::vector<double>{h0, 1.5 * h0, 2.0 * h0};
     for (const Family& f : fams) {
-      if (f.raySpacingQuadratic) continue;
-      if (o.quick && !(f.convergence || f.name == kTwoThreads || f.knobs.precision == EnergyPrecision::Float ||
-                       f.knobs.raySpacingFactor == 1.0 || f.knobs.kernel.type == SplatKernelType::Gaussian))
+      if (f.raySpacingQuadratic) {
         continue;
+      }
+      if (o.quick &&
+          !(f.convergence || f.name == kTwoThreads || f.knobs.precision == EnergyPrecision::Float ||
+            f.knobs.raySpacingFactor == 1.0 || f.knobs.kernel.type == SplatKernelType::Gaussian)) {
+        continue;
+      }
       for (double h : hs) {
         const double rays = f.knobs.raySpacingFactor * h;
         const double step = f.knobs.stepFactor * h;
-        if (rays < refRays - 1e-12 || step < h0 / 4.0 - 1e-12) continue;  // finer than the reference
-        const CtRun run = runCt(setup, h, rays, step, f.knobs.kernel, f.knobs.precision, f.knobs.threads);
+        if (rays < refRays - 1e-12 || step < h0 / 4.0 - 1e-12) {
+          continue;  // finer than the reference
+        }
+        const CtRun run =
+            runCt(setup, h, rays, step, f.knobs.kernel, f.knobs.precision, f.knobs.threads);
         Row r;
         r.caseName = name;
         r.family = f.name;
@@ -438,11 +489,14 @@ StudyResult runStudy(const StudyOptions& o) {
       }
     }
     ThreadCheck tc{name, true};
-    for (const Row& a : res.rows)
-      for (const Row& b : res.rows)
-        if (a.caseName == name && b.caseName == name && a.family == kConvergence && b.family == kTwoThreads &&
-            a.knobs.voxelMm == b.knobs.voxelMm)
+    for (const Row& a : res.rows) {
+      for (const Row& b : res.rows) {
+        if (a.caseName == name && b.caseName == name && a.family == kConvergence &&
+            b.family == kTwoThreads && a.knobs.voxelMm == b.knobs.voxelMm) {
           tc.identical = tc.identical && a.stateHash == b.stateHash;
+        }
+      }
+    }
     res.threadChecks.push_back(tc);
   }
   markFront(res.rows);
@@ -459,10 +513,10 @@ StudyResult runStudy(const StudyOptions& o) {
       const int steps = o.quick ? 15 : 40;
       s.smallStepS = smallBeamStepS(s.smallVoxels, mu, threads, steps);
       s.largeStepS = smallBeamStepS(large, mu, threads, steps);
-      say(o, "  mu " + gen(mu, 3) + " /mm, " + std::to_string(threads) + " thread(s): " +
-                 std::to_string(s.smallVoxels) + "^3 " + gen(s.smallStepS * 1e3, 3) + " ms, " +
-                 std::to_string(large) + "^3 " + gen(s.largeStepS * 1e3, 3) + " ms per step, ratio " +
-                 fix(s.ratio(), 2));
+      say(o, "  mu " + gen(mu, 3) + " /mm, " + std::to_string(threads) +
+                 " thread(s): " + std::to_string(s.smallVoxels) + "^3 " +
+                 gen(s.smallStepS * 1e3, 3) + " ms, " + std::to_string(large) + "^3 " +
+                 gen(s.largeStepS * 1e3, 3) + " ms per step, ratio " + fix(s.ratio(), 2));
       res.scaling.push_back(s);
     }
   }
@@ -475,7 +529,9 @@ std::string machineDescription() {
   for (std::string line; std::getline(in, line);) {
     if (line.rfind("model name", 0) == 0) {
       const auto c = line.find(':');
-      if (c != std::string::npos) model = line.substr(c + 2);
+      if (c != std::string::npos) {
+        model = line.substr(c + 2);
+      }
       break;
     }
   }
@@ -484,9 +540,13 @@ std::string machineDescription() {
 
 namespace {
 
-std::string precisionName(EnergyPrecision p) { return p == EnergyPrecision::Float ? "float" : "double"; }
+std::string precisionName(EnergyPrecision p) {
+  return p == EnergyPrecision::Float ? "float" : "double";
+}
 std::string kernelName(const SplatKernel& k) {
-  if (k.type == SplatKernelType::Trilinear) return "trilinear";
+  if (k.type == SplatKernelType::Trilinear) {
+    return "trilinear";
+  }
   return "gaussian(sigma=" + gen(k.sigmaVoxels, 2) + ",r=" + std::to_string(k.radiusVoxels) + ")";
 }
 
@@ -494,22 +554,27 @@ void writeText(const fs::path& path, const std::string& text) {
   const fs::path tmp = path.string() + ".tmp";
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError(path.string(), "cannot write the file");
+    if (!out) {
+      throw InputError(path.string(), "cannot write the file");
+    }
     out << text;
-    if (!out.flush()) throw InputError(path.string(), "write failed");
+    if (!out.flush()) {
+      throw InputError(path.string(), "write failed");
+    }
   }
   fs::rename(tmp, path);
 }
 
 std::string csvOf(const StudyResult& r) {
   std::ostringstream os;
-  os << "case,family,kernel,precision,threads,voxelMm,raySpacingMm,stepMm,value,reference,relError,dice,"
+  os << "case,family,kernel,precision,threads,voxelMm,raySpacingMm,stepMm,value,reference,relError,"
+        "dice,"
         "secondsPerSimS,pareto,knee\n";
   for (const Row& x : r.rows) {
     os << '"' << x.caseName << "\",\"" << x.family << "\"," << kernelName(x.knobs.kernel) << ','
-       << precisionName(x.knobs.precision) << ',' << x.knobs.threads << ',' << gen(x.knobs.voxelMm, 6) << ','
-       << gen(x.raySpacingMm, 6) << ',' << gen(x.stepMm, 6) << ',' << gen(x.value, 10) << ','
-       << gen(x.reference, 10) << ',' << sci(x.error, 6) << ','
+       << precisionName(x.knobs.precision) << ',' << x.knobs.threads << ','
+       << gen(x.knobs.voxelMm, 6) << ',' << gen(x.raySpacingMm, 6) << ',' << gen(x.stepMm, 6) << ','
+       << gen(x.value, 10) << ',' << gen(x.reference, 10) << ',' << sci(x.error, 6) << ','
        << (x.dice >= 0.0 ? fix(x.dice, 6) : std::string()) << ',' << sci(x.secondsPerSimS, 6) << ','
        << (x.pareto ? 1 : 0) << ',' << (x.knee ? 1 : 0) << '\n';
   }
@@ -520,54 +585,73 @@ std::string markdownOf(const StudyResult& r, const std::string& machine) {
   std::ostringstream os;
   os << "# Speed against error" << (r.quick ? " (quick form)" : "") << "\n\n";
   os << "Produced by `ablate bench" << (r.quick ? " --quick" : "") << "` on " << machine
-     << ". Time is wall time of deposition per simulated second (exact cases: the whole dose in one "
+     << ". Time is wall time of deposition per simulated second (exact cases: the whole dose in "
+        "one "
         "step of 1 s); error is relative to the closed form (exact cases) or, for the CT case, the "
         "ablated-volume difference and Dice against the reference run (4x finer rays and steps, "
         "double). h is the voxel size; rays and step are given relative to it.\n\n";
   os << "## Observed convergence order (" << kConvergence << ")\n\n";
   os << "| case | h (mm) | relative error | observed order |\n|---|---|---|---|\n";
-  for (const Convergence& c : r.convergence)
-    for (std::size_t i = 0; i < c.error.size(); ++i)
-      os << "| " << c.caseName << " | " << gen(c.voxelMm[i], 4) << " | " << sci(c.error[i], 3) << " | "
-         << (i > 0 ? fix(c.order[i - 1], 2) : std::string("")) << " |\n";
-  os << "\nAll exact cases converge: " << (r.allConverged() ? "yes" : "NO") << ". Results identical for 1 and 2 "
+  for (const Convergence& c : r.convergence) {
+    for (std::size_t i = 0; i < c.error.size(); ++i) {
+      os << "| " << c.caseName << " | " << gen(c.voxelMm[i], 4) << " | " << sci(c.error[i], 3)
+         << " | " << (i > 0 ? fix(c.order[i - 1], 2) : std::string("")) << " |\n";
+    }
+  }
+  os << "\nAll exact cases converge: " << (r.allConverged() ? "yes" : "NO")
+     << ". Results identical for 1 and 2 "
      << "threads: " << (r.threadIndependent() ? "yes" : "NO") << ".\n\n";
 
   os << "## Ray spacing against voxel size (half-space depth, trilinear, step h/2, double)\n\n";
   os << "| ray spacing | h (mm) | relative error |\n|---|---|---|\n";
-  for (const Row& x : r.rows)
+  for (const Row& x : r.rows) {
     if (x.caseName == "half-space depth" && x.knobs.kernel.type == SplatKernelType::Trilinear &&
-        x.knobs.stepFactor == 0.5 && x.knobs.precision == EnergyPrecision::Double && x.knobs.threads == 1)
-      os << "| " << x.family.substr(11, x.family.find(", step") - 11) << " (" << gen(x.raySpacingMm, 4)
-         << " mm) | " << gen(x.knobs.voxelMm, 4) << " | " << sci(x.error, 3) << " |\n";
+        x.knobs.stepFactor == 0.5 && x.knobs.precision == EnergyPrecision::Double &&
+        x.knobs.threads == 1) {
+      os << "| " << x.family.substr(11, x.family.find(", step") - 11) << " ("
+         << gen(x.raySpacingMm, 4) << " mm) | " << gen(x.knobs.voxelMm, 4) << " | "
+         << sci(x.error, 3) << " |\n";
+    }
+  }
 
   os << "\n## Pareto front per case (knee marked)\n\n";
   std::vector<std::string> cases;
-  for (const Row& x : r.rows)
-    if (std::find(cases.begin(), cases.end(), x.caseName) == cases.end()) cases.push_back(x.caseName);
+  for (const Row& x : r.rows) {
+    if (std::find(cases.begin(), cases.end(), x.caseName) == cases.end()) {
+      cases.push_back(x.caseName);
+    }
+  }
   for (const std::string& c : cases) {
-    os << "### " << c << "\n\n| family | h (mm) | rays (mm) | step (mm) | rel. error | Dice | ms per sim. s | knee |\n"
+    os << "### " << c
+       << "\n\n| family | h (mm) | rays (mm) | step (mm) | rel. error | Dice | ms per sim. s | "
+          "knee |\n"
        << "|---|---|---|---|---|---|---|---|\n";
     std::vector<const Row*> front;
-    for (const Row& x : r.rows)
-      if (x.caseName == c && x.pareto) front.push_back(&x);
+    for (const Row& x : r.rows) {
+      if (x.caseName == c && x.pareto) {
+        front.push_back(&x);
+      }
+    }
     std::sort(front.begin(), front.end(),
               [](const Row* a, const Row* b) { return a->secondsPerSimS < b->secondsPerSimS; });
     for (const Row* p : front) {
       const Row& x = *p;
-        os << "| " << x.family << " | " << gen(x.knobs.voxelMm, 4) << " | "
-           << (x.raySpacingMm > 0.0 ? gen(x.raySpacingMm, 4) : std::string("-")) << " | "
-           << gen(x.stepMm, 4) << " | " << sci(x.error, 3) << " | "
-           << (x.dice >= 0.0 ? fix(x.dice, 4) : std::string("-")) << " | "
-           << gen(x.secondsPerSimS * 1e3, 3) << " | " << (x.knee ? "**knee**" : "") << " |\n";
+      os << "| " << x.family << " | " << gen(x.knobs.voxelMm, 4) << " | "
+         << (x.raySpacingMm > 0.0 ? gen(x.raySpacingMm, 4) : std::string("-")) << " | "
+         << gen(x.stepMm, 4) << " | " << sci(x.error, 3) << " | "
+         << (x.dice >= 0.0 ? fix(x.dice, 4) : std::string("-")) << " | "
+         << gen(x.secondsPerSimS * 1e3, 3) << " | " << (x.knee ? "**knee**" : "") << " |\n";
     }
     os << "\n";
   }
   os << "## Model only what a scene needs (small beam, 1 mm voxels, median time per step)\n\n"
-     << "| mu (/mm) | threads | 64^3 (ms) | large | large (ms) | ratio |\n|---|---|---|---|---|---|\n";
-  for (const Scaling& s : r.scaling)
-    os << "| " << gen(s.muPerMm, 3) << " | " << s.threads << " | " << gen(s.smallStepS * 1e3, 3) << " | "
-       << s.largeVoxels << "^3 | " << gen(s.largeStepS * 1e3, 3) << " | " << fix(s.ratio(), 2) << " |\n";
+     << "| mu (/mm) | threads | 64^3 (ms) | large | large (ms) | ratio "
+        "|\n|---|---|---|---|---|---|\n";
+  for (const Scaling& s : r.scaling) {
+    os << "| " << gen(s.muPerMm, 3) << " | " << s.threads << " | " << gen(s.smallStepS * 1e3, 3)
+       << " | " << s.largeVoxels << "^3 | " << gen(s.largeStepS * 1e3, 3) << " | "
+       << fix(s.ratio(), 2) << " |\n";
+  }
   os << "\nThe full table (every run) is in speed_vs_error.csv.\n";
   return os.str();
 }
@@ -577,15 +661,21 @@ std::string markdownOf(const StudyResult& r, const std::string& machine) {
 void writeStudy(const StudyResult& r, const fs::path& outDir, const std::string& machine) {
   std::error_code ec;
   fs::create_directories(outDir, ec);
-  if (ec) throw InputError(outDir.string(), "cannot create the output folder: " + ec.message());
+  if (ec) {
+    throw InputError(outDir.string(), "cannot create the output folder: " + ec.message());
+  }
   writeText(outDir / "speed_vs_error.csv", csvOf(r));
   writeText(outDir / "speed_vs_error.md", markdownOf(r, machine));
 
   std::vector<std::string> cases;
   std::vector<std::string> famNames;
   for (const Row& x : r.rows) {
-    if (std::find(cases.begin(), cases.end(), x.caseName) == cases.end()) cases.push_back(x.caseName);
-    if (std::find(famNames.begin(), famNames.end(), x.family) == famNames.end()) famNames.push_back(x.family);
+    if (std::find(cases.begin(), cases.end(), x.caseName) == cases.end()) {
+      cases.push_back(x.caseName);
+    }
+    if (std::find(famNames.begin(), famNames.end(), x.family) == famNames.end()) {
+      famNames.push_back(x.family);
+    }
   }
   std::vector<app::LogLogPanel> panels;
   for (const std::string& c : cases) {
@@ -595,22 +685,34 @@ void writeStudy(const StudyResult& r, const fs::path& outDir, const std::string&
       app::LogLogCurve curve;
       curve.name = famNames[fi];
       curve.color = familyColor(fi);
-      for (const Row& x : r.rows)
-        if (x.caseName == c && x.family == famNames[fi]) curve.points.push_back({x.plotError(), x.secondsPerSimS});
-      if (!curve.points.empty()) p.curves.push_back(std::move(curve));
+      for (const Row& x : r.rows) {
+        if (x.caseName == c && x.family == famNames[fi]) {
+          curve.points.push_back({x.plotError(), x.secondsPerSimS});
+        }
+      }
+      if (!curve.points.empty()) {
+        p.curves.push_back(std::move(curve));
+      }
     }
     std::vector<const Row*> front;
-    for (const Row& x : r.rows)
-      if (x.caseName == c && x.pareto) front.push_back(&x);
-    std::sort(front.begin(), front.end(), [](const Row* a, const Row* b) { return a->secondsPerSimS < b->secondsPerSimS; });
+    for (const Row& x : r.rows) {
+      if (x.caseName == c && x.pareto) {
+        front.push_back(&x);
+      }
+    }
+    std::sort(front.begin(), front.end(),
+              [](const Row* a, const Row* b) { return a->secondsPerSimS < b->secondsPerSimS; });
     for (const Row* x : front) {
       p.front.push_back({x->plotError(), x->secondsPerSimS});
-      if (x->knee) p.knee.push_back({x->plotError(), x->secondsPerSimS});
+      if (x->knee) {
+        p.knee.push_back({x->plotError(), x->secondsPerSimS});
+      }
     }
     panels.push_back(std::move(p));
   }
   app::writeLogLogPlot(outDir / "speed_vs_error.png",
-                       std::string("ablate bench") + (r.quick ? " --quick" : "") + ": time per simulated second against error (" + machine + ")",
+                       std::string("ablate bench") + (r.quick ? " --quick" : "") +
+                           ": time per simulated second against error (" + machine + ")",
                        "error", "s per sim. s", panels);
 }
 

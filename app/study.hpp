@@ -17,9 +17,9 @@ namespace ablate::study {
 // A setting family: one curve of the plot, swept over voxel size.
 struct Family {
   std::string name;
-  exact::Knobs knobs;            // voxelMm is overwritten per point
+  exact::Knobs knobs;                // voxelMm is overwritten per point
   bool raySpacingQuadratic = false;  // ray spacing = factor · h² / 1 mm (shrinks faster than h)
-  bool convergence = false;      // the family whose observed order is printed per case
+  bool convergence = false;          // the family whose observed order is printed per case
 };
 
 struct Row {

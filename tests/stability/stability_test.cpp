@@ -3,12 +3,12 @@
 // stay exact, and no NaN or Inf ever appears in a state.
 #include <cmath>
 #include <cstdio>
-#include <string>
 #include <random>
+#include <string>
 #include <vector>
 
-#include <glm/glm.hpp>
 #include <gtest/gtest.h>
+#include <glm/glm.hpp>
 
 #include "ablate/beam.hpp"
 #include "ablate/deposition.hpp"
@@ -64,7 +64,9 @@ Ledger shootChain(AblationState& st, double energyJ, int pulses) {
   DepositionSettings s;
   s.cutoffFraction = 0.0;
   Ledger total;
-  for (int i = 0; i < pulses; ++i) total += st.deposit(std::span(&r, 1), s);
+  for (int i = 0; i < pulses; ++i) {
+    total += st.deposit(std::span(&r, 1), s);
+  }
   return total;
 }
 
@@ -105,8 +107,9 @@ TEST(TinyPulses, AMillionPulsesEqualOnePulseInDouble) {
   const Ledger l = shootChain(many, q, 1000000);
   EXPECT_EQ(one.ablatedCount(), 4u);  // ⌊Q/T − 1/α⌋ + 1
   EXPECT_EQ(many.ablatedCount(), one.ablatedCount());
-  for (std::size_t i = 0; i < 16; ++i)
+  for (std::size_t i = 0; i < 16; ++i) {
     EXPECT_NEAR(many.energyJ(i), one.energyJ(i), 1e-9) << "voxel " << i;
+  }
   EXPECT_LE(std::abs(l.imbalanceJ()) / l.emittedJ, 1e-9);
   EXPECT_NEAR(l.escapedJ, one.total().escapedJ, 1e-9 * q);
 }
@@ -134,17 +137,21 @@ TEST(TinyPulses, FloatKeepsTheLedgerClosedWhenIncrementsFallBelowFloatResolution
   EXPECT_LE(std::abs(lf.imbalanceJ()) / lf.emittedJ, 1e-9);
   EXPECT_LE(std::abs(f.totalEnergyJ() - lf.absorbedJ) / lf.emittedJ, 1e-9);
   double worst = 0.0;
-  for (std::size_t i = 0; i < 16; ++i) worst = std::max(worst, std::abs(f.energyJ(i) - d.energyJ(i)));
+  for (std::size_t i = 0; i < 16; ++i) {
+    worst = std::max(worst, std::abs(f.energyJ(i) - d.energyJ(i)));
+  }
   RecordProperty("float_million_pulses_worst_voxel_error_J", sci(worst));
-  RecordProperty("float_million_pulses_escaped_minus_double_J", sci(lf.escapedJ - d.total().escapedJ));
+  RecordProperty("float_million_pulses_escaped_minus_double_J",
+                 sci(lf.escapedJ - d.total().escapedJ));
   EXPECT_EQ(f.ablatedCount(), d.ablatedCount());
   EXPECT_LE(worst, 0.01);  // measured 1.1e-3 J on thresholds of 1 J: bounded, not exact
 }
 
 TEST(Threshold, AVoxelHalvingItsGapToTheThresholdNeverFlickers) {
   // Chain, α = 1/2, T = 1 J: each pulse carries the front voxel's gap 1 − E (saturated voxels
-  // pass everything on), so the front voxel takes half its remaining gap, hovering ever closer below its threshold until rounding (or the 1e-12 reach
-  // tolerance) puts it on it; the pulses then move on to voxel 1, and so on.
+  // pass everything on), so the front voxel takes half its remaining gap, hovering ever closer
+  // below its threshold until rounding (or the 1e-12 reach tolerance) puts it on it; the pulses
+  // then move on to voxel 1, and so on.
   for (EnergyPrecision p : {EnergyPrecision::Float, EnergyPrecision::Double}) {
     AblationState st = chain(4, 0.5, 1.0, p);
     std::vector<double> prev(4, 0.0);
@@ -152,12 +159,18 @@ TEST(Threshold, AVoxelHalvingItsGapToTheThresholdNeverFlickers) {
     int flips = 0, hoveringSteps = 0;
     for (int step = 0; step < 400; ++step) {
       std::size_t front = 0;
-      while (front < 3 && st.ablated(front)) ++front;
+      while (front < 3 && st.ablated(front)) {
+        ++front;
+      }
       shootChain(st, 1.0 - st.energyJ(front), 1);
       for (std::size_t v = 0; v < 4; ++v) {
         const double now = st.energyJ(v);
-        if (now < prev[v] || now > st.thresholdJ(v) || (was[v] && !st.ablated(v))) ++flips;
-        if (!st.ablated(v) && now > (1.0 - 1e-6) * st.thresholdJ(v)) ++hoveringSteps;
+        if (now < prev[v] || now > st.thresholdJ(v) || (was[v] && !st.ablated(v))) {
+          ++flips;
+        }
+        if (!st.ablated(v) && now > (1.0 - 1e-6) * st.thresholdJ(v)) {
+          ++hoveringSteps;
+        }
         prev[v] = now;
         was[v] = st.ablated(v);
       }
@@ -188,8 +201,12 @@ TEST(Threshold, OverlappingSplatsAtTheThresholdNeverFlicker) {
         st.deposit(castRays(b, pose, e), ds);
         for (std::size_t v = 0; v < prev.size(); ++v) {
           const double now = st.energyJ(v);
-          if (now < prev[v] || now > st.thresholdJ(v) || (was[v] && !st.ablated(v))) ++flips;
-          if (!was[v] && st.ablated(v)) ++newlyAblated;
+          if (now < prev[v] || now > st.thresholdJ(v) || (was[v] && !st.ablated(v))) {
+            ++flips;
+          }
+          if (!was[v] && st.ablated(v)) {
+            ++newlyAblated;
+          }
           prev[v] = now;
           was[v] = st.ablated(v);
         }
@@ -218,7 +235,9 @@ TEST(Attenuation, FromNanoToTenPerMmMatchesTheClosedForm) {
       const double amplify = 1.0 + 1.0 / (1.0 - alpha);
       for (std::size_t i = 0; i < 32; ++i) {
         const double expected = alpha * std::pow(1.0 - alpha, double(i));
-        if (p == EnergyPrecision::Float && expected < 1e-30) continue;  // below float's normal range
+        if (p == EnergyPrecision::Float && expected < 1e-30) {
+          continue;  // below float's normal range
+        }
         const double tol = 2.0 * eps * double(i + 1) * amplify * expected;
         EXPECT_NEAR(st.energyJ(i), expected, tol + 1e-300) << "mu " << mu << " voxel " << i;
       }
@@ -237,10 +256,12 @@ TEST(Threshold, FromPicoToTeraJoulesPerMlFollowsTheClosedForm) {
     for (int e = -12; e <= 12; e += 3) {
       const double t = std::pow(10.0, double(e));
       AblationState st = chain(16, 0.5, t, p);  // 1 mL voxels: t J per voxel
-      const double tj = st.thresholdJ(0);      // as stored (float)
+      const double tj = st.thresholdJ(0);       // as stored (float)
       const Ledger l = shootChain(st, 5.3 * tj, 1);
       EXPECT_EQ(st.ablatedCount(), 4u) << "threshold " << t;  // ⌊Q/T − 1/α⌋ + 1
-      for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(st.energyJ(i), tj) << t;
+      for (std::size_t i = 0; i < 4; ++i) {
+        EXPECT_EQ(st.energyJ(i), tj) << t;
+      }
       const double rel = p == EnergyPrecision::Double ? 1e-12 : 1e-6;
       EXPECT_NEAR(st.energyJ(4), 0.5 * (5.3 - 4.0) * tj, rel * tj) << t;
       EXPECT_LE(std::abs(l.imbalanceJ()), 1e-12 * l.emittedJ) << t;
@@ -264,7 +285,9 @@ TEST(Finite, NoNaNOrInfAfterAnyStepOfAHardScene) {
   std::mt19937 rng(7);  // seeded: the scene is the same every run
   std::uniform_int_distribution<int> pick(0, 4);
   ClassVolume cls(g, std::uint8_t{0});
-  for (auto& c : cls.values()) c = std::uint8_t(pick(rng));
+  for (auto& c : cls.values()) {
+    c = std::uint8_t(pick(rng));
+  }
   std::vector<std::pair<BeamSpec, ToolState>> beams;
   BeamSpec par;
   par.shape = ParallelBeam{ApertureShape::Square, 3.0};
@@ -288,7 +311,8 @@ TEST(Finite, NoNaNOrInfAfterAnyStepOfAHardScene) {
         const auto& [b, pose] = beams[std::size_t(step) % beams.size()];
         const Ledger l = st.deposit(castRays(b, pose, energies[std::size_t(step) % 5]), ds);
         ASSERT_TRUE(st.allFinite()) << "step " << step;
-        ASSERT_TRUE(std::isfinite(l.absorbedJ) && std::isfinite(l.escapedJ) && std::isfinite(l.cutoffJ));
+        ASSERT_TRUE(std::isfinite(l.absorbedJ) && std::isfinite(l.escapedJ) &&
+                    std::isfinite(l.cutoffJ));
         ASSERT_LE(std::abs(l.imbalanceJ()), 1e-12 * l.emittedJ) << "step " << step;
       }
       EXPECT_GT(st.ablatedCount(), 0u);

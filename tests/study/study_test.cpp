@@ -70,9 +70,9 @@ TEST(Study, MarkFrontKeepsOnlyUndominatedRowsAndOneKnee) {
   add("a", 1.0, 1e-1);
   add("a", 2.0, 1e-3);
   add("a", 100.0, 1e-4);
-  add("a", 3.0, 1e-2);   // slower and worse than the knee
-  add("a", 200.0, 1e-3); // dominated
-  add("b", 5.0, 0.5);    // a case of its own: its own front
+  add("a", 3.0, 1e-2);    // slower and worse than the knee
+  add("a", 200.0, 1e-3);  // dominated
+  add("b", 5.0, 0.5);     // a case of its own: its own front
   study::markFront(rows);
   EXPECT_TRUE(rows[0].pareto && rows[1].pareto && rows[2].pareto);
   EXPECT_FALSE(rows[3].pareto || rows[4].pareto);
@@ -100,7 +100,9 @@ TEST(Study, WritesCsvMarkdownAndPng) {
   std::ifstream csv(dir / "speed_vs_error.csv");
   std::string line;
   int lines = 0;
-  while (std::getline(csv, line)) ++lines;
+  while (std::getline(csv, line)) {
+    ++lines;
+  }
   EXPECT_EQ(lines, 3);  // header + two rows
   std::ifstream md(dir / "speed_vs_error.md");
   const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
