@@ -571,7 +571,7 @@ std::string csvOf(const StudyResult& r) {
         "dice,"
         "secondsPerSimS,pareto,knee\n";
   for (const Row& x : r.rows) {
-    os << '"' << x.caseName << "\",\"" << x.family << "\",\"" << kernelName(x.knobs.kernel) << "\",'
+    os << '"' << x.caseName << "\",\"" << x.family << "\",\"" << kernelName(x.knobs.kernel) << "\","
        << precisionName(x.knobs.precision) << ',' << x.knobs.threads << ','
        << gen(x.knobs.voxelMm, 6) << ',' << gen(x.raySpacingMm, 6) << ',' << gen(x.stepMm, 6) << ','
        << gen(x.value, 10) << ',' << gen(x.reference, 10) << ',' << sci(x.error, 6) << ','
