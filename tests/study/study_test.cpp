@@ -89,6 +89,7 @@ TEST(Study, WritesCsvMarkdownAndPng) {
     row.caseName = "1-D chain";
     row.family = "trilinear, rays h/2, step h/2, double";
     row.knobs = knobs(h);
+    row.knobs.kernel.type = SplatKernelType::Gaussian;  // its name holds a comma
     row.error = 0.01 * h * h;
     row.secondsPerSimS = 1e-5 / h;
     r.rows.push_back(row);
@@ -102,6 +103,17 @@ TEST(Study, WritesCsvMarkdownAndPng) {
   int lines = 0;
   while (std::getline(csv, line)) {
     ++lines;
+    int fields = 1;  // commas outside quotes separate fields
+    bool quoted = false;
+    for (char ch : line) {
+      if (ch == '"') {
+        quoted = !quoted;
+      }
+      if (ch == ',' && !quoted) {
+        ++fields;
+      }
+    }
+    EXPECT_EQ(fields, 15) << line;
   }
   EXPECT_EQ(lines, 3);  // header + two rows
   std::ifstream md(dir / "speed_vs_error.md");
