@@ -6,4 +6,4 @@ ablate_add_test(ablate_study_tests
   LABELS bench)
 add_test(NAME ablate_bench_quick
          COMMAND ablate bench --quick --out ${CMAKE_CURRENT_BINARY_DIR}/bench-quick)
-set_tests_properties(ablate_bench_quick PROPERTIES LABELS bench TIMEOUT 300)
+set_tests_properties(ablate_bench_quick PROPERTIES LABELS bench TIMEOUT 900)  # ~25 s; ~4 min under ASan
