@@ -19,4 +19,5 @@ CommandRunner registerPhantom(CLI::App& app);
 CommandRunner registerPlant(CLI::App& app);
 CommandRunner registerConvert(CLI::App& app);
 CommandRunner registerRender(CLI::App& app);
+CommandRunner registerBench(CLI::App& app);
 }  // namespace ablate::app

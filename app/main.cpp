@@ -12,7 +12,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   const std::vector<CommandRegistrar> registrars = {
       registerRun,     registerValidate, registerRecord, registerDevices, registerPhantom,
-      registerPlant,   registerConvert,  registerRender, registerDemo,
+      registerPlant,   registerConvert,  registerRender, registerBench,   registerDemo,
   };
   std::vector<CommandRunner> runners;
   for (auto reg : registrars) runners.push_back(reg(app));

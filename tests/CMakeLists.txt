@@ -20,7 +20,7 @@ function(ablate_add_test name)
   endif()
 endfunction()
 
-foreach(part engine io scoring render devices app)
+foreach(part engine io scoring render devices app stability study)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()
