@@ -41,11 +41,13 @@ int runDemo(int steps, int threads) {
 
   const Ledger& l = state.total();
   std::printf("Ablate demo: RF needle, 60 W for %d s in a 64^3 liver block (1 mm voxels)\n", steps);
-  std::printf("  emitted   %14.6f J\n  absorbed  %14.6f J\n  escaped   %14.6f J\n  cut off   %14.6f J\n",
-              l.emittedJ, l.absorbedJ, l.escapedJ, l.cutoffJ);
-  std::printf("  imbalance %14.3e J (relative %.3e)\n", l.imbalanceJ(), l.imbalanceJ() / l.emittedJ);
-  std::printf("  ablated   %14.3f mL (%zu voxels)\n", double(state.ablatedCount()) * g.voxelVolumeMl(),
-              state.ablatedCount());
+  std::printf(
+      "  emitted   %14.6f J\n  absorbed  %14.6f J\n  escaped   %14.6f J\n  cut off   %14.6f J\n",
+      l.emittedJ, l.absorbedJ, l.escapedJ, l.cutoffJ);
+  std::printf("  imbalance %14.3e J (relative %.3e)\n", l.imbalanceJ(),
+              l.imbalanceJ() / l.emittedJ);
+  std::printf("  ablated   %14.3f mL (%zu voxels)\n",
+              double(state.ablatedCount()) * g.voxelVolumeMl(), state.ablatedCount());
   std::printf("  state hash %016llx\n", static_cast<unsigned long long>(state.stateHash()));
   return 0;
 }

@@ -68,40 +68,44 @@ int listDevices() {
   for (const auto& d : all) {
     std::string role;
     try {
-      role = std::string(toString(HidDecoder(parseReportDescriptor(readHidDescriptor(d.path), d.path), d.identity).role()));
+      role = std::string(toString(
+          HidDecoder(parseReportDescriptor(readHidDescriptor(d.path), d.path), d.identity).role()));
     } catch (const InputError& e) {
       role = "unknown (" + e.problem() + ")";
     }
-    std::cout << hex4(d.identity.vendorId) << ":" << hex4(d.identity.productId) << "  " << role << "  \""
-              << d.identity.product << "\"  " << d.path << "  interface " << d.interfaceNumber << "\n";
+    std::cout << hex4(d.identity.vendorId) << ":" << hex4(d.identity.productId) << "  " << role
+              << "  \"" << d.identity.product << "\"  " << d.path << "  interface "
+              << d.interfaceNumber << "\n";
   }
   return 0;
 }
 
 void explain(const HidDecoder& dec, std::ostream& os) {
   const auto& d = dec.descriptor();
-  os << "role: " << toString(dec.role()) << (d.usesReportIds ? "; reports carry an ID byte\n" : "; no report IDs\n");
+  os << "role: " << toString(dec.role())
+     << (d.usesReportIds ? "; reports carry an ID byte\n" : "; no report IDs\n");
   for (std::size_t i = 0; i < d.collections.size(); ++i) {
     int depth = 0;
     for (int p = d.collections[i].parent; p >= 0;
          p = d.collections[static_cast<std::size_t>(p)].parent) {
       ++depth;
     }
-    static const char* types[] = {"physical", "application", "logical", "report", "named array", "usage switch", "usage modifier"};
+    static const char* types[] = {"physical",    "application",  "logical",       "report",
+                                  "named array", "usage switch", "usage modifier"};
     const auto t = d.collections[i].type;
     os << std::string(2 * static_cast<std::size_t>(depth), ' ') << "collection " << i << " ("
        << (t < 7 ? types[t] : "vendor") << "): " << usageName(d.collections[i].usage) << "\n";
   }
   for (const auto& f : d.fields) {
     static const char* kinds[] = {"input", "output", "feature"};
-    os << "  " << kinds[static_cast<int>(f.kind)] << " report " << int(f.reportId) << " bits " << f.bitOffset << "+"
-       << f.count << "x" << f.bitSize << ": ";
+    os << "  " << kinds[static_cast<int>(f.kind)] << " report " << int(f.reportId) << " bits "
+       << f.bitOffset << "+" << f.count << "x" << f.bitSize << ": ";
     if (f.isConstant()) {
       os << "padding\n";
       continue;
     }
-    os << (f.isVariable() ? "variable" : "array") << (f.isRelative() ? " relative" : "") << " logical "
-       << f.logicalMin << ".." << f.logicalMax;
+    os << (f.isVariable() ? "variable" : "array") << (f.isRelative() ? " relative" : "")
+       << " logical " << f.logicalMin << ".." << f.logicalMax;
     if (f.physicalMin != f.logicalMin || f.physicalMax != f.logicalMax) {
       os << " physical " << f.physicalMin << ".." << f.physicalMax;
     }
@@ -110,7 +114,8 @@ void explain(const HidDecoder& dec, std::ostream& os) {
     }
     os << " usages ";
     if (f.usages.size() > 4 && !f.isVariable()) {
-      os << usageName(f.usages.front()) << " .. " << usageName(f.usages.back()) << " (" << f.usages.size() << ")";
+      os << usageName(f.usages.front()) << " .. " << usageName(f.usages.back()) << " ("
+         << f.usages.size() << ")";
     } else {
       for (std::size_t k = 0; k < f.usages.size(); ++k) {
         os << (k ? ", " : "") << usageName(f.usages[k]);
@@ -140,7 +145,8 @@ int runDevices(const DevicesOptions& o) {
   if (!o.reports.empty()) {
     rec = readHidRecorder(o.reports);
   }
-  std::vector<std::uint8_t> bytes = o.descriptor.empty() ? rec.descriptor : readDescriptorFile(o.descriptor);
+  std::vector<std::uint8_t> bytes =
+      o.descriptor.empty() ? rec.descriptor : readDescriptorFile(o.descriptor);
   if (bytes.empty()) {
     throw InputError(o.reports, "no --descriptor given and no R: line in the reports file");
   }
@@ -176,7 +182,9 @@ int runDevices(const DevicesOptions& o) {
       line["usages"] = usages;
       line["tool"] = {{"tipMm", {s.tipMm.x, s.tipMm.y, s.tipMm.z}},
                       {"direction", {s.direction().x, s.direction().y, s.direction().z}},
-                      {"energyOn", s.energyOn}, {"powerW", s.powerW}, {"buttons", s.buttons}};
+                      {"energyOn", s.energyOn},
+                      {"powerW", s.powerW},
+                      {"buttons", s.buttons}};
     } catch (const InputError& e) {
       line["error"] = e.what();  // a report the descriptor does not explain: shown, not fatal
     }
@@ -188,7 +196,8 @@ int runDevices(const DevicesOptions& o) {
 }  // namespace
 
 CommandRunner registerDevices(CLI::App& app) {
-  auto* cmd = app.add_subcommand("devices", "list HID devices and their roles, or explain a descriptor");
+  auto* cmd =
+      app.add_subcommand("devices", "list HID devices and their roles, or explain a descriptor");
   auto o = std::make_shared<DevicesOptions>();
   cmd->add_option("--descriptor", o->descriptor, "report descriptor file (raw bytes or hex text)");
   cmd->add_option("--reports", o->reports, "hid-recorder file (E: lines; R:/I: used when present)");

@@ -19,44 +19,64 @@ CommandRunner registerRun(CLI::App& app) {
     bool quiet = false;
   };
   auto o = std::make_shared<Opts>();
-  auto* cmd = app.add_subcommand("run", "run a scenario end to end: simulate, render, score, write the report");
+  auto* cmd = app.add_subcommand(
+      "run", "run a scenario end to end: simulate, render, score, write the report");
   cmd->add_option("scenario", o->scenario, "scenario file (JSON)")->required();
   cmd->add_option("--out", o->out, "output folder (created)")->capture_default_str();
-  cmd->add_option("--threads", o->threads, "worker threads (results do not depend on it)")->check(CLI::Range(1, 256));
-  cmd->add_option("--duration", o->durationS, "override simulation.durationS (s)")->check(CLI::PositiveNumber);
-  cmd->add_option("--render-size", o->renderSizePx, "override the frame size (pixels)")->check(CLI::Range(8, 8192));
+  cmd->add_option("--threads", o->threads, "worker threads (results do not depend on it)")
+      ->check(CLI::Range(1, 256));
+  cmd->add_option("--duration", o->durationS, "override simulation.durationS (s)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--render-size", o->renderSizePx, "override the frame size (pixels)")
+      ->check(CLI::Range(8, 8192));
   cmd->add_option("--record", o->record, "also record the device stream to this JSON Lines file");
   cmd->add_flag("--quiet", o->quiet, "print nothing but errors");
   return [cmd, o]() -> int {
-    if (!*cmd) return -1;
+    if (!*cmd) {
+      return -1;
+    }
     const Scenario s = parseScenario(o->scenario);
     RunOptions ro;
     ro.outDir = o->out;
     ro.threads = o->threads;
     ro.progress = !o->quiet;
-    if (o->durationS > 0) ro.durationS = o->durationS;
-    if (o->renderSizePx > 0) ro.renderSizePx = o->renderSizePx;
-    if (!o->record.empty()) ro.recordTo = o->record;
+    if (o->durationS > 0) {
+      ro.durationS = o->durationS;
+    }
+    if (o->renderSizePx > 0) {
+      ro.renderSizePx = o->renderSizePx;
+    }
+    if (!o->record.empty()) {
+      ro.recordTo = o->record;
+    }
     ro.log = [q = o->quiet](const std::string& m) {
-      if (!q) std::cerr << "ablate: " << m << "\n";
+      if (!q) {
+        std::cerr << "ablate: " << m << "\n";
+      }
     };
     const RunResult r = runScenario(s, std::move(ro));
-    if (!o->quiet) std::cout << r.summary;
+    if (!o->quiet) {
+      std::cout << r.summary;
+    }
     return 0;
   };
 }
 
 CommandRunner registerValidate(CLI::App& app) {
   auto file = std::make_shared<std::string>();
-  auto* cmd = app.add_subcommand("validate", "check a scenario (and the files it names) without running it");
+  auto* cmd = app.add_subcommand("validate",
+                                 "check a scenario (and the files it names) without running it");
   cmd->add_option("scenario", *file, "scenario file (JSON)")->required();
   return [cmd, file]() -> int {
-    if (!*cmd) return -1;
+    if (!*cmd) {
+      return -1;
+    }
     const Scenario s = parseScenario(*file);
     // Loading the case checks label names against the volume's labels and the tissue rules.
     const Case c = loadCase(s);
-    std::cout << *file << ": ok (" << c.ct.grid().size.x << "x" << c.ct.grid().size.y << "x" << c.ct.grid().size.z
-              << " voxels, " << c.rules.table.tissues.size() << " tissues, " << c.labelNames.size() << " labels)\n";
+    std::cout << *file << ": ok (" << c.ct.grid().size.x << "x" << c.ct.grid().size.y << "x"
+              << c.ct.grid().size.z << " voxels, " << c.rules.table.tissues.size() << " tissues, "
+              << c.labelNames.size() << " labels)\n";
     return 0;
   };
 }
@@ -69,25 +89,34 @@ CommandRunner registerRecord(CLI::App& app) {
     double durationS = 0.0;
   };
   auto o = std::make_shared<Opts>();
-  auto* cmd = app.add_subcommand("record", "run a scenario with a device and record its ToolState stream");
+  auto* cmd =
+      app.add_subcommand("record", "run a scenario with a device and record its ToolState stream");
   cmd->add_option("scenario", o->scenario, "scenario file (JSON)")->required();
-  cmd->add_option("--device", o->device, "\"scenario\" (its own device), \"hid\" or \"hid:/dev/hidrawN\"")->capture_default_str();
+  cmd->add_option("--device", o->device,
+                  "\"scenario\" (its own device), \"hid\" or \"hid:/dev/hidrawN\"")
+      ->capture_default_str();
   cmd->add_option("--out", o->out, "recording file (JSON Lines)")->required();
-  cmd->add_option("--duration", o->durationS, "override simulation.durationS (s)")->check(CLI::PositiveNumber);
+  cmd->add_option("--duration", o->durationS, "override simulation.durationS (s)")
+      ->check(CLI::PositiveNumber);
   return [cmd, o]() -> int {
-    if (!*cmd) return -1;
+    if (!*cmd) {
+      return -1;
+    }
     Scenario s = parseScenario(o->scenario);
     if (o->device.rfind("hid", 0) == 0) {
       s.device.type = "hid";
       s.device.path = o->device.size() > 4 ? o->device.substr(4) : std::string();
     } else if (o->device != "scenario") {
-      throw InputError("--device", "expected \"scenario\", \"hid\" or \"hid:PATH\", got \"" + o->device + "\"");
+      throw InputError("--device",
+                       "expected \"scenario\", \"hid\" or \"hid:PATH\", got \"" + o->device + "\"");
     }
     RunOptions ro;
     ro.writeOutputs = false;
     ro.recordTo = o->out;
     ro.progress = true;
-    if (o->durationS > 0) ro.durationS = o->durationS;
+    if (o->durationS > 0) {
+      ro.durationS = o->durationS;
+    }
     ro.log = [](const std::string& m) { std::cerr << "ablate: " << m << "\n"; };
     const RunResult r = runScenario(s, std::move(ro));
     std::cout << r.summary << "  recording  " << o->out << "\n";

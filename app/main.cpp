@@ -6,15 +6,17 @@
 #include "ablate/error.hpp"
 #include "commands.hpp"
 
-int main(int argc, char** argv) {
+namespace {
+int runAblate(int argc, char** argv) {
   using namespace ablate::app;
   CLI::App app{"Ablate: practise tumour ablation on real CT"};
   app.require_subcommand(1);
   const std::vector<CommandRegistrar> registrars = {
-      registerRun,     registerValidate, registerRecord, registerDevices, registerPhantom,
-      registerPlant,   registerConvert,  registerRender, registerBench,   registerDemo,
+      registerRun,   registerValidate, registerRecord, registerDevices, registerPhantom,
+      registerPlant, registerConvert,  registerRender, registerBench,   registerDemo,
   };
   std::vector<CommandRunner> runners;
+  runners.reserve(registrars.size());
   for (auto reg : registrars) runners.push_back(reg(app));
   try {
     app.parse(argc, argv);
@@ -35,4 +37,14 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return runAblate(argc, argv);
+  } catch (...) {  // setting up the command line itself failed: nothing sensible to print
+    std::cerr << "ablate: internal error while starting\n";
+    return 1;
+  }
 }

@@ -19,7 +19,9 @@ void line(OIIO::ImageBuf& img, double x0, double y0, double x1, double y1, const
     const double t = double(i) / double(n);
     const int x = int(std::lround(x0 + t * (x1 - x0)));
     const int y = int(std::lround(y0 + t * (y1 - y0)));
-    for (int dy = 0; dy < 2; ++dy) img.setpixel(x, y + dy, c, 3);
+    for (int dy = 0; dy < 2; ++dy) {
+      img.setpixel(x, y + dy, c, 3);
+    }
   }
 }
 
@@ -40,9 +42,14 @@ void writePlot(const std::filesystem::path& file, const std::string& title,
   OIIO::ImageBufAlgo::fill(img, white);
   const int left = 70, right = widthPx - 70, top = 40, bottom = heightPx - 40;
   double xMax = 0.0;
-  for (const auto& s : series)
-    for (const auto& p : s.points) xMax = std::max(xMax, p.x);
-  if (xMax <= 0.0) xMax = 1.0;
+  for (const auto& s : series) {
+    for (const auto& p : s.points) {
+      xMax = std::max(xMax, p.x);
+    }
+  }
+  if (xMax <= 0.0) {
+    xMax = 1.0;
+  }
   const float black[3] = {0.0F, 0.0F, 0.0F};
   line(img, left, bottom, right, bottom, black);
   line(img, left, top, left, bottom, black);
@@ -61,8 +68,12 @@ void writePlot(const std::filesystem::path& file, const std::string& title,
   for (std::size_t k = 0; k < series.size() && k < 2; ++k) {
     const auto& s = series[k];
     double yMax = 0.0;
-    for (const auto& p : s.points) yMax = std::max(yMax, p.y);
-    if (yMax <= 0.0) yMax = 1.0;
+    for (const auto& p : s.points) {
+      yMax = std::max(yMax, p.y);
+    }
+    if (yMax <= 0.0) {
+      yMax = 1.0;
+    }
     const float c[3] = {s.color.r, s.color.g, s.color.b};
     for (std::size_t i = 1; i < s.points.size(); ++i) {
       auto px = [&](const PlotPoint& p) { return left + (right - left) * p.x / xMax; };
@@ -74,8 +85,9 @@ void writePlot(const std::filesystem::path& file, const std::string& title,
     text(tx, top + 26, s.name, c, 12);
   }
   const std::filesystem::path tmp = file.string() + ".tmp.png";
-  if (!img.write(tmp.string(), OIIO::TypeDesc::UINT8, "png"))
+  if (!img.write(tmp.string(), OIIO::TypeDesc::UINT8, "png")) {
     throw InputError(file.string(), "cannot write the plot: " + img.geterror());
+  }
   std::filesystem::rename(tmp, file);
 }
 

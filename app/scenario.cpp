@@ -10,31 +10,45 @@ namespace fs = std::filesystem;
 
 glm::dvec3 Scenario::toWorld(const std::array<double, 3>& p) const {
   // RAS (3D Slicer's display convention) flips the first two axes of LPS.
-  if (space == "RAS") return {-p[0], -p[1], p[2]};
+  if (space == "RAS") {
+    return {-p[0], -p[1], p[2]};
+  }
   return {p[0], p[1], p[2]};
 }
 
 fs::path presetPath(const std::string& name) {
-  if (const char* dir = std::getenv("ABLATE_PRESETS_DIR"); dir != nullptr && *dir != 0)
+  // Read once per scenario, before any thread starts.
+  if (const char* dir = std::getenv("ABLATE_PRESETS_DIR");  // NOLINT(concurrency-mt-unsafe)
+      dir != nullptr && *dir != 0) {
     return fs::path(dir) / (name + ".json");
+  }
   return fs::path(ABLATE_PRESETS_DIR) / (name + ".json");
 }
 
 namespace {
 
-std::string fileLabel(const fs::path& file) { return file.string(); }
+std::string fileLabel(const fs::path& file) {
+  return file.string();
+}
 
 fs::path resolve(const fs::path& scenarioFile, const std::string& p) {
-  const fs::path path(p);
-  if (path.is_absolute()) return path;
+  fs::path path(p);
+  if (path.is_absolute()) {
+    return path;
+  }
   return (scenarioFile.parent_path() / path).lexically_normal();
 }
 
 glm::vec3 color3(JsonObject& o, const std::string& key, glm::vec3 fallback) {
-  if (!o.has(key)) return fallback;
+  if (!o.has(key)) {
+    return fallback;
+  }
   const auto v = o.vec3(key);
-  for (double c : v)
-    if (c < 0.0 || c > 1.0) o.fail(key, "colour components must lie in [0, 1]");
+  for (double c : v) {
+    if (c < 0.0 || c > 1.0) {
+      o.fail(key, "colour components must lie in [0, 1]");
+    }
+  }
   return {float(v[0]), float(v[1]), float(v[2])};
 }
 
@@ -42,32 +56,45 @@ TissueRule parseRule(JsonObject o) {
   TissueRule r;
   r.jsonPath = o.path();
   r.name = o.string("name");
-  if (o.has("label")) r.label = o.string("label");
+  if (o.has("label")) {
+    r.label = o.string("label");
+  }
   if (o.has("huRange")) {
     const auto v = o.numbers("huRange", 2);
-    if (v.size() != 2 || !(v[0] <= v[1])) o.fail("huRange", "expected [lo, hi] with lo <= hi");
+    if (v.size() != 2 || !(v[0] <= v[1])) {
+      o.fail("huRange", "expected [lo, hi] with lo <= hi");
+    }
     r.huRange = std::array<double, 2>{v[0], v[1]};
   }
-  if (!r.label && !r.huRange) o.fail("", "a tissue rule needs \"label\" or \"huRange\"");
+  if (!r.label && !r.huRange) {
+    o.fail("", "a tissue rule needs \"label\" or \"huRange\"");
+  }
   r.tissue.name = r.name;
   r.tissue.attenuationPerMm = o.number("attenuationPerMm", std::nullopt, 0.0, 1e6);
   r.tissue.thresholdJPerMl = o.number("thresholdJPerMl", std::nullopt, 0.0, 1e15);
   r.tissue.color = color3(o, "color", glm::vec3(0.8F));
   r.tissue.opacity = float(o.number("opacity", 1.0, 0.0, 1e6));
   r.tissue.heatSink = o.boolean("heatSink", false);
-  if (o.has("source")) (void)o.string("source");  // documentation only
+  if (o.has("source")) {
+    (void)o.string("source");  // documentation only
+  }
   o.finish();
   return r;
 }
 
 void parseVolume(JsonObject o, Scenario& s) {
-  if (o.has("path") == o.has("phantom")) o.fail("", "needs exactly one of \"path\" or \"phantom\"");
+  if (o.has("path") == o.has("phantom")) {
+    o.fail("", "needs exactly one of \"path\" or \"phantom\"");
+  }
   if (o.has("path")) {
     s.volume.path = resolve(s.file, o.string("path"));
     s.volume.seriesUid = o.string("seriesUid", "");
-    if (!fs::exists(*s.volume.path))
+    if (!fs::exists(*s.volume.path)) {
       o.fail("path", "file or folder not found: " + s.volume.path->string() +
-                         (s.volume.path->extension() == ".inv3" ? " (run cmake/setup-debian.sh to fetch Debian's head CT)" : ""));
+                         (s.volume.path->extension() == ".inv3"
+                              ? " (run cmake/setup-debian.sh to fetch Debian's head CT)"
+                              : ""));
+    }
   } else {
     s.volume.phantom = o.choice("phantom", {"layered-sphere", "hard-cube", "liver", "slab"});
     s.volume.sizeVoxels = o.integer("sizeVoxels", 0, 8, 1024);
@@ -79,7 +106,9 @@ void parseVolume(JsonObject o, Scenario& s) {
 void parseLabels(JsonObject o, Scenario& s) {
   LabelsSource l;
   l.path = resolve(s.file, o.string("path"));
-  if (!fs::exists(l.path)) o.fail("path", "file not found: " + l.path.string());
+  if (!fs::exists(l.path)) {
+    o.fail("path", "file not found: " + l.path.string());
+  }
   if (o.has("names")) {
     JsonObject names = o.object("names");
     const auto& raw = o.raw("names");
@@ -88,11 +117,15 @@ void parseLabels(JsonObject o, Scenario& s) {
       try {
         std::size_t used = 0;
         value = std::stoi(k, &used);
-        if (used != k.size()) value = -1;
+        if (used != k.size()) {
+          value = -1;
+        }
       } catch (const std::exception&) {
         value = -1;
       }
-      if (value < 1 || value > 255) names.fail(k, "label values are integers in 1..255");
+      if (value < 1 || value > 255) {
+        names.fail(k, "label values are integers in 1..255");
+      }
       l.names[value] = names.string(k);
     }
     names.finish();
@@ -102,7 +135,9 @@ void parseLabels(JsonObject o, Scenario& s) {
 }
 
 void parseLesions(const nlohmann::json& arr, const std::string& file, Scenario& s) {
-  if (!arr.is_array()) throw InputError(file + ": lesions", "expected an array of lesions");
+  if (!arr.is_array()) {
+    throw InputError(file + ": lesions", "expected an array of lesions");
+  }
   for (std::size_t i = 0; i < arr.size(); ++i) {
     JsonObject o(arr[i], file, indexPath("lesions", i));
     LesionEntry e;
@@ -110,8 +145,11 @@ void parseLesions(const nlohmann::json& arr, const std::string& file, Scenario& 
     e.label = o.integer("label", 0, 0, 255);
     e.centerMm = o.vec3("centerMm");
     e.radiiMm = o.vec3("radiiMm");
-    for (double r : e.radiiMm)
-      if (!(r > 0.0)) o.fail("radiiMm", "radii must be > 0 mm");
+    for (double r : e.radiiMm) {
+      if (!(r > 0.0)) {
+        o.fail("radiiMm", "radii must be > 0 mm");
+      }
+    }
     e.lobulation = o.number("lobulation", 0.0, 0.0, 0.5);
     e.seed = std::uint64_t(o.integer("seed", 1, 0, 2147483647));
     e.contrastHu = o.number("contrastHu", -40.0, -1000.0, 1000.0);
@@ -123,9 +161,12 @@ void parseLesions(const nlohmann::json& arr, const std::string& file, Scenario& 
 
 void parseTissues(const nlohmann::json& j, const std::string& file, Scenario& s) {
   auto parseRules = [&](const nlohmann::json& arr, const std::string& path) {
-    if (!arr.is_array()) throw InputError(file + ": " + path, "expected an array of tissue rules");
-    for (std::size_t i = 0; i < arr.size(); ++i)
+    if (!arr.is_array()) {
+      throw InputError(file + ": " + path, "expected an array of tissue rules");
+    }
+    for (std::size_t i = 0; i < arr.size(); ++i) {
       s.rules.push_back(parseRule(JsonObject(arr[i], file, indexPath(path, i))));
+    }
   };
   if (j.is_array()) {
     parseRules(j, "tissues");
@@ -134,11 +175,17 @@ void parseTissues(const nlohmann::json& j, const std::string& file, Scenario& s)
   JsonObject o(j, file, "tissues");
   if (o.has("preset")) {
     s.preset = o.string("preset");
-    if (!fs::exists(presetPath(s.preset)))
-      o.fail("preset", "unknown preset \"" + s.preset + "\" (no " + presetPath(s.preset).string() + ")");
+    if (!fs::exists(presetPath(s.preset))) {
+      o.fail("preset",
+             "unknown preset \"" + s.preset + "\" (no " + presetPath(s.preset).string() + ")");
+    }
   }
-  if (o.has("rules")) parseRules(o.raw("rules"), "tissues.rules");
-  if (s.preset.empty() && s.rules.empty()) o.fail("", "needs \"preset\" and/or \"rules\"");
+  if (o.has("rules")) {
+    parseRules(o.raw("rules"), "tissues.rules");
+  }
+  if (s.preset.empty() && s.rules.empty()) {
+    o.fail("", "needs \"preset\" and/or \"rules\"");
+  }
   o.finish();
 }
 
@@ -149,8 +196,9 @@ void parseBeam(JsonObject o, Scenario& s) {
   b.profile = profile == "gaussian" ? Profile::Gaussian : Profile::Uniform;
   if (type == "parallel") {
     ParallelBeam p;
-    p.aperture = o.choice("aperture", {"disk", "square"}, "disk") == "square" ? ApertureShape::Square
-                                                                             : ApertureShape::Disk;
+    p.aperture = o.choice("aperture", {"disk", "square"}, "disk") == "square"
+                     ? ApertureShape::Square
+                     : ApertureShape::Disk;
     p.radiusMm = o.number("radiusMm", std::nullopt, 0.0, 1e4, true);
     b.shape = p;
   } else if (type == "cone") {
@@ -168,13 +216,20 @@ void parseBeam(JsonObject o, Scenario& s) {
     n.tipLengthMm = o.number("tipLengthMm", std::nullopt, 0.0, 1e3);
     b.shape = n;
   }
-  const bool countRays = type == "needle" || (type == "cone" && std::get<ConeBeam>(b.shape).radiusMm == 0.0);
+  const bool countRays =
+      type == "needle" || (type == "cone" && std::get<ConeBeam>(b.shape).radiusMm == 0.0);
   if (countRays) {
     b.rays = o.integer("rays", std::nullopt, 1, 10000000);
-    if (b.profile == Profile::Gaussian) b.sigmaDeg = o.number("sigmaDeg", std::nullopt, 0.0, 360.0, true);
+    if (b.profile == Profile::Gaussian) {
+      b.sigmaDeg = o.number("sigmaDeg", std::nullopt, 0.0, 360.0, true);
+    }
   } else {
-    b.raySpacingMm = o.number("raySpacingMm", 0.5, 0.0, 1e3, true);
-    if (b.profile == Profile::Gaussian) b.sigmaMm = o.number("sigmaMm", std::nullopt, 0.0, 1e4, true);
+    // 0 (the default): half the smallest voxel spacing, set once the volume is known; ray
+    // spacings between h/2 and h alias the fluence over voxel columns (docs/speed-vs-error.md).
+    b.raySpacingMm = o.number("raySpacingMm", 0.0, 0.0, 1e3);
+    if (b.profile == Profile::Gaussian) {
+      b.sigmaMm = o.number("sigmaMm", std::nullopt, 0.0, 1e4, true);
+    }
   }
   s.deposition.stepMm = o.number("stepMm", 0.0, 0.0, 1e3);
   const std::string kernel = o.choice("kernel", {"trilinear", "gaussian"}, "trilinear");
@@ -185,7 +240,11 @@ void parseBeam(JsonObject o, Scenario& s) {
   }
   o.finish();
   try {
-    b.validate("beam");
+    BeamSpec check = b;
+    if (check.raySpacingMm == 0.0) {
+      check.raySpacingMm = 1.0;  // resolved against the grid later
+    }
+    check.validate("beam");
   } catch (const InputError& e) {
     throw InputError(fileLabel(s.file) + ": " + e.where(), e.problem());
   }
@@ -204,7 +263,9 @@ void parseDevice(JsonObject o, Scenario& s) {
     }
   } else if (d.type == "recording") {
     d.path = resolve(s.file, o.string("path"));
-    if (!fs::exists(d.path)) o.fail("path", "recording not found: " + d.path.string());
+    if (!fs::exists(d.path)) {
+      o.fail("path", "recording not found: " + d.path.string());
+    }
   } else {
     d.path = o.has("path") ? fs::path(o.string("path")) : fs::path();
   }
@@ -219,8 +280,12 @@ void parseRender(JsonObject o, Scenario& s) {
   if (o.has("framesAtS")) {
     r.framesAtS = o.numbers("framesAtS");
     for (std::size_t i = 0; i < r.framesAtS.size(); ++i) {
-      if (r.framesAtS[i] < 0.0) o.fail("framesAtS", "times must be >= 0 s");
-      if (i > 0 && !(r.framesAtS[i] > r.framesAtS[i - 1])) o.fail("framesAtS", "times must increase");
+      if (r.framesAtS[i] < 0.0) {
+        o.fail("framesAtS", "times must be >= 0 s");
+      }
+      if (i > 0 && !(r.framesAtS[i] > r.framesAtS[i - 1])) {
+        o.fail("framesAtS", "times must increase");
+      }
     }
   }
   r.slices = o.boolean("slices", true);
@@ -251,9 +316,14 @@ void parseScore(JsonObject o, Scenario& s) {
   s.score.tumour = o.string("tumour", "");
   if (o.has("critical")) {
     const auto& arr = o.raw("critical");
-    if (!arr.is_array()) o.fail("critical", "expected an array of label names");
+    if (!arr.is_array()) {
+      o.fail("critical", "expected an array of label names");
+    }
     for (std::size_t i = 0; i < arr.size(); ++i) {
-      if (!arr[i].is_string()) throw InputError(fileLabel(s.file) + ": " + indexPath("score.critical", i), "expected a label name");
+      if (!arr[i].is_string()) {
+        throw InputError(fileLabel(s.file) + ": " + indexPath("score.critical", i),
+                         "expected a label name");
+      }
       s.score.critical.push_back(arr[i].get<std::string>());
     }
   }
@@ -278,8 +348,12 @@ Scenario parseScenario(const nlohmann::json& json, const fs::path& file) {
   s.description = root.string("description", "");
   s.space = root.choice("space", {"LPS", "RAS"}, "LPS");
   parseVolume(root.object("volume"), s);
-  if (root.has("labels")) parseLabels(root.object("labels"), s);
-  if (root.has("lesions")) parseLesions(root.raw("lesions"), f, s);
+  if (root.has("labels")) {
+    parseLabels(root.object("labels"), s);
+  }
+  if (root.has("lesions")) {
+    parseLesions(root.raw("lesions"), f, s);
+  }
   parseTissues(root.raw("tissues"), f, s);
   parseBeam(root.object("beam"), s);
   parseDevice(root.object("device"), s);
@@ -287,11 +361,16 @@ Scenario parseScenario(const nlohmann::json& json, const fs::path& file) {
   s.dtS = sim.number("dtS", 1.0, 0.0, 3600.0, true);
   s.durationS = sim.number("durationS", std::nullopt, 0.0, 1e6, true);
   s.deposition.cutoffFraction = sim.number("cutoffFraction", 1e-6, 0.0, 0.5);
-  s.precision = sim.choice("precision", {"float", "double"}, "float") == "double" ? EnergyPrecision::Double
-                                                                                   : EnergyPrecision::Float;
+  s.precision = sim.choice("precision", {"float", "double"}, "float") == "double"
+                    ? EnergyPrecision::Double
+                    : EnergyPrecision::Float;
   sim.finish();
-  if (root.has("render")) parseRender(root.object("render"), s);
-  if (root.has("score")) parseScore(root.object("score"), s);
+  if (root.has("render")) {
+    parseRender(root.object("render"), s);
+  }
+  if (root.has("score")) {
+    parseScore(root.object("score"), s);
+  }
   root.finish();
   return s;
 }
@@ -301,14 +380,23 @@ std::vector<TissueRule> readPreset(const fs::path& file) {
   JsonObject o(j, file.string(), "");
   (void)o.string("preset");
   (void)o.string("description", "");
-  if (o.has("modality")) (void)o.string("modality");
-  if (o.has("frequencyMHz")) (void)o.number("frequencyMHz");
-  if (o.has("notes")) (void)o.raw("notes");
+  if (o.has("modality")) {
+    (void)o.string("modality");
+  }
+  if (o.has("frequencyMHz")) {
+    (void)o.number("frequencyMHz");
+  }
+  if (o.has("notes")) {
+    (void)o.raw("notes");
+  }
   const auto& arr = o.raw("tissues");
-  if (!arr.is_array() || arr.empty()) o.fail("tissues", "expected a non-empty array of tissue rules");
+  if (!arr.is_array() || arr.empty()) {
+    o.fail("tissues", "expected a non-empty array of tissue rules");
+  }
   std::vector<TissueRule> rules;
-  for (std::size_t i = 0; i < arr.size(); ++i)
+  for (std::size_t i = 0; i < arr.size(); ++i) {
     rules.push_back(parseRule(JsonObject(arr[i], file.string(), indexPath("tissues", i))));
+  }
   o.finish();
   return rules;
 }

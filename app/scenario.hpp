@@ -42,10 +42,10 @@ struct LesionEntry {
 
 struct TissueRule {
   std::string name;
-  std::optional<std::string> label;             // label name (label rules win)
+  std::optional<std::string> label;              // label name (label rules win)
   std::optional<std::array<double, 2>> huRange;  // inclusive HU range
-  Tissue tissue;                                 // attenuation, threshold, colour, opacity, heat sink
-  std::string jsonPath;                          // where it came from, for errors
+  Tissue tissue;         // attenuation, threshold, colour, opacity, heat sink
+  std::string jsonPath;  // where it came from, for errors
 };
 
 struct DeviceSource {
@@ -57,7 +57,7 @@ struct DeviceSource {
 };
 
 struct CameraSpec {
-  bool framing = true;                       // no explicit eye: frame the grid from `viewDir`
+  bool framing = true;  // no explicit eye: frame the grid from `viewDir`
   std::string projection = "perspective";
   std::array<double, 3> eyeMm{};
   std::array<double, 3> targetMm{};
@@ -72,7 +72,7 @@ struct RenderSpec {
   int heightPx = 384;
   CameraSpec camera;
   std::string transfer = "opaque";  // "opaque", "semi-transparent"
-  std::vector<double> framesAtS;     // times at which frames are written (end always)
+  std::vector<double> framesAtS;    // times at which frames are written (end always)
   bool slices = true;
   double windowHu = 400.0;
   double levelHu = 40.0;

@@ -41,10 +41,10 @@ struct Case {
 struct RunOptions {
   std::filesystem::path outDir = "out";
   int threads = 1;
-  bool progress = false;                     // progress bar on stderr
-  bool writeOutputs = true;                  // report, volumes, images, timeline
-  std::optional<double> durationS;           // overrides simulation.durationS
-  std::optional<int> renderSizePx;           // overrides render.widthPx/heightPx
+  bool progress = false;                          // progress bar on stderr
+  bool writeOutputs = true;                       // report, volumes, images, timeline
+  std::optional<double> durationS;                // overrides simulation.durationS
+  std::optional<int> renderSizePx;                // overrides render.widthPx/heightPx
   std::optional<std::filesystem::path> recordTo;  // record the device stream (JSON Lines)
   std::unique_ptr<devices::ToolDevice> device;    // overrides the scenario's device
   std::function<void(const std::string&)> log;    // safety events and notes

@@ -16,14 +16,16 @@ namespace {
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 
 void requirePositive(double v, const std::string& where, const char* unit) {
-  if (!(v > 0.0) || !std::isfinite(v))
-    throw InputError(where, std::string("must be finite and > 0 ") + unit + ", got " +
-                                std::to_string(v));
+  if (!(v > 0.0) || !std::isfinite(v)) {
+    throw InputError(where,
+                     std::string("must be finite and > 0 ") + unit + ", got " + std::to_string(v));
+  }
 }
 void requireNonNegative(double v, const std::string& where, const char* unit) {
-  if (!(v >= 0.0) || !std::isfinite(v))
-    throw InputError(where, std::string("must be finite and >= 0 ") + unit + ", got " +
-                                std::to_string(v));
+  if (!(v >= 0.0) || !std::isfinite(v)) {
+    throw InputError(where,
+                     std::string("must be finite and >= 0 ") + unit + ", got " + std::to_string(v));
+  }
 }
 
 struct Frame {
@@ -46,14 +48,18 @@ std::vector<glm::dvec2> aperturePoints(double radiusMm, double spacingMm, Apertu
   for (int j = 0; j < n; ++j) {
     for (int i = 0; i < n; ++i) {
       const glm::dvec2 p((double(i) - c) * spacingMm, (double(j) - c) * spacingMm);
-      if (shape == ApertureShape::Disk && glm::dot(p, p) > r2) continue;
+      if (shape == ApertureShape::Disk && glm::dot(p, p) > r2) {
+        continue;
+      }
       pts.push_back(p);
     }
   }
   return pts;
 }
 
-double gaussian(double x2, double sigma) { return std::exp(-x2 / (2.0 * sigma * sigma)); }
+double gaussian(double x2, double sigma) {
+  return std::exp(-x2 / (2.0 * sigma * sigma));
+}
 
 // Spherical Fibonacci point i of n on the cap cosθ ∈ [cosMax, 1] around +z: uniform in solid
 // angle, deterministic and well spread.
@@ -67,9 +73,15 @@ glm::dvec3 fibonacciCap(int i, int n, double cosMax) {
 
 void normalizeEnergies(std::vector<Ray>& rays, std::vector<double>& w, double energyJ) {
   double sum = 0.0;
-  for (double x : w) sum += x;
-  if (!(sum > 0.0)) throw InputError("beam", "profile leaves no ray with energy");
-  for (std::size_t i = 0; i < rays.size(); ++i) rays[i].energyJ = energyJ * (w[i] / sum);
+  for (double x : w) {
+    sum += x;
+  }
+  if (!(sum > 0.0)) {
+    throw InputError("beam", "profile leaves no ray with energy");
+  }
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    rays[i].energyJ = energyJ * (w[i] / sum);
+  }
 }
 
 }  // namespace
@@ -90,19 +102,26 @@ void BeamSpec::validate(const std::string& where) const {
       std::holds_alternative<NeedleBeam>(shape) ||
       (std::holds_alternative<ConeBeam>(shape) && std::get<ConeBeam>(shape).radiusMm == 0.0);
   if (usesRayCount) {
-    if (rays <= 0) throw InputError(where + ".rays", "must be >= 1, got " + std::to_string(rays));
-    if (gaussianProfile) requirePositive(sigmaDeg, where + ".sigmaDeg", "degrees");
+    if (rays <= 0) {
+      throw InputError(where + ".rays", "must be >= 1, got " + std::to_string(rays));
+    }
+    if (gaussianProfile) {
+      requirePositive(sigmaDeg, where + ".sigmaDeg", "degrees");
+    }
   } else {
     requirePositive(raySpacingMm, where + ".raySpacingMm", "mm");
-    if (gaussianProfile) requirePositive(sigmaMm, where + ".sigmaMm", "mm");
+    if (gaussianProfile) {
+      requirePositive(sigmaMm, where + ".sigmaMm", "mm");
+    }
   }
   if (const auto* p = std::get_if<ParallelBeam>(&shape)) {
     requirePositive(p->radiusMm, where + ".radiusMm", "mm");
   } else if (const auto* c = std::get_if<ConeBeam>(&shape)) {
     requireNonNegative(c->radiusMm, where + ".radiusMm", "mm");
-    if (!(c->halfAngleDeg > 0.0 && c->halfAngleDeg < 90.0))
-      throw InputError(where + ".halfAngleDeg", "must lie in (0, 90) degrees, got " +
-                                                    std::to_string(c->halfAngleDeg));
+    if (!(c->halfAngleDeg > 0.0 && c->halfAngleDeg < 90.0)) {
+      throw InputError(where + ".halfAngleDeg",
+                       "must lie in (0, 90) degrees, got " + std::to_string(c->halfAngleDeg));
+    }
   } else if (const auto* f = std::get_if<FocusedBeam>(&shape)) {
     requirePositive(f->radiusMm, where + ".radiusMm", "mm");
     requirePositive(f->focusDepthMm, where + ".focusDepthMm", "mm");
@@ -113,11 +132,15 @@ void BeamSpec::validate(const std::string& where) const {
 
 std::vector<Ray> castRays(const BeamSpec& spec, const ToolState& pose, double energyJ) {
   spec.validate();
-  if (!(energyJ >= 0.0) || !std::isfinite(energyJ))
-    throw InputError("energyJ", "must be finite and >= 0 J (powerW · dtS), got " +
-                                    std::to_string(energyJ));
-  for (int a = 0; a < 3; ++a)
-    if (!std::isfinite(pose.tipMm[a])) throw InputError("tipMm", "must be finite");
+  if (!(energyJ >= 0.0) || !std::isfinite(energyJ)) {
+    throw InputError("energyJ",
+                     "must be finite and >= 0 J (powerW · dtS), got " + std::to_string(energyJ));
+  }
+  for (int a = 0; a < 3; ++a) {
+    if (!std::isfinite(pose.tipMm[a])) {
+      throw InputError("tipMm", "must be finite");
+    }
+  }
   const Frame f = frameOf(pose);
   const bool gauss = spec.profile == Profile::Gaussian;
   std::vector<Ray> rays;

@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <atomic>
-#include <memory>
-#include <thread>
 #include <cmath>
 #include <cstring>
+#include <memory>
 #include <string>
+#include <thread>
 
 #include <glm/glm.hpp>
 
@@ -25,20 +25,26 @@ Ledger& Ledger::operator+=(const Ledger& o) {
 }
 
 void DepositionSettings::validate(const std::string& where) const {
-  if (!(stepMm >= 0.0) || !std::isfinite(stepMm))
-    throw InputError(where + ".stepMm", "must be finite and >= 0 mm (0: smallest voxel spacing), got " +
-                                            std::to_string(stepMm));
-  if (!(cutoffFraction >= 0.0 && cutoffFraction < 1.0))
+  if (!(stepMm >= 0.0) || !std::isfinite(stepMm)) {
+    throw InputError(
+        where + ".stepMm",
+        "must be finite and >= 0 mm (0: smallest voxel spacing), got " + std::to_string(stepMm));
+  }
+  if (!(cutoffFraction >= 0.0 && cutoffFraction < 1.0)) {
     throw InputError(where + ".cutoffFraction",
                      "must lie in [0, 1), got " + std::to_string(cutoffFraction));
-  if (threads < 1)
+  }
+  if (threads < 1) {
     throw InputError(where + ".threads", "must be >= 1, got " + std::to_string(threads));
+  }
   if (kernel.type == SplatKernelType::Gaussian) {
-    if (!(kernel.sigmaVoxels > 0.0) || !std::isfinite(kernel.sigmaVoxels))
+    if (!(kernel.sigmaVoxels > 0.0) || !std::isfinite(kernel.sigmaVoxels)) {
       throw InputError(where + ".kernel.sigmaVoxels", "must be finite and > 0 voxels");
-    if (kernel.radiusVoxels < 1 || kernel.radiusVoxels > 4)
-      throw InputError(where + ".kernel.radiusVoxels", "must lie in [1, 4] voxels, got " +
-                                                           std::to_string(kernel.radiusVoxels));
+    }
+    if (kernel.radiusVoxels < 1 || kernel.radiusVoxels > 4) {
+      throw InputError(where + ".kernel.radiusVoxels",
+                       "must lie in [1, 4] voxels, got " + std::to_string(kernel.radiusVoxels));
+    }
   }
 }
 
@@ -54,21 +60,25 @@ AblationState::AblationState(ClassVolume tissueClass, TissueTable table, EnergyP
     const Tissue& t = table_.tissues[c];
     muPerMm_[c] = t.attenuationPerMm;
     const double thrJ = t.thresholdJPerMl * voxelMl;
-    if (thrJ > double(std::numeric_limits<float>::max()))
+    if (thrJ > double(std::numeric_limits<float>::max())) {
       throw InputError("tissues[" + std::to_string(c) + "].thresholdJPerMl",
                        "threshold per voxel exceeds the float range");
+    }
     thresholdJ_[c] = float(thrJ);
     ablatable_[c] = thrJ > 0.0 && !t.heatSink;
   }
-  for (std::uint8_t c : classes_.values())
-    if (std::size_t(c) >= table_.tissues.size())
+  for (std::uint8_t c : classes_.values()) {
+    if (std::size_t(c) >= table_.tissues.size()) {
       throw InputError("tissueClass", "voxel refers to tissue class " + std::to_string(c) +
                                           " but only " + std::to_string(table_.tissues.size()) +
                                           " tissues are defined");
-  if (precision_ == EnergyPrecision::Float)
+    }
+  }
+  if (precision_ == EnergyPrecision::Float) {
     energyF_.assign(classes_.size(), 0.0F);
-  else
+  } else {
     energyD_.assign(classes_.size(), 0.0);
+  }
   const glm::ivec3 n = classes_.grid().size;
   bricks_ = (n + ((1 << kBrickLog2) - 1)) >> kBrickLog2;
   brickVersion_.assign(std::size_t(bricks_.x) * std::size_t(bricks_.y) * std::size_t(bricks_.z), 0);
@@ -76,12 +86,16 @@ AblationState::AblationState(ClassVolume tissueClass, TissueTable table, EnergyP
 
 double AblationState::fill(std::size_t voxel) const {
   const double t = thresholdJ(voxel);
-  if (!(t > 0.0)) return 1.0;
+  if (!(t > 0.0)) {
+    return 1.0;
+  }
   return std::min(1.0, energyJ(voxel) / t);
 }
 
 Volume<float> AblationState::energyVolume() const {
-  if (precision_ == EnergyPrecision::Float) return Volume<float>(grid(), energyF_);
+  if (precision_ == EnergyPrecision::Float) {
+    return Volume<float>(grid(), energyF_);
+  }
   std::vector<float> v(energyD_.size());
   std::transform(energyD_.begin(), energyD_.end(), v.begin(), [](double e) { return float(e); });
   return Volume<float>(grid(), std::move(v));
@@ -89,22 +103,30 @@ Volume<float> AblationState::energyVolume() const {
 
 std::size_t AblationState::ablatedCount() const {
   std::size_t n = 0;
-  for (std::size_t i = 0; i < classes_.size(); ++i) n += ablated(i) ? 1 : 0;
+  for (std::size_t i = 0; i < classes_.size(); ++i) {
+    n += ablated(i) ? 1 : 0;
+  }
   return n;
 }
 
 double AblationState::totalEnergyJ() const {
   double s = 0.0;
-  if (precision_ == EnergyPrecision::Float)
-    for (float e : energyF_) s += double(e);
-  else
-    for (double e : energyD_) s += e;
+  if (precision_ == EnergyPrecision::Float) {
+    for (float e : energyF_) {
+      s += double(e);
+    }
+  } else {
+    for (double e : energyD_) {
+      s += e;
+    }
+  }
   return s;
 }
 
 bool AblationState::allFinite() const {
-  if (precision_ == EnergyPrecision::Float)
+  if (precision_ == EnergyPrecision::Float) {
     return std::all_of(energyF_.begin(), energyF_.end(), [](float e) { return std::isfinite(e); });
+  }
   return std::all_of(energyD_.begin(), energyD_.end(), [](double e) { return std::isfinite(e); });
 }
 
@@ -117,17 +139,17 @@ std::uint64_t AblationState::stateHash() const {
       h *= 1099511628211ULL;
     }
   };
-  if (precision_ == EnergyPrecision::Float)
+  if (precision_ == EnergyPrecision::Float) {
     eat(energyF_.data(), energyF_.size() * sizeof(float));
-  else
+  } else {
     eat(energyD_.data(), energyD_.size() * sizeof(double));
+  }
   return h;
 }
 
 std::size_t AblationState::stateBytes() const {
   return classes_.size() * sizeof(std::uint8_t) + energyF_.size() * sizeof(float) +
-         energyD_.size() * sizeof(double) +
-         brickVersion_.size() * sizeof(std::uint32_t);
+         energyD_.size() * sizeof(double) + brickVersion_.size() * sizeof(std::uint32_t);
 }
 
 namespace {
@@ -138,7 +160,6 @@ struct Material {
   double alphaFull;  // 1 − exp(−μ·stepMm)
   float capJ;        // threshold per voxel
 };
-
 
 struct RayResult {
   double absorbedJ = 0.0;
@@ -166,12 +187,16 @@ Clipped clip(const Grid& g, const glm::dmat3& w2i, const Ray& ray) {
     const double lo = -0.5;
     const double hi = double(g.size[a]) - 0.5;
     if (c.dir[a] == 0.0) {
-      if (c.p0[a] < lo || c.p0[a] > hi) return c;  // parallel to the slab and outside it
+      if (c.p0[a] < lo || c.p0[a] > hi) {
+        return c;  // parallel to the slab and outside it
+      }
       continue;
     }
     double ta = (lo - c.p0[a]) / c.dir[a];
     double tb = (hi - c.p0[a]) / c.dir[a];
-    if (ta > tb) std::swap(ta, tb);
+    if (ta > tb) {
+      std::swap(ta, tb);
+    }
     t0 = std::max(t0, ta);
     t1 = std::min(t1, tb);
   }
@@ -203,7 +228,7 @@ struct Marcher {
   T* energy;
   const double* mu;
   const float* thr;
-  const double* alphaFull;  // per class, for a full step
+  const double* alphaFull;   // per class, for a full step
   const Material* material;  // per class: α for a full step and the cap, packed
   std::uint32_t* brickVersion;
   std::uint32_t version;
@@ -219,13 +244,20 @@ struct Marcher {
     hi = glm::min(hi, n - 1);
     lo >>= AblationState::kBrickLog2;
     hi >>= AblationState::kBrickLog2;
-    if (lo == lastMarkedLo && hi == lastMarkedHi) return;
+    if (lo == lastMarkedLo && hi == lastMarkedHi) {
+      return;
+    }
     lastMarkedLo = lo;
     lastMarkedHi = hi;
-    for (int z = lo.z; z <= hi.z; ++z)
-      for (int y = lo.y; y <= hi.y; ++y)
-        for (int x = lo.x; x <= hi.x; ++x)
-          brickVersion[std::size_t(x) + std::size_t(bricks.x) * (std::size_t(y) + std::size_t(bricks.y) * std::size_t(z))] = version;
+    for (int z = lo.z; z <= hi.z; ++z) {
+      for (int y = lo.y; y <= hi.y; ++y) {
+        for (int x = lo.x; x <= hi.x; ++x) {
+          brickVersion[std::size_t(x) +
+                       std::size_t(bricks.x) *
+                           (std::size_t(y) + std::size_t(bricks.y) * std::size_t(z))] = version;
+        }
+      }
+    }
   }
 
   // Equation (6) for one voxel; returns the energy the voxel took up, which is exactly the
@@ -235,7 +267,9 @@ struct Marcher {
     const std::uint8_t c = cls[idx];
     const T cap = T(thr[c]);
     const T e = energy[idx];
-    if (!(e < cap)) return 0.0;  // saturated, or a zero threshold: absorbs nothing
+    if (!(e < cap)) {
+      return 0.0;  // saturated, or a zero threshold: absorbs nothing
+    }
     const double want = receivedJ * alphaOf(c);
     const double room = double(cap) - double(e);
     // Reaching the threshold to within kReachTolerance (relative) counts as reaching it, so
@@ -255,10 +289,10 @@ struct Marcher {
 
   template <class AlphaOf>
   inline double splatTrilinear(const glm::dvec3& p, double eRay, const AlphaOf& alphaOf) const {
-    int i0, j0, k0;
-    double fx, fy, fz;
-    if (p.x >= 0.0 && p.y >= 0.0 && p.z >= 0.0 && p.x < double(n.x - 1) &&
-        p.y < double(n.y - 1) && p.z < double(n.z - 1)) {
+    int i0 = 0, j0 = 0, k0 = 0;
+    double fx = 0.0, fy = 0.0, fz = 0.0;
+    if (p.x >= 0.0 && p.y >= 0.0 && p.z >= 0.0 && p.x < double(n.x - 1) && p.y < double(n.y - 1) &&
+        p.z < double(n.z - 1)) {
       i0 = int(p.x);  // interior: all eight neighbours exist (the common case)
       j0 = int(p.y);
       k0 = int(p.z);
@@ -293,10 +327,13 @@ struct Marcher {
       const int bx1 = std::min(i0 + 1, n.x - 1) >> AblationState::kBrickLog2;
       const int by1 = std::min(j0 + 1, n.y - 1) >> AblationState::kBrickLog2;
       const int bz1 = std::min(k0 + 1, n.z - 1) >> AblationState::kBrickLog2;
-      if ((bx ^ bx1) | (by ^ by1) | (bz ^ bz1))
+      if ((bx ^ bx1) | (by ^ by1) | (bz ^ bz1)) {
         markChanged({i0, j0, k0}, {i0 + 1, j0 + 1, k0 + 1});
-      else  // one brick: the common case
-        brickVersion[std::size_t(bx) + std::size_t(bricks.x) * (std::size_t(by) + std::size_t(bricks.y) * std::size_t(bz))] = version;
+      } else {  // one brick: the common case
+        brickVersion[std::size_t(bx) +
+                     std::size_t(bricks.x) *
+                         (std::size_t(by) + std::size_t(bricks.y) * std::size_t(bz))] = version;
+      }
     }
     return took;
   }
@@ -329,11 +366,14 @@ struct Marcher {
       for (int j = lo.y; j <= hi.y; ++j) {
         const double wzy = wz * gy[j - lo.y];
         const std::size_t row = std::size_t(j) * sy + std::size_t(k) * sz;
-        for (int i = lo.x; i <= hi.x; ++i)
+        for (int i = lo.x; i <= hi.x; ++i) {
           took += absorb(row + std::size_t(i), wzy * gx[i - lo.x], alphaOf);
+        }
       }
     }
-    if (took > 0.0) markChanged(lo, hi);
+    if (took > 0.0) {
+      markChanged(lo, hi);
+    }
     return took;
   }
 
@@ -375,7 +415,8 @@ struct Marcher {
     const double lx = double(n.x - 1), ly = double(n.y - 1), lz = double(n.z - 1);
     const std::size_t SY = sy, SZ = sz;
     const int BL = AblationState::kBrickLog2;
-    const std::size_t nbx = std::size_t(bricks.x), nbxy = std::size_t(bricks.x) * std::size_t(bricks.y);
+    const std::size_t nbx = std::size_t(bricks.x),
+                      nbxy = std::size_t(bricks.x) * std::size_t(bricks.y);
     const double step = stepMm, t0 = c.tEnter;
     const glm::dvec3 p0 = c.p0, d = c.dir;
     const double keep = 1.0 - kReachTolerance;
@@ -383,7 +424,9 @@ struct Marcher {
       const Material m = mt[cl[idx]];
       const T cap = T(m.capJ);
       const T ev = en[idx];
-      if (!(ev < cap)) return 0.0;
+      if (!(ev < cap)) {
+        return 0.0;
+      }
       const double want = rec * m.alphaFull;
       const double room = double(cap) - double(ev);
       if (want >= room * keep) {
@@ -402,7 +445,7 @@ struct Marcher {
     for (std::int64_t k = 0; k < nSteps; ++k) {
       const double t = t0 + (double(k) + 0.5) * step;
       const glm::dvec3 p = p0 + t * d;
-      double took;
+      double took = 0.0;
       if (p.x >= 0.0 && p.y >= 0.0 && p.z >= 0.0 && p.x < lx && p.y < ly && p.z < lz) {
         const int i0 = int(p.x), j0 = int(p.y), k0 = int(p.z);
         const double fx = p.x - double(i0), fy = p.y - double(j0), fz = p.z - double(k0);
@@ -420,10 +463,11 @@ struct Marcher {
         took += one(base + SZ + SY + 1, wy1z1 * ex1);
         if (took > 0.0) {
           const int bx = i0 >> BL, by = j0 >> BL, bz = k0 >> BL;
-          if (((bx ^ ((i0 + 1) >> BL)) | (by ^ ((j0 + 1) >> BL)) | (bz ^ ((k0 + 1) >> BL))) != 0)
+          if (((bx ^ ((i0 + 1) >> BL)) | (by ^ ((j0 + 1) >> BL)) | (bz ^ ((k0 + 1) >> BL))) != 0) {
             markChanged({i0, j0, k0}, {i0 + 1, j0 + 1, k0 + 1});
-          else
+          } else {
             bv[std::size_t(bx) + nbx * std::size_t(by) + nbxy * std::size_t(bz)] = ver;
+          }
         }
       } else {
         took = splatTrilinear(p, e, full);
@@ -432,7 +476,8 @@ struct Marcher {
       e -= took;
       ++r.steps;
       if (e < stopBelow || e <= 0.0) {
-        r.cutoffJ = e;  // may be a rounding residue of a few ulp below zero; kept so the ledger closes
+        r.cutoffJ =
+            e;  // may be a rounding residue of a few ulp below zero; kept so the ledger closes
         return true;
       }
     }
@@ -443,7 +488,9 @@ struct Marcher {
   RayResult march(const Ray& ray) {
     RayResult r;
     const double e0 = ray.energyJ;
-    if (!(e0 > 0.0)) return r;
+    if (!(e0 > 0.0)) {
+      return r;
+    }
     const Clipped c = clip(grid, grid.worldToIndexMatrix(), ray);
     if (!c.hit()) {
       r.escapedJ = e0;
@@ -454,7 +501,9 @@ struct Marcher {
     double e = e0;
     auto full = [this](std::uint8_t cl) { return alphaFull[cl]; };
     if (kernel.type == SplatKernelType::Trilinear) {
-      if (fullStepsTrilinear(c, s.full, e, stopBelow, r)) return r;
+      if (fullStepsTrilinear(c, s.full, e, stopBelow, r)) {
+        return r;
+      }
     }
     for (std::int64_t k = kernel.type == SplatKernelType::Trilinear ? s.full : 0; k < s.full; ++k) {
       const double t = c.tEnter + (double(k) + 0.5) * stepMm;
@@ -463,7 +512,8 @@ struct Marcher {
       e -= took;
       ++r.steps;
       if (e < stopBelow || e <= 0.0) {
-        r.cutoffJ = e;  // may be a rounding residue of a few ulp below zero; kept so the ledger closes
+        r.cutoffJ =
+            e;  // may be a rounding residue of a few ulp below zero; kept so the ledger closes
         return r;
       }
     }
@@ -489,32 +539,46 @@ struct Marcher {
   // within half a coarse step of it, dilated by the splat kernel's reach. A superset is all
   // the scheduler needs: a larger footprint only adds waiting, never a wrong order.
   void footprint(const Ray& ray, std::vector<std::uint32_t>& out) const {
-    if (!(ray.energyJ > 0.0)) return;
+    if (!(ray.energyJ > 0.0)) {
+      return;
+    }
     const Clipped c = clip(grid, grid.worldToIndexMatrix(), ray);
-    if (!c.hit()) return;
+    if (!c.hit()) {
+      return;
+    }
     const double maxComp = std::max({std::abs(c.dir.x), std::abs(c.dir.y), std::abs(c.dir.z)});
     const double coarseT = 4.0 / maxComp;  // at most 4 voxels per axis between coarse points
     const double len = c.tExit - c.tEnter;
     const auto nCoarse = std::int64_t(std::ceil(len / coarseT));
-    const double reach = kernel.type == SplatKernelType::Trilinear ? 1.0 : double(kernel.radiusVoxels) + 0.5;
+    const double reach =
+        kernel.type == SplatKernelType::Trilinear ? 1.0 : double(kernel.radiusVoxels) + 0.5;
     glm::dvec3 half;
-    for (int a = 0; a < 3; ++a) half[a] = std::abs(c.dir[a]) * 0.5 * coarseT + reach + 1e-9;
+    for (int a = 0; a < 3; ++a) {
+      half[a] = std::abs(c.dir[a]) * 0.5 * coarseT + reach + 1e-9;
+    }
     glm::ivec3 lastLo(-1), lastHi(-1);
     for (std::int64_t k = 0; k <= nCoarse; ++k) {
       const double t = std::min(c.tEnter + double(k) * coarseT, c.tExit);
       const glm::dvec3 p = c.p0 + t * c.dir;
       glm::ivec3 lo, hi;
       for (int a = 0; a < 3; ++a) {
-        lo[a] = std::clamp(int(std::floor(p[a] - half[a])), 0, n[a] - 1) >> AblationState::kBrickLog2;
-        hi[a] = std::clamp(int(std::floor(p[a] + half[a])) + 1, 0, n[a] - 1) >> AblationState::kBrickLog2;
+        lo[a] =
+            std::clamp(int(std::floor(p[a] - half[a])), 0, n[a] - 1) >> AblationState::kBrickLog2;
+        hi[a] = std::clamp(int(std::floor(p[a] + half[a])) + 1, 0, n[a] - 1) >>
+                AblationState::kBrickLog2;
       }
-      if (lo == lastLo && hi == lastHi) continue;
+      if (lo == lastLo && hi == lastHi) {
+        continue;
+      }
       lastLo = lo;
       lastHi = hi;
-      for (int z = lo.z; z <= hi.z; ++z)
-        for (int y = lo.y; y <= hi.y; ++y)
-          for (int x = lo.x; x <= hi.x; ++x)
+      for (int z = lo.z; z <= hi.z; ++z) {
+        for (int y = lo.y; y <= hi.y; ++y) {
+          for (int x = lo.x; x <= hi.x; ++x) {
             out.push_back(std::uint32_t(x + bricks.x * (y + bricks.y * z)));
+          }
+        }
+      }
     }
   }
 };
@@ -525,15 +589,19 @@ Ledger AblationState::deposit(std::span<const Ray> rays, const DepositionSetting
   settings.validate();
   for (std::size_t i = 0; i < rays.size(); ++i) {
     const Ray& r = rays[i];
-    if (!(r.energyJ >= 0.0) || !std::isfinite(r.energyJ))
+    if (!(r.energyJ >= 0.0) || !std::isfinite(r.energyJ)) {
       throw InputError("rays[" + std::to_string(i) + "].energyJ",
                        "must be finite and >= 0 J, got " + std::to_string(r.energyJ));
+    }
     const double len = glm::length(r.direction);
-    if (!std::isfinite(len) || std::abs(len - 1.0) > 1e-6)
+    if (!std::isfinite(len) || std::abs(len - 1.0) > 1e-6) {
       throw InputError("rays[" + std::to_string(i) + "].direction", "must be a unit vector");
-    for (int a = 0; a < 3; ++a)
-      if (!std::isfinite(r.originMm[a]))
+    }
+    for (int a = 0; a < 3; ++a) {
+      if (!std::isfinite(r.originMm[a])) {
         throw InputError("rays[" + std::to_string(i) + "].originMm", "must be finite");
+      }
+    }
   }
   const Ledger step = precision_ == EnergyPrecision::Float
                           ? depositImpl(rays, settings, energyF_.data())
@@ -552,8 +620,9 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
                                   T* energy) {
   const Grid& g = grid();
   const double stepMm = s.stepMm > 0.0 ? s.stepMm : g.minSpacingMm();
-  if (stepMm < 1e-3 * g.minSpacingMm())
+  if (stepMm < 1e-3 * g.minSpacingMm()) {
     throw InputError("deposition.stepMm", "must be at least 1/1000 of the smallest voxel spacing");
+  }
   std::vector<double> alphaFull(256);
   std::vector<Material> material(256);
   for (std::size_t c = 0; c < 256; ++c) {
@@ -580,8 +649,15 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
 
   const std::size_t nRays = rays.size();
   std::vector<RayResult> results(nRays);
-  if (s.threads == 1 || nRays < 2) {
-    for (std::size_t i = 0; i < nRays; ++i) results[i] = Marcher<T>(m).march(rays[i]);
+  // Few rays are not worth a thread team; any schedule gives the same bits.
+  constexpr std::size_t kMinRaysPerThread = 128;
+  auto sequential = [&] {
+    for (std::size_t i = 0; i < nRays; ++i) {
+      results[i] = Marcher<T>(m).march(rays[i]);
+    }
+  };
+  if (s.threads == 1 || nRays < kMinRaysPerThread * std::size_t(s.threads)) {
+    sequential();
   } else {
     // Footprints (parallel). Then, in ray order, each ray's predecessors: for every brick it
     // may touch, the last earlier ray that may touch it. A ray runs only once they are done;
@@ -589,7 +665,9 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
     // is done, which is all the sequential order requires.
     std::vector<std::vector<std::uint32_t>> fp(nRays);
 #pragma omp parallel for num_threads(s.threads) schedule(dynamic, 16)
-    for (std::size_t i = 0; i < nRays; ++i) m.footprint(rays[i], fp[i]);
+    for (std::size_t i = 0; i < nRays; ++i) {
+      m.footprint(rays[i], fp[i]);
+    }
     constexpr std::uint32_t kNone = ~std::uint32_t{0};
     std::vector<std::uint32_t> lastRay(brickVersion_.size(), kNone);
     std::vector<std::uint32_t> lastWave(brickVersion_.size(), 0);
@@ -602,7 +680,9 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
       const std::size_t first = preds.size();
       for (std::uint32_t b : fp[i]) {
         w = std::max(w, lastWave[b]);
-        if (lastRay[b] != kNone) preds.push_back(lastRay[b]);
+        if (lastRay[b] != kNone) {
+          preds.push_back(lastRay[b]);
+        }
       }
       std::sort(preds.begin() + std::ptrdiff_t(first), preds.end());
       preds.erase(std::unique(preds.begin() + std::ptrdiff_t(first), preds.end()), preds.end());
@@ -615,26 +695,42 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
       wave[i] = w;
       nWaves = std::max(nWaves, w);
     }
-    // Claim rays wave by wave (ray order inside a wave) so that predecessors are usually done.
-    std::vector<std::size_t> start(std::size_t(nWaves) + 2, 0);
-    for (std::size_t i = 0; i < nRays; ++i) ++start[wave[i] + 1];
-    for (std::size_t w = 1; w < start.size(); ++w) start[w] += start[w - 1];
-    std::vector<std::size_t> order(nRays);
-    for (std::size_t i = 0; i < nRays; ++i) order[start[wave[i]]++] = i;
-    std::unique_ptr<std::atomic<bool>[]> done(new std::atomic<bool>[nRays]);
-    for (std::size_t i = 0; i < nRays; ++i) done[i].store(false, std::memory_order_relaxed);
-    std::atomic<std::size_t> next{0};
+    if (std::size_t(nWaves) * 2 > nRays) {
+      // Nearly every ray waits for the one before (a needle's rays share its tip): serial.
+      sequential();
+    } else {
+      // Claim rays wave by wave (ray order inside a wave) so that predecessors are usually done.
+      std::vector<std::size_t> start(std::size_t(nWaves) + 2, 0);
+      for (std::size_t i = 0; i < nRays; ++i) {
+        ++start[wave[i] + 1];
+      }
+      for (std::size_t w = 1; w < start.size(); ++w) {
+        start[w] += start[w - 1];
+      }
+      std::vector<std::size_t> order(nRays);
+      for (std::size_t i = 0; i < nRays; ++i) {
+        order[start[wave[i]]++] = i;
+      }
+      std::unique_ptr<std::atomic<bool>[]> done(new std::atomic<bool>[nRays]);
+      for (std::size_t i = 0; i < nRays; ++i) {
+        done[i].store(false, std::memory_order_relaxed);
+      }
+      std::atomic<std::size_t> next{0};
 #pragma omp parallel num_threads(s.threads)
-    {
-      for (std::size_t k = next.fetch_add(1); k < nRays; k = next.fetch_add(1)) {
-        const std::size_t r = order[k];
-        for (std::size_t q = predStart[r]; q < predStart[r + 1]; ++q) {
-          // Claimed earlier by a running thread: progress is guaranteed, so wait for it.
-          for (int spin = 0; !done[preds[q]].load(std::memory_order_acquire); ++spin)
-            if (spin > 64) std::this_thread::yield();
+      {
+        for (std::size_t k = next.fetch_add(1); k < nRays; k = next.fetch_add(1)) {
+          const std::size_t r = order[k];
+          for (std::size_t q = predStart[r]; q < predStart[r + 1]; ++q) {
+            // Claimed earlier by a running thread: progress is guaranteed, so wait for it.
+            for (int spin = 0; !done[preds[q]].load(std::memory_order_acquire); ++spin) {
+              if (spin > 64) {
+                std::this_thread::yield();
+              }
+            }
+          }
+          results[r] = Marcher<T>(m).march(rays[r]);
+          done[r].store(true, std::memory_order_release);
         }
-        results[r] = Marcher<T>(m).march(rays[r]);
-        done[r].store(true, std::memory_order_release);
       }
     }
   }

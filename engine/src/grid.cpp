@@ -13,21 +13,27 @@ namespace ablate {
 void Grid::validate(const char* what) const {
   const std::string w(what);
   for (int a = 0; a < 3; ++a) {
-    if (size[a] <= 0)
+    if (size[a] <= 0) {
       throw InputError(w + ".size", "every dimension must be > 0, got " + std::to_string(size[a]));
-    if (!(spacingMm[a] > 0.0) || !std::isfinite(spacingMm[a]))
-      throw InputError(w + ".spacingMm",
-                       "every spacing must be finite and > 0 mm, got " + std::to_string(spacingMm[a]));
-    if (!std::isfinite(originMm[a]))
+    }
+    if (!(spacingMm[a] > 0.0) || !std::isfinite(spacingMm[a])) {
+      throw InputError(w + ".spacingMm", "every spacing must be finite and > 0 mm, got " +
+                                             std::to_string(spacingMm[a]));
+    }
+    if (!std::isfinite(originMm[a])) {
       throw InputError(w + ".originMm", "must be finite");
+    }
   }
   const double det = glm::determinant(direction);
-  if (!std::isfinite(det) || std::abs(std::abs(det) - 1.0) > 1e-3)
+  if (!std::isfinite(det) || std::abs(std::abs(det) - 1.0) > 1e-3) {
     throw InputError(w + ".direction", "must be a rotation or reflection (|det| = 1), got det " +
                                            std::to_string(det));
+  }
 }
 
-double Grid::minSpacingMm() const { return std::min({spacingMm.x, spacingMm.y, spacingMm.z}); }
+double Grid::minSpacingMm() const {
+  return std::min({spacingMm.x, spacingMm.y, spacingMm.z});
+}
 
 glm::ivec3 Grid::indexOf(std::size_t linearIndex) const {
   const auto nx = std::size_t(size.x);
@@ -42,7 +48,9 @@ glm::dmat3 Grid::indexToWorldMatrix() const {
   m[2] *= spacingMm.z;
   return m;
 }
-glm::dmat3 Grid::worldToIndexMatrix() const { return glm::inverse(indexToWorldMatrix()); }
+glm::dmat3 Grid::worldToIndexMatrix() const {
+  return glm::inverse(indexToWorldMatrix());
+}
 glm::dvec3 Grid::indexToWorld(const glm::dvec3& index) const {
   return originMm + indexToWorldMatrix() * index;
 }
@@ -66,6 +74,8 @@ std::array<glm::dvec3, 2> Grid::worldBounds() const {
   return {lo, hi};
 }
 
-glm::dvec3 Grid::centerMm() const { return indexToWorld(glm::dvec3(size - 1) * 0.5); }
+glm::dvec3 Grid::centerMm() const {
+  return indexToWorld(glm::dvec3(size - 1) * 0.5);
+}
 
 }  // namespace ablate

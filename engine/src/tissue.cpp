@@ -8,30 +8,43 @@
 namespace ablate {
 
 void Tissue::validate(const std::string& where) const {
-  if (!(attenuationPerMm >= 0.0) || !std::isfinite(attenuationPerMm))
+  if (!(attenuationPerMm >= 0.0) || !std::isfinite(attenuationPerMm)) {
     throw InputError(where + ".attenuationPerMm",
                      "must be finite and >= 0 per mm, got " + std::to_string(attenuationPerMm));
-  if (!(thresholdJPerMl >= 0.0) || !std::isfinite(thresholdJPerMl))
+  }
+  if (!(thresholdJPerMl >= 0.0) || !std::isfinite(thresholdJPerMl)) {
     throw InputError(where + ".thresholdJPerMl",
                      "must be finite and >= 0 J/mL, got " + std::to_string(thresholdJPerMl));
-  if (!(opacity >= 0.0F) || !std::isfinite(opacity))
+  }
+  if (!(opacity >= 0.0F) || !std::isfinite(opacity)) {
     throw InputError(where + ".opacity", "must be finite and >= 0");
-  for (int c = 0; c < 3; ++c)
-    if (!(color[c] >= 0.0F && color[c] <= 1.0F))
+  }
+  for (int c = 0; c < 3; ++c) {
+    if (!(color[c] >= 0.0F && color[c] <= 1.0F)) {
       throw InputError(where + ".color", "components must lie in [0, 1]");
+    }
+  }
 }
 
 int TissueTable::find(const std::string& name) const {
-  for (std::size_t i = 0; i < tissues.size(); ++i)
-    if (tissues[i].name == name) return int(i);
+  for (std::size_t i = 0; i < tissues.size(); ++i) {
+    if (tissues[i].name == name) {
+      return int(i);
+    }
+  }
   return -1;
 }
 
 void TissueTable::validate(const std::string& where) const {
-  if (tissues.empty()) throw InputError(where, "needs at least one tissue (class 0)");
-  if (tissues.size() > 256) throw InputError(where, "at most 256 tissues are supported");
-  for (std::size_t i = 0; i < tissues.size(); ++i)
+  if (tissues.empty()) {
+    throw InputError(where, "needs at least one tissue (class 0)");
+  }
+  if (tissues.size() > 256) {
+    throw InputError(where, "at most 256 tissues are supported");
+  }
+  for (std::size_t i = 0; i < tissues.size(); ++i) {
     tissues[i].validate(where + "[" + std::to_string(i) + "]");
+  }
 }
 
 void TissueRules::validate(const std::string& where) const {
@@ -40,41 +53,53 @@ void TissueRules::validate(const std::string& where) const {
   for (std::size_t i = 0; i < huRules.size(); ++i) {
     const auto& r = huRules[i];
     const std::string w = where + ".huRules[" + std::to_string(i) + "]";
-    if (!(r.loHu <= r.hiHu)) throw InputError(w + ".huRange", "needs lo <= hi");
-    if (r.tissue < 0 || r.tissue >= n) throw InputError(w, "refers to an unknown tissue");
+    if (!(r.loHu <= r.hiHu)) {
+      throw InputError(w + ".huRange", "needs lo <= hi");
+    }
+    if (r.tissue < 0 || r.tissue >= n) {
+      throw InputError(w, "refers to an unknown tissue");
+    }
   }
-  for (const auto& [label, t] : labelRules)
-    if (t < 0 || t >= n)
+  for (const auto& [label, t] : labelRules) {
+    if (t < 0 || t >= n) {
       throw InputError(where + ".labelRules[" + std::to_string(label) + "]",
                        "refers to an unknown tissue");
+    }
+  }
 }
 
 ClassVolume classify(const HuVolume& ct, const LabelVolume* labels, const TissueRules& rules) {
   rules.validate("tissues");
-  if (labels != nullptr && !(labels->grid() == ct.grid()))
+  if (labels != nullptr && !(labels->grid() == ct.grid())) {
     throw InputError("labels", "label map must share the CT grid (resample it first)");
+  }
   // A 64 Ki-entry lookup over every int16 HU value: one load per voxel.
   std::vector<std::uint8_t> lut(65536, 0);
   for (int hu = -32768; hu <= 32767; ++hu) {
     for (const auto& r : rules.huRules) {
       if (double(hu) >= r.loHu && double(hu) <= r.hiHu) {
-        lut[std::size_t(hu + 32768)] = std::uint8_t(r.tissue);
+        lut[std::size_t(std::int32_t(hu) + 32768)] = std::uint8_t(r.tissue);
         break;
       }
     }
   }
   std::array<int, 256> labelLut{};
   labelLut.fill(-1);
-  for (const auto& [label, t] : rules.labelRules)
-    if (label >= 0 && label < 256) labelLut[std::size_t(label)] = t;
+  for (const auto& [label, t] : rules.labelRules) {
+    if (label >= 0 && label < 256) {
+      labelLut[std::size_t(label)] = t;
+    }
+  }
 
   ClassVolume out(ct.grid(), std::uint8_t{0});
   const std::size_t n = ct.size();
   for (std::size_t i = 0; i < n; ++i) {
-    std::uint8_t c = lut[std::size_t(int(ct[i]) + 32768)];
+    std::uint8_t c = lut[std::size_t(std::int32_t(ct[i]) + 32768)];
     if (labels != nullptr) {
       const int t = labelLut[(*labels)[i]];
-      if (t >= 0) c = std::uint8_t(t);
+      if (t >= 0) {
+        c = std::uint8_t(t);
+      }
     }
     out[i] = c;
   }
@@ -82,9 +107,15 @@ ClassVolume classify(const HuVolume& ct, const LabelVolume* labels, const Tissue
 }
 
 double PiecewiseLinear::operator()(double x) const {
-  if (points.empty()) return 0.0;
-  if (x <= points.front().first) return points.front().second;
-  if (x >= points.back().first) return points.back().second;
+  if (points.empty()) {
+    return 0.0;
+  }
+  if (x <= points.front().first) {
+    return points.front().second;
+  }
+  if (x >= points.back().first) {
+    return points.back().second;
+  }
   const auto it = std::upper_bound(points.begin(), points.end(), x,
                                    [](double v, const auto& p) { return v < p.first; });
   const auto& [x1, y1] = *it;

@@ -15,7 +15,8 @@
 namespace fs = std::filesystem;
 
 TEST(Calibration, RfLiverMakesAThreeCentimetreZoneInTwelveMinutesAtFiftyWatts) {
-  const fs::path dir = fs::temp_directory_path() / ("ablate_calibration_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("ablate_calibration_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   std::ofstream(dir / "cal.json") << R"({
     "volume": {"phantom": "slab", "sizeVoxels": 80, "spacingMm": 1.0},
@@ -26,7 +27,8 @@ TEST(Calibration, RfLiverMakesAThreeCentimetreZoneInTwelveMinutesAtFiftyWatts) {
   ablate::app::RunOptions o;
   o.writeOutputs = false;
   o.threads = 2;
-  const auto r = ablate::app::runScenario(ablate::app::parseScenario(dir / "cal.json"), std::move(o));
+  const auto r =
+      ablate::app::runScenario(ablate::app::parseScenario(dir / "cal.json"), std::move(o));
   const double sphereMl = 4.0 / 3.0 * std::numbers::pi * 1.5 * 1.5 * 1.5;
   EXPECT_NEAR(r.report.at("ablatedMl").get<double>() / sphereMl, 1.0, 0.1) << r.summary;
   fs::remove_all(dir);

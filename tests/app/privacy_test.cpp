@@ -74,17 +74,20 @@ TEST(Privacy, RunOutputsCarryNoPatientAttributes) {
   o.outDir = dir / "out";
   o.recordTo = dir / "out" / "session.jsonl";
   o.log = [&](const std::string& m) { logs += m + "\n"; };
-  const auto r = ablate::app::runScenario(ablate::app::parseScenario(dir / "case.json"), std::move(o));
+  const auto r =
+      ablate::app::runScenario(ablate::app::parseScenario(dir / "case.json"), std::move(o));
   logs += r.summary + r.report.dump();
   int files = 0;
   for (const auto& e : fs::directory_iterator(dir / "out")) {
     ++files;
     const std::string bytes = bytesOf(e.path());
-    for (const std::string& secret : {std::string("SECRETNAME"), spec.patientId, spec.birthDate, spec.accession})
+    for (const std::string& secret :
+         {std::string("SECRETNAME"), spec.patientId, spec.birthDate, spec.accession})
       EXPECT_EQ(bytes.find(secret), std::string::npos) << e.path() << " carries " << secret;
   }
   EXPECT_GE(files, 8);  // report, volumes, timeline, plot, frame, slices, recording
-  for (const std::string& secret : {std::string("SECRETNAME"), spec.patientId, spec.birthDate, spec.accession})
+  for (const std::string& secret :
+       {std::string("SECRETNAME"), spec.patientId, spec.birthDate, spec.accession})
     EXPECT_EQ(logs.find(secret), std::string::npos) << "summary or log carries " << secret;
   fs::remove_all(dir);
 }

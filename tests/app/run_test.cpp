@@ -21,35 +21,40 @@ using nlohmann::json;
 namespace {
 
 fs::path tempDir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("ablate_run_test_" + std::to_string(::getpid())) / name;
+  const fs::path d =
+      fs::temp_directory_path() / ("ablate_run_test_" + std::to_string(::getpid())) / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
 }
 
 void expectCompleteReport(const json& r, const std::string& what) {
-  for (const char* k : {"emittedJ", "absorbedJ", "escapedJ", "cutoffJ"}) EXPECT_TRUE(r.at("energy").contains(k)) << what << k;
+  for (const char* k : {"emittedJ", "absorbedJ", "escapedJ", "cutoffJ"})
+    EXPECT_TRUE(r.at("energy").contains(k)) << what << k;
   const auto& e = r.at("energy");
   const double emitted = e.at("emittedJ").get<double>();
-  EXPECT_NEAR(emitted - e.at("absorbedJ").get<double>() - e.at("escapedJ").get<double>() - e.at("cutoffJ").get<double>(),
+  EXPECT_NEAR(emitted - e.at("absorbedJ").get<double>() - e.at("escapedJ").get<double>() -
+                  e.at("cutoffJ").get<double>(),
               0.0, 1e-9 * std::max(1.0, emitted))
       << what;
   EXPECT_TRUE(r.contains("ablatedMl")) << what;
   const auto& s = r.at("score");
-  for (const char* k : {"tumourMl", "tumourAblatedMl", "coverage", "residualTumourMl", "minMarginMm", "marginHistogram",
-                        "healthyAblatedMl", "structures"})
+  for (const char* k : {"tumourMl", "tumourAblatedMl", "coverage", "residualTumourMl",
+                        "minMarginMm", "marginHistogram", "healthyAblatedMl", "structures"})
     EXPECT_TRUE(s.contains(k)) << what << ": score." << k;
-  EXPECT_NEAR(s.at("tumourAblatedMl").get<double>() + s.at("healthyAblatedMl").get<double>(), r.at("ablatedMl").get<double>(),
+  EXPECT_NEAR(s.at("tumourAblatedMl").get<double>() + s.at("healthyAblatedMl").get<double>(),
+              r.at("ablatedMl").get<double>(),
               1e-9 * std::max(1.0, r.at("ablatedMl").get<double>()))
       << what;
   EXPECT_GE(s.at("coverage").get<double>(), 0.0);
   EXPECT_LE(s.at("coverage").get<double>(), 1.0);
-  for (const char* k : {"depositMsPerStep", "renderMsPerFrame", "steps", "threads"}) EXPECT_TRUE(r.at("timing").contains(k)) << what << k;
+  for (const char* k : {"depositMsPerStep", "renderMsPerFrame", "steps", "threads"})
+    EXPECT_TRUE(r.at("timing").contains(k)) << what << k;
   EXPECT_EQ(r.at("stateHash").get<std::string>().size(), 16u) << what;
 }
 
-RunResult runSmall(const fs::path& scenario, const fs::path& out, int threads = 1, bool write = true,
-                   std::optional<fs::path> record = std::nullopt) {
+RunResult runSmall(const fs::path& scenario, const fs::path& out, int threads = 1,
+                   bool write = true, std::optional<fs::path> record = std::nullopt) {
   Scenario s = parseScenario(scenario);
   RunOptions o;
   o.outDir = out;
@@ -63,7 +68,8 @@ RunResult runSmall(const fs::path& scenario, const fs::path& out, int threads = 
 
 bool needsHeadCt(const fs::path& scenario) {
   const json j = json::parse(std::ifstream(scenario));
-  return j.at("volume").contains("path") && j["volume"]["path"].get<std::string>().find("Cranium.inv3") != std::string::npos;
+  return j.at("volume").contains("path") &&
+         j["volume"]["path"].get<std::string>().find("Cranium.inv3") != std::string::npos;
 }
 
 fs::path smallLiverScenario(const fs::path& dir, const std::string& deviceJson) {
@@ -71,7 +77,8 @@ fs::path smallLiverScenario(const fs::path& dir, const std::string& deviceJson) 
   std::ofstream(p) << R"({"volume": {"phantom": "liver", "sizeVoxels": 48, "spacingMm": 3.0},
     "tissues": {"preset": "rf-liver"},
     "beam": {"type": "needle", "tipLengthMm": 12, "rays": 300},
-    "device": )" << deviceJson << R"(,
+    "device": )" << deviceJson
+                   << R"(,
     "simulation": {"dtS": 2.0, "durationS": 40.0},
     "render": {"widthPx": 32, "slices": false},
     "score": {"tumour": "tumour", "critical": ["vessel"]}})";
@@ -89,7 +96,8 @@ TEST(Run, EveryLibraryScenarioProducesACompleteReport) {
   for (const auto& e : fs::directory_iterator(fs::path(ABLATE_SOURCE_DIR) / "scenarios")) {
     if (e.path().extension() != ".json" || e.path().filename() == "scenario.schema.json") continue;
     if (needsHeadCt(e.path()) && !fs::exists(fs::path(ABLATE_SOURCE_DIR) / "data/Cranium.inv3")) {
-      if (ablate::testing::sharedDataRequired()) ADD_FAILURE() << "data/Cranium.inv3 missing: run cmake/setup-debian.sh";
+      if (ablate::testing::sharedDataRequired())
+        ADD_FAILURE() << "data/Cranium.inv3 missing: run cmake/setup-debian.sh";
       continue;
     }
     SCOPED_TRACE(e.path().filename().string());
@@ -97,7 +105,8 @@ TEST(Run, EveryLibraryScenarioProducesACompleteReport) {
     const RunResult r = runSmall(e.path(), out);
     expectCompleteReport(r.report, e.path().filename().string());
     EXPECT_GT(r.report.at("energy").at("absorbedJ").get<double>(), 0.0);
-    for (const char* f : {"report.json", "ablation.nrrd", "energy.nrrd", "timeline.csv", "timeline.png"})
+    for (const char* f :
+         {"report.json", "ablation.nrrd", "energy.nrrd", "timeline.csv", "timeline.png"})
       EXPECT_TRUE(fs::exists(out / f)) << f;
     const json onDisk = json::parse(std::ifstream(out / "report.json"));
     EXPECT_EQ(onDisk.at("stateHash"), r.report.at("stateHash"));
@@ -126,7 +135,8 @@ TEST(Run, RecordedScriptReplaysToTheSameStateHash) {
   o.recordTo = rec;
   const RunResult live = runScenario(s, std::move(o));
   ASSERT_TRUE(fs::exists(rec));
-  const fs::path replay = smallLiverScenario(dir, R"({"type": "recording", "path": "session.jsonl"})");
+  const fs::path replay =
+      smallLiverScenario(dir, R"({"type": "recording", "path": "session.jsonl"})");
   RunOptions o2;
   o2.writeOutputs = false;
   const RunResult again = runScenario(parseScenario(replay), std::move(o2));
@@ -141,7 +151,8 @@ struct Exit {
   std::string err;
 };
 Exit runCli(const std::string& args) {
-  const std::string errFile = (fs::temp_directory_path() / ("ablate_cli_" + std::to_string(::getpid()) + ".err")).string();
+  const std::string errFile =
+      (fs::temp_directory_path() / ("ablate_cli_" + std::to_string(::getpid()) + ".err")).string();
   const std::string cmd = std::string(ABLATE_EXE) + " " + args + " > /dev/null 2> " + errFile;
   const int st = std::system(cmd.c_str());
   Exit e;
@@ -163,7 +174,8 @@ TEST(Cli, BadScenarioExitsWithTwoNamingFileAndField) {
     const std::string out = std::string(cmd) == "run" ? " --out " + (dir / "out").string() : "";
     const Exit e = runCli(std::string(cmd) + " " + bad.string() + out);
     EXPECT_EQ(e.code, 2) << cmd << ": " << e.err;
-    EXPECT_NE(e.err.find("bad.json: beam.profile: unknown value \"gausian\""), std::string::npos) << e.err;
+    EXPECT_NE(e.err.find("bad.json: beam.profile: unknown value \"gausian\""), std::string::npos)
+        << e.err;
     EXPECT_EQ(std::count(e.err.begin(), e.err.end(), '\n'), 1) << "one clear error: " << e.err;
   }
   const Exit usage = runCli("run " + bad.string() + " --no-such-flag");

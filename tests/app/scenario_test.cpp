@@ -35,7 +35,8 @@ json validScenario() {
 }
 
 fs::path tempDir() {
-  const fs::path d = fs::temp_directory_path() / ("ablate_scenario_test_" + std::to_string(::getpid()));
+  const fs::path d =
+      fs::temp_directory_path() / ("ablate_scenario_test_" + std::to_string(::getpid()));
   fs::create_directories(d);
   return d;
 }
@@ -95,7 +96,8 @@ TEST(Scenario, UnknownValueListsTheChoices) {
 TEST(Scenario, WrongTypeIsNamed) {
   json j = validScenario();
   j["simulation"]["dtS"] = "fast";
-  EXPECT_NE(errorOf(j).find("simulation.dtS: expected a number, got string"), std::string::npos) << errorOf(j);
+  EXPECT_NE(errorOf(j).find("simulation.dtS: expected a number, got string"), std::string::npos)
+      << errorOf(j);
   j = validScenario();
   j["beam"]["rays"] = 12.5;
   EXPECT_NE(errorOf(j).find("beam.rays: expected an integer"), std::string::npos) << errorOf(j);
@@ -118,12 +120,14 @@ TEST(Scenario, LabelNameNotInTheMap) {
   EXPECT_NE(e.find("score.tumour: no label named \"tumor\""), std::string::npos) << e;
   EXPECT_NE(e.find("tumour (3)"), std::string::npos) << e;  // lists the labels there are
   j = validScenario();
-  j["tissues"]["rules"] = json::array({{{"name", "x"}, {"label", "spleen"}, {"attenuationPerMm", 0.1}, {"thresholdJPerMl", 10}}});
+  j["tissues"]["rules"] = json::array(
+      {{{"name", "x"}, {"label", "spleen"}, {"attenuationPerMm", 0.1}, {"thresholdJPerMl", 10}}});
   e = errorOf(j);
   EXPECT_NE(e.find("tissues.rules[0].label: no label named \"spleen\""), std::string::npos) << e;
   j = validScenario();
   j["score"]["critical"] = {"vessel", "aorta"};
-  EXPECT_NE(errorOf(j).find("score.critical[1]: no label named \"aorta\""), std::string::npos) << errorOf(j);
+  EXPECT_NE(errorOf(j).find("score.critical[1]: no label named \"aorta\""), std::string::npos)
+      << errorOf(j);
 }
 
 TEST(Scenario, TimeGoingBackwardsInKeyframes) {
@@ -141,7 +145,8 @@ TEST(Scenario, BadNumbersAreRejectedNotClamped) {
   j["beam"]["rays"] = 0;
   EXPECT_NE(errorOf(j).find("beam.rays"), std::string::npos) << errorOf(j);
   j = validScenario();
-  j["tissues"]["rules"] = json::array({{{"name", "x"}, {"huRange", {0, 10}}, {"attenuationPerMm", -1}, {"thresholdJPerMl", 10}}});
+  j["tissues"]["rules"] = json::array(
+      {{{"name", "x"}, {"huRange", {0, 10}}, {"attenuationPerMm", -1}, {"thresholdJPerMl", 10}}});
   EXPECT_NE(errorOf(j).find("tissues.rules[0].attenuationPerMm"), std::string::npos) << errorOf(j);
 }
 
@@ -152,7 +157,8 @@ TEST(Scenario, BrokenJsonNamesTheFile) {
     (void)parseScenario(p);
     FAIL() << "broken JSON accepted";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("broken.json: not valid JSON"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("broken.json: not valid JSON"), std::string::npos)
+        << e.what();
   }
 }
 
@@ -169,10 +175,11 @@ TEST(Scenario, RasCoordinatesMapToLps) {
 }
 
 TEST(Scenario, SchemaNamesEveryTopLevelKeyTheParserAccepts) {
-  const json schema = json::parse(std::ifstream(fs::path(ABLATE_SOURCE_DIR) / "scenarios/scenario.schema.json"));
+  const json schema =
+      json::parse(std::ifstream(fs::path(ABLATE_SOURCE_DIR) / "scenarios/scenario.schema.json"));
   const json& props = schema.at("properties");
-  for (const char* key : {"version", "name", "description", "space", "volume", "labels", "lesions", "tissues",
-                          "beam", "device", "simulation", "render", "score"})
+  for (const char* key : {"version", "name", "description", "space", "volume", "labels", "lesions",
+                          "tissues", "beam", "device", "simulation", "render", "score"})
     EXPECT_TRUE(props.contains(key)) << key;
   EXPECT_EQ(schema.at("additionalProperties"), false);
   for (const auto& [k, v] : props.items()) {
@@ -180,7 +187,8 @@ TEST(Scenario, SchemaNamesEveryTopLevelKeyTheParserAccepts) {
     if (!j.contains(k)) continue;
     j.erase(k);
     // Required keys in the schema are exactly the ones the parser cannot do without.
-    const bool required = std::find(schema.at("required").begin(), schema.at("required").end(), k) != schema.at("required").end();
+    const bool required = std::find(schema.at("required").begin(), schema.at("required").end(),
+                                    k) != schema.at("required").end();
     EXPECT_EQ(!errorOf(j).empty(), required) << k << ": " << errorOf(j);
   }
 }
@@ -190,7 +198,8 @@ TEST(Scenario, EveryLibraryScenarioParses) {
   for (const auto& e : fs::directory_iterator(fs::path(ABLATE_SOURCE_DIR) / "scenarios")) {
     if (e.path().extension() != ".json" || e.path().filename() == "scenario.schema.json") continue;
     const json j = json::parse(std::ifstream(e.path()));
-    if (j.at("volume").contains("path") && !fs::exists(e.path().parent_path() / j["volume"]["path"].get<std::string>()))
+    if (j.at("volume").contains("path") &&
+        !fs::exists(e.path().parent_path() / j["volume"]["path"].get<std::string>()))
       continue;  // the Debian head CT before cmake/setup-debian.sh ran (covered by run_test)
     EXPECT_NO_THROW((void)parseScenario(e.path())) << e.path();
     ++n;

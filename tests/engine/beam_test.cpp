@@ -3,8 +3,8 @@
 #include <cmath>
 #include <numeric>
 
-#include <glm/glm.hpp>
 #include <gtest/gtest.h>
+#include <glm/glm.hpp>
 
 #include "ablate/error.hpp"
 #include "engine_test_util.hpp"

@@ -3,8 +3,8 @@
 #include <cmath>
 #include <numbers>
 
-#include <glm/glm.hpp>
 #include <gtest/gtest.h>
+#include <glm/glm.hpp>
 
 #include "ablate/error.hpp"
 #include "engine_test_util.hpp"
@@ -26,7 +26,8 @@ struct Chain {
       : n(voxels),
         alpha(a),
         thresholdJ(t),
-        state(homogeneousState({voxels, 1, 1}, 10.0, a >= 1.0 ? 1e3 : -std::log1p(-a) / 10.0, t, p)) {}
+        state(homogeneousState({voxels, 1, 1}, 10.0, a >= 1.0 ? 1e3 : -std::log1p(-a) / 10.0, t,
+                               p)) {}
   Ledger shoot(double q, int pulses = 1) {
     Ray r;
     r.originMm = {-30.0, 0.0, 0.0};
@@ -151,7 +152,8 @@ TEST(Continuum, HalfSpaceDepthConvergesToFOverEthMinusOneOverMu) {
   // over voxel columns, a bias that does not vanish with h alone.
   const double fluence = 10.0, mu = 0.5, eth = 1.0;
   double prev = INFINITY;
-  for (const auto& [h, rayFactor] : {std::pair{1.0, 0.7}, std::pair{0.5, 0.35}, std::pair{0.25, 0.175}}) {
+  for (const auto& [h, rayFactor] :
+       {std::pair{1.0, 0.7}, std::pair{0.5, 0.35}, std::pair{0.25, 0.175}}) {
     double err = 0.0;
     for (int k = 0; k < 8; ++k) {
       const double f = fluence + k * eth * h / 8.0;
@@ -186,7 +188,8 @@ double gaussianBeamVolumeMm3(double incidenceDeg) {
   const double th = incidenceDeg * std::numbers::pi / 180.0;
   const glm::dvec3 dir(std::sin(th), 0.0, std::cos(th));
   // Aim at the centre of the top face; the tip sits 5 mm back along the beam.
-  const glm::dvec3 entry(0.5 * (n.x - 1) * h - 0.25 * 8.0 * std::tan(th), 0.5 * (n.y - 1) * h, -0.5 * h);
+  const glm::dvec3 entry(0.5 * (n.x - 1) * h - 0.25 * 8.0 * std::tan(th), 0.5 * (n.y - 1) * h,
+                         -0.5 * h);
   const auto rays = castRays(b, poseAt(entry - 5.0 * dir, dir), q);
   DepositionSettings ds;
   ds.stepMm = 0.5 * h;
@@ -204,7 +207,8 @@ TEST(Continuum, GaussianBeamVolumeMatchesClosedFormAtAnyIncidence) {
   for (double deg : {0.0, 30.0}) {
     const double v = gaussianBeamVolumeMm3(deg);
     RecordProperty("volume_ratio_" + std::to_string(int(deg)), std::to_string(v / exact));
-    EXPECT_NEAR(v / exact, 1.0, 0.05) << "incidence " << deg << "° volume " << v << " exact " << exact;
+    EXPECT_NEAR(v / exact, 1.0, 0.05)
+        << "incidence " << deg << "° volume " << v << " exact " << exact;
   }
 }
 
@@ -243,7 +247,8 @@ TEST(Ledger, ClosesForEveryBeamAndKernelOver1000Steps) {
       DepositionSettings ds;
       ds.kernel.type = k;
       const bool needle = std::holds_alternative<NeedleBeam>(beam.shape);
-      const ToolState pose = needle ? poseAt({9.5, 9.5, 12.0}, {0, 0, 1}) : poseAt({9.5, 9.5, -3.0}, {0.1, 0.05, 1});
+      const ToolState pose =
+          needle ? poseAt({9.5, 9.5, 12.0}, {0, 0, 1}) : poseAt({9.5, 9.5, -3.0}, {0.1, 0.05, 1});
       const auto rays = castRays(beam, pose, 0.5);
       for (int i = 0; i < 1000; ++i) {
         const Ledger l = st.deposit(rays, ds);
@@ -357,14 +362,23 @@ TEST(HardCases, HugeAndTinyEnergiesStayFiniteAndClosed) {
     BeamSpec b;
     b.shape = ParallelBeam{ApertureShape::Disk, 3.0};
     const Ledger l = st.deposit(castRays(b, poseAt({5.5, 5.5, -1.0}, {0, 0.2, 1}), e), {});
-    EXPECT_TRUE(std::isfinite(l.absorbedJ) && std::isfinite(l.escapedJ) && std::isfinite(l.cutoffJ));
+    EXPECT_TRUE(std::isfinite(l.absorbedJ) && std::isfinite(l.escapedJ) &&
+                std::isfinite(l.cutoffJ));
     EXPECT_NEAR(l.imbalanceJ(), 0.0, 1e-12 * e) << e;
     EXPECT_TRUE(st.allFinite());
   }
 }
 
 TEST(Determinism, StateIsBitIdenticalForOneTwoAndFourThreads) {
-  for (const auto& [name, beam] : beamsForLedger()) {
+  // Enough rays that the threaded scheduler really runs (small beams go sequential).
+  auto beams = beamsForLedger();
+  std::get<ParallelBeam>(beams[0].second.shape).radiusMm = 9.0;
+  beams[0].second.raySpacingMm = 0.45;
+  std::get<ConeBeam>(beams[1].second.shape).radiusMm = 5.0;
+  beams[1].second.raySpacingMm = 0.3;
+  beams[2].second.raySpacingMm = 0.3;
+  beams[3].second.rays = 1200;
+  for (const auto& [name, beam] : beams) {
     for (SplatKernelType k : {SplatKernelType::Trilinear, SplatKernelType::Gaussian}) {
       std::uint64_t ref = 0;
       Ledger refLedger;
@@ -374,8 +388,10 @@ TEST(Determinism, StateIsBitIdenticalForOneTwoAndFourThreads) {
         ds.threads = threads;
         ds.kernel.type = k;
         const bool needle = std::holds_alternative<NeedleBeam>(beam.shape);
-        const ToolState pose = needle ? poseAt({11.5, 11.5, 14.0}, {0, 0, 1}) : poseAt({11.5, 11.5, -3.0}, {0.1, 0.05, 1});
+        const ToolState pose = needle ? poseAt({11.5, 11.5, 14.0}, {0, 0, 1})
+                                      : poseAt({11.5, 11.5, -3.0}, {0.1, 0.05, 1});
         const auto rays = castRays(beam, pose, 3.0);
+        ASSERT_GE(rays.size(), 512u) << name;
         for (int s = 0; s < 20; ++s) st.deposit(rays, ds);
         if (threads == 1) {
           ref = st.stateHash();
@@ -396,7 +412,8 @@ TEST(Determinism, RepeatedRunsGiveTheSameHash) {
     BeamSpec b;
     b.shape = ConeBeam{0.0, 30.0};
     b.rays = 64;
-    for (int s = 0; s < 10; ++s) st.deposit(castRays(b, poseAt({7.5, 7.5, -1}, {0, 0, 1}), 2.0), {});
+    for (int s = 0; s < 10; ++s)
+      st.deposit(castRays(b, poseAt({7.5, 7.5, -1}, {0, 0, 1}), 2.0), {});
     return st.stateHash();
   };
   EXPECT_EQ(run(), run());

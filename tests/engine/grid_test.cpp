@@ -2,9 +2,9 @@
 
 #include <cmath>
 
+#include <gtest/gtest.h>
 #include <glm/glm.hpp>
 #include <glm/gtc/matrix_transform.hpp>
-#include <gtest/gtest.h>
 
 #include "ablate/error.hpp"
 
@@ -25,7 +25,8 @@ Grid obliqueGrid() {
 TEST(Grid, IndexWorldRoundTripWithRotatedDirection) {
   const Grid g = obliqueGrid();
   g.validate();
-  for (const glm::dvec3 idx : {glm::dvec3(0), glm::dvec3(29, 19, 9), glm::dvec3(3.25, -0.5, 7.75)}) {
+  for (const glm::dvec3 idx :
+       {glm::dvec3(0), glm::dvec3(29, 19, 9), glm::dvec3(3.25, -0.5, 7.75)}) {
     const glm::dvec3 w = g.indexToWorld(idx);
     const glm::dvec3 back = g.worldToIndex(w);
     EXPECT_NEAR(glm::length(back - idx), 0.0, 1e-12);

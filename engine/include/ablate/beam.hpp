@@ -47,11 +47,11 @@ using BeamShape = std::variant<ParallelBeam, ConeBeam, FocusedBeam, NeedleBeam>;
 struct BeamSpec {
   BeamShape shape = ParallelBeam{};
   Profile profile = Profile::Uniform;
-  double sigmaMm = 0.0;        // Gaussian σ across an aperture (parallel, cone, focused)
-  double sigmaDeg = 0.0;       // Gaussian σ in angle (needle: from the plane ⟂ to the shaft;
-                               // point cone: from the axis)
-  double raySpacingMm = 1.0;   // aperture grid spacing (parallel, cone, focused)
-  int rays = 0;                // ray count (needle, point cone)
+  double sigmaMm = 0.0;       // Gaussian σ across an aperture (parallel, cone, focused)
+  double sigmaDeg = 0.0;      // Gaussian σ in angle (needle: from the plane ⟂ to the shaft;
+                              // point cone: from the axis)
+  double raySpacingMm = 1.0;  // aperture grid spacing (parallel, cone, focused)
+  int rays = 0;               // ray count (needle, point cone)
   void validate(const std::string& where = "beam") const;  // throws InputError
 };
 

@@ -36,9 +36,9 @@ enum class EnergyPrecision { Float, Double };
 
 struct DepositionSettings {
   SplatKernel kernel;
-  double stepMm = 0.0;            // 0: the grid's smallest spacing
-  double cutoffFraction = 1e-6;   // stop a ray below this fraction of its starting energy
-  int threads = 1;                // >= 1; results do not depend on it
+  double stepMm = 0.0;           // 0: the grid's smallest spacing
+  double cutoffFraction = 1e-6;  // stop a ray below this fraction of its starting energy
+  int threads = 1;               // >= 1; results do not depend on it
   void validate(const std::string& where = "deposition") const;
 };
 
@@ -115,9 +115,9 @@ class AblationState {
   EnergyPrecision precision_;
   std::vector<float> energyF_;
   std::vector<double> energyD_;
-  std::vector<double> muPerMm_;     // per class
-  std::vector<float> thresholdJ_;   // per class, J per voxel
-  std::vector<bool> ablatable_;     // per class
+  std::vector<double> muPerMm_;    // per class
+  std::vector<float> thresholdJ_;  // per class, J per voxel
+  std::vector<bool> ablatable_;    // per class
   glm::ivec3 bricks_{0};
   std::uint32_t version_ = 0;
   std::vector<std::uint32_t> brickVersion_;

@@ -29,7 +29,8 @@ struct Grid {
   [[nodiscard]] double minSpacingMm() const;
 
   [[nodiscard]] std::size_t linear(int i, int j, int k) const {
-    return std::size_t(i) + std::size_t(size.x) * (std::size_t(j) + std::size_t(size.y) * std::size_t(k));
+    return std::size_t(i) +
+           std::size_t(size.x) * (std::size_t(j) + std::size_t(size.y) * std::size_t(k));
   }
   [[nodiscard]] bool contains(int i, int j, int k) const {
     return i >= 0 && j >= 0 && k >= 0 && i < size.x && j < size.y && k < size.z;

@@ -13,7 +13,7 @@
 
 namespace ablate {
 
-using HuVolume = Volume<std::int16_t>;    // V_O: CT numbers in HU, never modified
+using HuVolume = Volume<std::int16_t>;     // V_O: CT numbers in HU, never modified
 using LabelVolume = Volume<std::uint8_t>;  // segmentation label values
 using ClassVolume = Volume<std::uint8_t>;  // tissue class per voxel (index into a TissueTable)
 

@@ -14,7 +14,8 @@ class InputError : public std::runtime_error {
  public:
   InputError(std::string where, const std::string& problem)
       : std::runtime_error(where.empty() ? problem : where + ": " + problem),
-        where_(std::move(where)), problem_(problem) {}
+        where_(std::move(where)),
+        problem_(problem) {}
   [[nodiscard]] const std::string& where() const noexcept { return where_; }
   [[nodiscard]] const std::string& problem() const noexcept { return problem_; }
 
@@ -47,13 +48,12 @@ template <class A, class B>
 
 #define ABLATE_CHECK(cond) \
   ((cond) ? void(0) : ::ablate::detail::checkFailed(#cond, __FILE__, __LINE__))
-#define ABLATE_CHECK_OP(a, op, b)                                                      \
-  do {                                                                                 \
-    const auto& ablate_a_ = (a);                                                       \
-    const auto& ablate_b_ = (b);                                                       \
-    if (!(ablate_a_ op ablate_b_))                                                     \
-      ::ablate::detail::checkFailed(#a " " #op " " #b, ablate_a_, ablate_b_, __FILE__, \
-                                    __LINE__);                                         \
+#define ABLATE_CHECK_OP(a, op, b)                                                                 \
+  do {                                                                                            \
+    const auto& ablate_a_ = (a);                                                                  \
+    const auto& ablate_b_ = (b);                                                                  \
+    if (!(ablate_a_ op ablate_b_))                                                                \
+      ::ablate::detail::checkFailed(#a " " #op " " #b, ablate_a_, ablate_b_, __FILE__, __LINE__); \
   } while (0)
 #define ABLATE_CHECK_EQ(a, b) ABLATE_CHECK_OP(a, ==, b)
 #define ABLATE_CHECK_LT(a, b) ABLATE_CHECK_OP(a, <, b)
