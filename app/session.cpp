@@ -208,46 +208,82 @@ std::unique_ptr<devices::ToolDevice> makeDevice(const Scenario& s) {
   return makeHidDevice(s);
 }
 
-namespace {
+ZoneCounter::ZoneCounter(const AblationState& st, const LabelVolume& labels, int tumourLabel)
+    : st_(st), labels_(labels), tumour_(tumourLabel), perBrick_(st.brickVersion().size(), {0, 0}) {}
 
-// Ablated voxel counts kept up to date brick by brick (only bricks a step changed).
-class ZoneCounter {
- public:
-  ZoneCounter(const AblationState& st, const LabelVolume& labels, int tumourLabel)
-      : st_(st), labels_(labels), tumour_(tumourLabel), perBrick_(st.brickVersion().size(), {0, 0}) {}
-  void update() {
-    const auto& ver = st_.brickVersion();
-    const glm::ivec3 nb = st_.brickCounts();
-    const glm::ivec3 n = st_.grid().size;
-    const int b = 1 << AblationState::kBrickLog2;
-    for (std::size_t i = 0; i < ver.size(); ++i) {
-      if (ver[i] <= seen_) continue;
-      const glm::ivec3 bi(int(i % std::size_t(nb.x)), int((i / std::size_t(nb.x)) % std::size_t(nb.y)),
-                          int(i / (std::size_t(nb.x) * std::size_t(nb.y))));
-      std::array<std::size_t, 2> cnt{0, 0};
-      for (int z = bi.z * b; z < std::min(n.z, (bi.z + 1) * b); ++z)
-        for (int y = bi.y * b; y < std::min(n.y, (bi.y + 1) * b); ++y)
-          for (int x = bi.x * b; x < std::min(n.x, (bi.x + 1) * b); ++x) {
-            const std::size_t v = st_.grid().linear(x, y, z);
-            if (st_.ablated(v)) ++cnt[tumour_ > 0 && labels_[v] == tumour_ ? 0 : 1];
-          }
-      total_[0] += cnt[0] - perBrick_[i][0];
-      total_[1] += cnt[1] - perBrick_[i][1];
-      perBrick_[i] = cnt;
-    }
-    seen_ = st_.version();
+void ZoneCounter::update() {
+  const auto& ver = st_.brickVersion();
+  const glm::ivec3 nb = st_.brickCounts();
+  const glm::ivec3 n = st_.grid().size;
+  const int b = 1 << AblationState::kBrickLog2;
+  for (std::size_t i = 0; i < ver.size(); ++i) {
+    if (ver[i] <= seen_) continue;
+    const glm::ivec3 bi(int(i % std::size_t(nb.x)), int((i / std::size_t(nb.x)) % std::size_t(nb.y)),
+                        int(i / (std::size_t(nb.x) * std::size_t(nb.y))));
+    std::array<std::size_t, 2> cnt{0, 0};
+    for (int z = bi.z * b; z < std::min(n.z, (bi.z + 1) * b); ++z)
+      for (int y = bi.y * b; y < std::min(n.y, (bi.y + 1) * b); ++y)
+        for (int x = bi.x * b; x < std::min(n.x, (bi.x + 1) * b); ++x) {
+          const std::size_t v = st_.grid().linear(x, y, z);
+          if (st_.ablated(v)) ++cnt[tumour_ > 0 && labels_[v] == tumour_ ? 0 : 1];
+        }
+    total_[0] += cnt[0] - perBrick_[i][0];
+    total_[1] += cnt[1] - perBrick_[i][1];
+    perBrick_[i] = cnt;
   }
-  [[nodiscard]] std::size_t tumour() const { return total_[0]; }
-  [[nodiscard]] std::size_t healthy() const { return total_[1]; }
+  seen_ = st_.version();
+}
 
- private:
-  const AblationState& st_;
-  const LabelVolume& labels_;
-  int tumour_;
-  std::vector<std::array<std::size_t, 2>> perBrick_;
-  std::array<std::size_t, 2> total_{0, 0};
-  std::uint32_t seen_ = 0;
-};
+namespace {
+devices::SafetyConfig safetyConfig(const Scenario& s) {
+  devices::SafetyConfig cfg;
+  cfg.staleAfterS = s.device.staleAfterS;
+  return cfg;
+}
+}  // namespace
+
+SessionStepper::SessionStepper(const Scenario& s, const Case& c, std::unique_ptr<devices::ToolDevice> device,
+                               int threads, std::function<void(const std::string&)> log)
+    : s_(s),
+      state_(c.classes, c.rules.table, s.precision),
+      device_(std::move(device), safetyConfig(s),
+              [log = std::move(log)](const devices::SafetyEvent& e) {
+                if (!log) return;
+                char buf[32];
+                std::snprintf(buf, sizeof buf, "t=%.3f s: ", e.timeS);
+                log(buf + e.message);
+              }),
+      ds_(s.deposition),
+      beam_(s.beam),
+      dtS_(s.dtS),
+      zone_(state_, c.labels, c.tumourLabel) {
+  ds_.threads = threads;
+  if (c.tumourLabel > 0)
+    for (std::uint8_t l : c.labels.values()) tumourVoxels_ += l == c.tumourLabel ? 1 : 0;
+}
+
+SessionStepper::Step SessionStepper::step() {
+  Step out;
+  const double t = double(k_) * dtS_;
+  out.sample = device_.poll(t);
+  out.energyOn = out.sample.state.energyOn && out.sample.state.powerW > 0.0;
+  if (out.energyOn) {
+    const auto d0 = std::chrono::steady_clock::now();
+    const auto rays = atField(s_, "beam", [&] { return castRays(beam_, out.sample.state, out.sample.state.powerW * dtS_); });
+    state_.deposit(rays, ds_);
+    out.depositMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - d0).count();
+  }
+  zone_.update();
+  ++k_;
+  out.tEndS = double(k_) * dtS_;
+  return out;
+}
+
+double SessionStepper::coverage() const {
+  return tumourVoxels_ > 0 ? double(zone_.tumour()) / double(tumourVoxels_) : 0.0;
+}
+
+namespace {
 
 void writeTextAtomic(const fs::path& path, const std::string& text) {
   const fs::path tmp = path.string() + ".tmp";
@@ -261,14 +297,6 @@ void writeTextAtomic(const fs::path& path, const std::string& text) {
   fs::rename(tmp, path);
 }
 
-render::Camera cameraOf(const Scenario& s, const Grid& g) {
-  const CameraSpec& c = s.render.camera;
-  if (c.framing) return render::Camera::framing(g, s.toWorld(c.viewDir), s.toWorld(c.up), c.fovDeg);
-  if (c.projection == "orthographic")
-    return render::Camera::orthographic(s.toWorld(c.eyeMm), s.toWorld(c.targetMm), s.toWorld(c.up), c.heightMm);
-  return render::Camera::lookAt(s.toWorld(c.eyeMm), s.toWorld(c.targetMm), s.toWorld(c.up), c.fovDeg);
-}
-
 std::string frameName(double tS) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "frame_%07.1fs.png", tS);
@@ -279,13 +307,50 @@ json optionalNumber(const std::optional<double>& v) { return v ? json(*v) : json
 
 }  // namespace
 
+render::Camera scenarioCamera(const Scenario& s, const Grid& g) {
+  const CameraSpec& c = s.render.camera;
+  if (c.framing) return render::Camera::framing(g, s.toWorld(c.viewDir), s.toWorld(c.up), c.fovDeg);
+  if (c.projection == "orthographic")
+    return render::Camera::orthographic(s.toWorld(c.eyeMm), s.toWorld(c.targetMm), s.toWorld(c.up), c.heightMm);
+  return render::Camera::lookAt(s.toWorld(c.eyeMm), s.toWorld(c.targetMm), s.toWorld(c.up), c.fovDeg);
+}
+
+Score scoreState(const Scenario& s, const Case& c, const AblationState& state) {
+  const Grid& g = c.ct.grid();
+  const Mask ablated = ablatedMask(state);
+  const Mask tumour = c.tumourLabel > 0 ? labelMask(c.labels, std::uint8_t(c.tumourLabel)) : Mask(g, std::uint8_t{0});
+  std::map<std::string, Mask> critical;
+  for (const auto& [name, v] : c.criticalLabels) critical.emplace(name, labelMask(c.labels, std::uint8_t(v)));
+  ScoreOptions so;
+  so.marginMm = s.score.marginMm;
+  return atField(s, "score", [&] { return scoreAblation(tumour, ablated, critical, so); });
+}
+
+json scoreJson(const Scenario& s, const Score& score) {
+  json structures = json::object();
+  for (const auto& [name, st] : score.structures)
+    structures[name] = {{"ablatedMl", st.ablatedMl}, {"minDistanceMm", optionalNumber(st.minDistanceMm)}};
+  const std::string m = std::to_string(int(std::lround(s.score.marginMm)));
+  return {{"tumour", s.score.tumour},
+          {"tumourMl", score.tumourMl},
+          {"tumourAblatedMl", score.tumourAblatedMl},
+          {"coverage", score.coverage},
+          {"residualTumourMl", score.residualTumourMl},
+          {"minMarginMm", optionalNumber(score.minMarginMm)},
+          {"marginMm", s.score.marginMm},
+          {"marginHistogram",
+           {{"below0", score.marginHistogram.belowZero},
+            {"0to" + m, score.marginHistogram.belowMargin},
+            {"atLeast" + m, score.marginHistogram.atLeastMargin}}},
+          {"healthyAblatedMl", score.healthyAblatedMl},
+          {"structures", structures}};
+}
+
 RunResult runScenario(const Scenario& s, RunOptions opt) {
   const auto t0 = std::chrono::steady_clock::now();
   Case c = loadCase(s);
   const Grid& g = c.ct.grid();
   const double voxelMl = g.voxelVolumeMl();
-  AblationState state(c.classes, c.rules.table, s.precision);
-
   std::vector<std::string> events;
   auto log = [&](const std::string& m) {
     events.push_back(m);
@@ -293,16 +358,9 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   };
   std::unique_ptr<devices::ToolDevice> dev = opt.device ? std::move(opt.device) : makeDevice(s);
   if (opt.recordTo) dev = std::make_unique<devices::RecordingDevice>(std::move(dev), *opt.recordTo);
-  devices::SafetyConfig safetyCfg;
-  safetyCfg.staleAfterS = s.device.staleAfterS;
-  devices::SafetyInterlock device(std::move(dev), safetyCfg, [&](const devices::SafetyEvent& e) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "t=%.3f s: ", e.timeS);
-    log(buf + e.message);
-  });
+  SessionStepper stepper(s, c, std::move(dev), opt.threads, log);
+  const AblationState& state = stepper.state();
 
-  DepositionSettings ds = s.deposition;
-  ds.threads = opt.threads;
   const double durationS = opt.durationS.value_or(s.durationS);
   const auto steps = std::int64_t(std::llround(durationS / s.dtS));
   if (steps < 1) throw InputError(where(s, "simulation.durationS"), "shorter than one time step dtS");
@@ -315,7 +373,7 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   rset.threads = opt.threads;
   rset.gradientMix = rs.gradientMix;
   rset.charring = rs.charring;
-  const render::Camera camera = cameraOf(s, g);
+  const render::Camera camera = scenarioCamera(s, g);
   render::VolumeRenderer renderer(c.ct, state, rs.transfer == "opaque" ? render::TransferFunction::opaqueSurface()
                                                                         : render::TransferFunction::semiTransparent());
   render::Overlays overlays;
@@ -330,10 +388,8 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   double depositMs = 0.0, renderMs = 0.0;
   int frames = 0;
 
-  ZoneCounter zone(state, c.labels, c.tumourLabel);
-  std::size_t tumourVoxels = 0;
-  if (c.tumourLabel > 0)
-    for (std::uint8_t l : c.labels.values()) tumourVoxels += l == c.tumourLabel ? 1 : 0;
+  const std::size_t tumourVoxels = stepper.tumourVoxels();
+  const ZoneCounter& zone = stepper.zone();
 
   std::ostringstream csv;
   csv << "timeS,energyOn,powerW,deliveredJ,absorbedJ,escapedJ,cutoffJ,ablatedMl,tumourAblatedMl,coverage,healthyAblatedMl\n";
@@ -342,17 +398,11 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   const bool tty = opt.progress && isatty(STDERR_FILENO) == 1;
 
   for (std::int64_t k = 0; k < steps; ++k) {
-    const double t = double(k) * s.dtS;
-    const devices::DeviceSample sample = device.poll(t);
+    const SessionStepper::Step st = stepper.step();
+    const devices::DeviceSample& sample = st.sample;
     lastPose = sample.state;
-    const bool on = sample.state.energyOn && sample.state.powerW > 0.0;
-    if (on) {
-      const auto d0 = std::chrono::steady_clock::now();
-      const auto rays = atField(s, "beam", [&] { return castRays(s.beam, sample.state, sample.state.powerW * s.dtS); });
-      state.deposit(rays, ds);
-      depositMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - d0).count();
-    }
-    zone.update();
+    const bool on = st.energyOn;
+    depositMs += st.depositMs;
     const double tEnd = double(k + 1) * s.dtS;
     const Ledger& l = state.total();
     const double tumourMl = double(zone.tumour()) * voxelMl;
@@ -391,13 +441,9 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   if (tty) std::fprintf(stderr, "\n");
 
   // Score on the final state.
+  const Score score = scoreState(s, c, state);
   const Mask ablated = ablatedMask(state);
-  Mask tumour = c.tumourLabel > 0 ? labelMask(c.labels, std::uint8_t(c.tumourLabel)) : Mask(g, std::uint8_t{0});
-  std::map<std::string, Mask> critical;
-  for (const auto& [name, v] : c.criticalLabels) critical.emplace(name, labelMask(c.labels, std::uint8_t(v)));
-  ScoreOptions so;
-  so.marginMm = s.score.marginMm;
-  const Score score = atField(s, "score", [&] { return scoreAblation(tumour, ablated, critical, so); });
+  const Mask tumour = c.tumourLabel > 0 ? labelMask(c.labels, std::uint8_t(c.tumourLabel)) : Mask(g, std::uint8_t{0});
 
   const Ledger& l = state.total();
   json report;
@@ -408,29 +454,14 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   report["energy"] = {{"emittedJ", l.emittedJ}, {"absorbedJ", l.absorbedJ}, {"escapedJ", l.escapedJ},
                       {"cutoffJ", l.cutoffJ}, {"imbalanceJ", l.imbalanceJ()}};
   report["ablatedMl"] = score.ablatedMl;
-  json structures = json::object();
-  for (const auto& [name, st] : score.structures)
-    structures[name] = {{"ablatedMl", st.ablatedMl}, {"minDistanceMm", optionalNumber(st.minDistanceMm)}};
-  report["score"] = {{"tumour", s.score.tumour},
-                     {"tumourMl", score.tumourMl},
-                     {"tumourAblatedMl", score.tumourAblatedMl},
-                     {"coverage", score.coverage},
-                     {"residualTumourMl", score.residualTumourMl},
-                     {"minMarginMm", optionalNumber(score.minMarginMm)},
-                     {"marginMm", s.score.marginMm},
-                     {"marginHistogram",
-                      {{"below0", score.marginHistogram.belowZero},
-                       {"0to" + std::to_string(int(std::lround(s.score.marginMm))), score.marginHistogram.belowMargin},
-                       {"atLeast" + std::to_string(int(std::lround(s.score.marginMm))), score.marginHistogram.atLeastMargin}}},
-                     {"healthyAblatedMl", score.healthyAblatedMl},
-                     {"structures", structures}};
+  report["score"] = scoreJson(s, score);
   report["timing"] = {{"depositMsPerStep", depositMs / double(steps)},
                       {"renderMsPerFrame", frames > 0 ? renderMs / frames : 0.0},
                       {"steps", steps},
                       {"threads", opt.threads},
                       {"wallS", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
   report["stateHash"] = hexHash(state.stateHash());
-  report["device"] = {{"name", device.name()}, {"events", events}};
+  report["device"] = {{"name", stepper.deviceName()}, {"events", events}};
   report["simulation"] = {{"dtS", s.dtS}, {"durationS", double(steps) * s.dtS}, {"raySteps", l.raySteps}};
 
   if (opt.writeOutputs) {
