@@ -18,8 +18,13 @@ target_link_libraries(ablate_app
   PUBLIC ablate::engine ablate::devices ablate::images nlohmann_json::nlohmann_json
   PRIVATE ablate_defaults OpenImageIO::OpenImageIO)
 
+if(ABLATE_WITH_VIEWER)
+  add_subdirectory(viewer)
+endif()
+
 add_executable(ablate
   main.cpp
+  cmd_view.cpp
   cmd_demo.cpp
   cmd_run.cpp
   cmd_devices.cpp
@@ -28,3 +33,7 @@ add_executable(ablate
   cmd_convert.cpp
 )
 target_link_libraries(ablate PRIVATE ablate_app ablate::devices ablate_defaults CLI11::CLI11)
+if(ABLATE_VIEWER_FOUND)
+  target_link_libraries(ablate PRIVATE ablate_viewer)
+  target_compile_definitions(ablate PRIVATE ABLATE_HAS_VIEWER=1)
+endif()

@@ -18,4 +18,5 @@ CommandRunner registerDevices(CLI::App& app);
 CommandRunner registerPhantom(CLI::App& app);
 CommandRunner registerPlant(CLI::App& app);
 CommandRunner registerConvert(CLI::App& app);
+CommandRunner registerView(CLI::App& app);
 }  // namespace ablate::app

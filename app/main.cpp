@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
       registerPhantom,
       registerPlant,
       registerConvert,
+      registerView,
   };
   std::vector<CommandRunner> runners;
   for (auto reg : registrars) runners.push_back(reg(app));

@@ -1,20 +1,24 @@
 find_package(GTest CONFIG REQUIRED)
 include(GoogleTest)
 
-# ablate_add_test(NAME SOURCES... [LIBS ...] [LABELS ...])
+# ablate_add_test(NAME SOURCES... [LIBS ...] [LABELS ...] [EMULATOR command...])
+# EMULATOR wraps discovery and every run (the viewer tests: xvfb-run -a ...).
 # Tests that read ../shared/ carry the label `shared-data` and use tests/support/shared_data.hpp.
 function(ablate_add_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS;EMULATOR" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   target_link_libraries(${name} PRIVATE ${T_LIBS} ablate_defaults GTest::gtest GTest::gmock GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE ABLATE_SHARED_DIR="${ABLATE_SHARED_DIR}"
                                              ABLATE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              ABLATE_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  if(T_EMULATOR)
+    set_property(TARGET ${name} PROPERTY CROSSCOMPILING_EMULATOR ${T_EMULATOR})
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES LABELS "${T_LABELS}")
 endfunction()
 
-foreach(part engine io scoring render devices app)
+foreach(part engine io scoring render devices app viewer)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

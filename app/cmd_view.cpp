@@ -1,0 +1,73 @@
+// `ablate view SCENARIO`: the interactive viewer (app/viewer). Builds without it print why.
+#include <iostream>
+#include <memory>
+
+#include "commands.hpp"
+#include "scenario.hpp"
+#ifdef ABLATE_HAS_VIEWER
+#include "viewer.hpp"
+#endif
+
+namespace ablate::app {
+
+CommandRunner registerView(CLI::App& app) {
+  struct Opts {
+    std::string scenario;
+    int sizePx = 512;
+    int threads = 1;
+    double speed = 1.0;
+    double durationS = 0.0;
+    bool keyboard = false;
+    std::string record;
+    std::string replay;
+    std::uint64_t frames = 0;
+    bool hidden = false;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* cmd = app.add_subcommand("view", "practise interactively: a live window with GPU rendering and panels");
+  cmd->add_option("scenario", o->scenario, "scenario file (JSON)")->required();
+  cmd->add_option("--size", o->sizePx, "volume view size (pixels)")->check(CLI::Range(64, 4096))->capture_default_str();
+  cmd->add_option("--threads", o->threads, "deposition threads (results do not depend on it)")->check(CLI::Range(1, 256));
+  cmd->add_option("--speed", o->speed, "simulated seconds per wall second; 0: as fast as possible")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  cmd->add_option("--duration", o->durationS, "override simulation.durationS (s)")->check(CLI::PositiveNumber);
+  cmd->add_flag("--keyboard", o->keyboard, "drive the tool with mouse and keyboard instead of the scenario's device");
+  cmd->add_option("--record", o->record, "record the device stream to this JSON Lines file");
+  cmd->add_option("--replay", o->replay, "replay a recording instead of the scenario's device");
+  cmd->add_option("--frames", o->frames, "close after this many frames (scripted runs, frame-time logs)");
+  cmd->add_flag("--hidden", o->hidden, "do not map the window (frame-time logs under Xvfb)");
+  return [cmd, o]() -> int {
+    if (!*cmd) return -1;
+#ifdef ABLATE_HAS_VIEWER
+    const Scenario s = parseScenario(o->scenario);
+    viewer::ViewerOptions vo;
+    vo.viewPx = o->sizePx;
+    vo.threads = o->threads;
+    vo.speed = o->speed;
+    vo.visible = !o->hidden;
+    vo.keyboardTool = o->keyboard;
+    if (o->durationS > 0) vo.durationS = o->durationS;
+    if (!o->record.empty()) vo.recordTo = o->record;
+    if (!o->replay.empty()) vo.replay = o->replay;
+    try {
+      viewer::Viewer v(s, std::move(vo));
+      v.run(o->frames > 0 ? std::optional<std::uint64_t>(o->frames) : std::nullopt);
+      const viewer::FrameTimes t = v.frameTimes();
+      const viewer::LiveStatus st = v.session().status();
+      std::cout << "ablate view: " << t.frames << " frames, " << t.meanMs << " ms mean ("
+                << (t.meanMs > 0 ? 1000.0 / t.meanMs : 0.0) << " frames/s), max " << t.maxMs << " ms; simulated "
+                << st.timeS << " s of " << double(st.stepsTotal) * s.dtS << " s, coverage " << st.coverage * 100.0
+                << " %\n";
+    } catch (const viewer::DisplayError& e) {
+      std::cerr << "ablate: view: " << e.what() << "\n";
+      return 1;
+    }
+    return 0;
+#else
+    std::cerr << "ablate: view: this build has no viewer (ABLATE_WITH_VIEWER off, or GLFW/OpenGL/imgui not found)\n";
+    return 1;
+#endif
+  };
+}
+
+}  // namespace ablate::app

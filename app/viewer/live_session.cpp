@@ -1,0 +1,332 @@
+#include "live_session.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "ablate/scoring.hpp"
+
+namespace ablate::viewer {
+
+std::vector<std::uint8_t> baselineLut(const render::TransferFunction& tf) {
+  std::vector<std::uint8_t> lut(65536);
+  for (int h = 0; h < 65536; ++h) {
+    lut[std::size_t(h)] = std::uint8_t(std::lround(255.0 * tf.baseline(double(h - 32768))));
+  }
+  return lut;
+}
+
+void deriveBrick(const HuVolume& ct, const AblationState& state,
+                 const std::vector<std::uint8_t>& baseLut, std::uint32_t index, BrickBytes& out) {
+  const glm::ivec3 nb = state.brickCounts();
+  const glm::ivec3 n = state.grid().size;
+  const int bx = int(index % std::uint32_t(nb.x));
+  const int by = int((index / std::uint32_t(nb.x)) % std::uint32_t(nb.y));
+  const int bz = int(index / (std::uint32_t(nb.x) * std::uint32_t(nb.y)));
+  out.index = index;
+  out.density.fill(0);
+  out.fill.fill(0);
+  const Grid& g = state.grid();
+  for (int k = bz * kBrick; k < std::min(n.z, (bz + 1) * kBrick); ++k) {
+    for (int j = by * kBrick; j < std::min(n.y, (by + 1) * kBrick); ++j) {
+      for (int i = bx * kBrick; i < std::min(n.x, (bx + 1) * kBrick); ++i) {
+        const std::size_t v = g.linear(i, j, k);
+        const std::size_t q = std::size_t(i - bx * kBrick) +
+                              std::size_t(kBrick) * (std::size_t(j - by * kBrick) +
+                                                     std::size_t(kBrick) * std::size_t(k - bz * kBrick));
+        // The same bytes as VolumeRenderer::updateBrick, so both renderers classify alike.
+        const std::uint8_t base = baseLut[std::size_t(int(ct[v]) + 32768)];
+        const bool abl = state.ablated(v);
+        const double f = state.fill(v);
+        out.density[q] = std::uint8_t(std::lround(double(base) * (1.0 - f)));
+        out.fill[q] = abl ? 255
+                          : (state.thresholdJ(v) > 0.0
+                                 ? std::uint8_t(1 + std::min(253L, std::lround(f * 253.0)))
+                                 : 0);
+      }
+    }
+  }
+}
+
+namespace {
+std::int64_t stepCount(const app::Scenario& s, const LiveOptions& o) {
+  const auto steps = std::int64_t(std::llround(o.durationS.value_or(s.durationS) / s.dtS));
+  if (steps < 1) {
+    throw InputError(s.file.string() + ": simulation.durationS", "shorter than one time step dtS");
+  }
+  return steps;
+}
+}  // namespace
+
+LiveSession::LiveSession(const app::Scenario& s, const app::Case& c,
+                         std::unique_ptr<devices::ToolDevice> device, LiveOptions options,
+                         const render::TransferFunction& tf)
+    : s_(s),
+      c_(c),
+      opt_(options),
+      stepper_(s, c, std::move(device), options.threads,
+               [this](const std::string& m) { events_.push_back(m); }),
+      stepsTotal_(stepCount(s, options)),
+      beam_(s.beam),
+      baseLut_(baselineLut(tf)),
+      pendingSlot_(stepper_.state().brickVersion().size(), -1) {
+  if (opt_.slices && c.tumourLabel > 0) {
+    const Mask tumour = labelMask(c.labels, std::uint8_t(c.tumourLabel));
+    const Mask shell = marginShell(tumour, s.score.marginMm);
+    margin_.resize(shell.size());
+    for (std::size_t i = 0; i < margin_.size(); ++i) {
+      margin_[i] = (shell[i] != 0 || tumour[i] != 0) ? 1 : 0;
+    }
+  }
+  status_.stepsTotal = stepsTotal_;
+  status_.deviceName = stepper_.deviceName();
+  publishAll();
+  thread_ = std::thread([this] { run(); });
+}
+
+LiveSession::~LiveSession() { stop(); }
+
+void LiveSession::stop() {
+  {
+    const std::lock_guard lock(mu_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  if (thread_.joinable()) {
+    thread_.join();
+  }
+}
+
+void LiveSession::waitFinished() {
+  std::unique_lock lock(mu_);
+  cv_.wait(lock, [&] { return finished_ || stop_; });
+}
+
+void LiveSession::setPaused(bool paused) {
+  {
+    const std::lock_guard lock(mu_);
+    paused_ = paused;
+  }
+  cv_.notify_all();
+}
+
+void LiveSession::requestScore() {
+  {
+    const std::lock_guard lock(mu_);
+    scoreRequested_ = true;
+  }
+  cv_.notify_all();
+}
+
+void LiveSession::setBeam(const BeamSpec& beam) {
+  beam.validate("beam");
+  const std::lock_guard lock(mu_);
+  newBeam_ = beam;
+  beam_ = beam;
+}
+
+BeamSpec LiveSession::beam() const {
+  const std::lock_guard lock(mu_);
+  return newBeam_ ? *newBeam_ : beam_;
+}
+
+void LiveSession::setBaseline(const render::TransferFunction& tf) {
+  auto lut = baselineLut(tf);
+  {
+    const std::lock_guard lock(mu_);
+    newBaseLut_ = std::move(lut);
+  }
+  cv_.notify_all();
+}
+
+std::vector<BrickBytes> LiveSession::takeBricks() {
+  std::vector<BrickBytes> out;
+  const std::lock_guard lock(mu_);
+  out.swap(pending_);
+  for (const BrickBytes& b : out) {
+    pendingSlot_[b.index] = -1;
+  }
+  return out;
+}
+
+LiveStatus LiveSession::status() const {
+  const std::lock_guard lock(mu_);
+  return status_;
+}
+
+std::uint64_t LiveSession::slices(std::array<render::Image, 3>* out) const {
+  const std::lock_guard lock(mu_);
+  if (out != nullptr) {
+    *out = slices_;
+  }
+  return slicesVersion_;
+}
+
+void LiveSession::publishAll() {
+  const std::size_t nb = stepper_.state().brickVersion().size();
+  std::vector<BrickBytes> bricks(nb);
+  for (std::uint32_t b = 0; b < nb; ++b) {
+    deriveBrick(c_.ct, stepper_.state(), baseLut_, b, bricks[b]);
+  }
+  seenVersion_ = stepper_.state().version();
+  const std::lock_guard lock(mu_);
+  pending_ = std::move(bricks);
+  for (std::uint32_t b = 0; b < nb; ++b) {
+    pendingSlot_[b] = std::int32_t(b);
+  }
+}
+
+void LiveSession::publishChanged() {
+  const AblationState& st = stepper_.state();
+  const std::vector<std::uint32_t>& bv = st.brickVersion();
+  std::vector<BrickBytes> bricks;
+  for (std::uint32_t b = 0; b < bv.size(); ++b) {
+    if (bv[b] > seenVersion_) {
+      deriveBrick(c_.ct, st, baseLut_, b, bricks.emplace_back());
+    }
+  }
+  seenVersion_ = st.version();
+  // Derivation ran outside the lock; only the hand-over holds it.
+  const std::lock_guard lock(mu_);
+  for (BrickBytes& b : bricks) {
+    std::int32_t& slot = pendingSlot_[b.index];
+    if (slot >= 0) {
+      pending_[std::size_t(slot)] = b;
+    } else {
+      slot = std::int32_t(pending_.size());
+      pending_.push_back(b);
+    }
+  }
+}
+
+void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool withScore) {
+  LiveStatus s;
+  s.timeS = stepper_.timeS();
+  s.steps = stepper_.stepsDone();
+  s.stepsTotal = stepsTotal_;
+  const double voxelMl = c_.ct.grid().voxelVolumeMl();
+  s.coverage = stepper_.coverage();
+  s.tumourAblatedMl = double(stepper_.zone().tumour()) * voxelMl;
+  s.healthyAblatedMl = double(stepper_.zone().healthy()) * voxelMl;
+  s.emittedJ = stepper_.state().total().emittedJ;
+  s.absorbedJ = stepper_.state().total().absorbedJ;
+  s.events = events_;
+  s.deviceName = stepper_.deviceName();
+  if (withScore) {
+    s.score = app::scoreJson(s_, app::scoreState(s_, c_, stepper_.state()));
+    s.scoreAtS = s.timeS;
+    s.stateHash = app::hexHash(stepper_.state().stateHash());
+  }
+  const std::lock_guard lock(mu_);
+  if (step != nullptr) {
+    s.tool = step->sample.state;
+    s.deviceStatus = step->sample.status;
+    s.energyOn = step->energyOn;
+  } else {
+    s.tool = status_.tool;
+    s.deviceStatus = status_.deviceStatus;
+  }
+  if (!withScore) {
+    s.score = status_.score;
+    s.scoreAtS = status_.scoreAtS;
+    s.stateHash = status_.stateHash;
+  }
+  s.finished = finished_;
+  s.paused = paused_;
+  status_ = std::move(s);
+}
+
+void LiveSession::renderSlices(const ToolState& tool) {
+  std::array<render::Image, 3> imgs;
+  const std::array<render::SliceAxis, 3> axes = {render::SliceAxis::Axial, render::SliceAxis::Coronal,
+                                                 render::SliceAxis::Sagittal};
+  for (std::size_t a = 0; a < 3; ++a) {
+    render::SliceSettings ss;
+    ss.axis = axes[a];
+    ss.throughMm = tool.tipMm;
+    ss.windowHu = s_.render.windowHu;
+    ss.levelHu = s_.render.levelHu;
+    ss.tumourClass = c_.tumourClass;
+    imgs[a] = render::renderSlice(c_.ct, stepper_.state(), ss, margin_.empty() ? nullptr : &margin_);
+  }
+  const std::lock_guard lock(mu_);
+  slices_ = std::move(imgs);
+  ++slicesVersion_;
+}
+
+void LiveSession::run() {
+  using Clock = std::chrono::steady_clock;
+  auto t0 = Clock::now();
+  std::int64_t pacedFrom = 0;
+  auto lastSlices = Clock::now() - std::chrono::seconds(1);
+  publishStatus(nullptr, false);
+  if (opt_.slices) {
+    renderSlices(ToolState{});
+  }
+  while (true) {
+    bool score = false;
+    {
+      std::unique_lock lock(mu_);
+      // Paused or done: wait for a command without holding a step.
+      cv_.wait(lock, [&] {
+        return stop_ || scoreRequested_ || newBaseLut_.has_value() ||
+               (!paused_ && stepper_.stepsDone() < stepsTotal_);
+      });
+      if (stop_) {
+        break;
+      }
+      if (newBeam_) {
+        stepper_.setBeam(*newBeam_);
+        newBeam_.reset();
+      }
+      score = scoreRequested_;
+      scoreRequested_ = false;
+    }
+    std::optional<std::vector<std::uint8_t>> lut;
+    {
+      const std::lock_guard lock(mu_);
+      lut.swap(newBaseLut_);
+    }
+    if (lut) {
+      baseLut_ = std::move(*lut);
+      publishAll();
+    }
+    bool paused = false;
+    {
+      const std::lock_guard lock(mu_);
+      paused = paused_;
+    }
+    if (paused || stepper_.stepsDone() >= stepsTotal_) {
+      if (score) {
+        publishStatus(nullptr, true);
+      }
+      // Re-pace from here when stepping resumes.
+      t0 = Clock::now();
+      pacedFrom = stepper_.stepsDone();
+      continue;
+    }
+    const app::SessionStepper::Step step = stepper_.step();
+    publishChanged();
+    const bool last = stepper_.stepsDone() >= stepsTotal_;
+    if (last) {
+      const std::lock_guard lock(mu_);
+      finished_ = true;
+    }
+    publishStatus(&step, score || last);
+    if (opt_.slices && (last || Clock::now() - lastSlices > std::chrono::milliseconds(100))) {
+      renderSlices(step.sample.state);
+      lastSlices = Clock::now();
+    }
+    cv_.notify_all();
+    if (opt_.speed > 0.0 && !last) {
+      // Fixed time step, paced against the wall clock (never faster than `speed`).
+      const auto due = t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                                double(stepper_.stepsDone() - pacedFrom) * s_.dtS / opt_.speed));
+      std::unique_lock lock(mu_);
+      cv_.wait_until(lock, due, [&] { return stop_; });
+    }
+  }
+  cv_.notify_all();
+}
+
+}  // namespace ablate::viewer

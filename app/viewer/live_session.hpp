@@ -1,0 +1,132 @@
+#pragma once
+// The viewer's simulation thread: a SessionStepper (the same stepping `ablate run` uses)
+// advanced at the scenario's fixed time step on its own thread. After every step it derives
+// the renderer's per-voxel bytes (density, fill) for the bricks that step changed and
+// publishes them, with the live score, under a short lock; the render thread takes the latest
+// bytes per brick and never reads the AblationState itself, so it never blocks a step.
+#include <array>
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "ablate/render.hpp"
+#include "ablate/slice.hpp"
+#include "session.hpp"
+
+namespace ablate::viewer {
+
+constexpr int kBrick = 1 << AblationState::kBrickLog2;
+
+// One brick's derived bytes, 8³ in x-fastest order (voxels outside the grid are 0).
+struct BrickBytes {
+  std::uint32_t index = 0;  // bx + nbx·(by + nby·bz)
+  std::array<std::uint8_t, kBrick * kBrick * kBrick> density{};
+  std::array<std::uint8_t, kBrick * kBrick * kBrick> fill{};
+};
+
+// The byte LUT baseline(HU) over HU + 32768, as the CPU renderer builds it.
+[[nodiscard]] std::vector<std::uint8_t> baselineLut(const render::TransferFunction& tf);
+// Derives brick `index` exactly as VolumeRenderer::updateBrick (OpacitySource::Energy).
+void deriveBrick(const HuVolume& ct, const AblationState& state,
+                 const std::vector<std::uint8_t>& baseLut, std::uint32_t index, BrickBytes& out);
+
+struct LiveStatus {
+  double timeS = 0.0;
+  std::int64_t steps = 0;
+  std::int64_t stepsTotal = 0;
+  bool finished = false;
+  bool paused = false;
+  ToolState tool;
+  devices::DeviceStatus deviceStatus = devices::DeviceStatus::Ok;
+  bool energyOn = false;
+  double coverage = 0.0;
+  double tumourAblatedMl = 0.0;
+  double healthyAblatedMl = 0.0;
+  double emittedJ = 0.0;
+  double absorbedJ = 0.0;
+  std::optional<nlohmann::json> score;  // report.json's "score" object, when last computed
+  double scoreAtS = -1.0;               // simulation time of that score
+  std::string stateHash;                // with the score
+  std::vector<std::string> events;      // safety events so far
+  std::string deviceName;
+};
+
+struct LiveOptions {
+  int threads = 1;
+  std::optional<double> durationS;  // overrides simulation.durationS
+  double speed = 1.0;               // simulated s per wall s; <= 0: as fast as possible
+  bool slices = true;               // publish the three slice views
+};
+
+class LiveSession {
+ public:
+  // `s` and `c` must outlive the session. Starts the thread.
+  LiveSession(const app::Scenario& s, const app::Case& c,
+              std::unique_ptr<devices::ToolDevice> device, LiveOptions options,
+              const render::TransferFunction& tf);
+  ~LiveSession();
+  LiveSession(const LiveSession&) = delete;
+  LiveSession& operator=(const LiveSession&) = delete;
+
+  // Render thread: the bricks published since the last call (latest bytes of each).
+  [[nodiscard]] std::vector<BrickBytes> takeBricks();
+  [[nodiscard]] LiveStatus status() const;
+  // The three slice views (axial, coronal, sagittal) and a counter that changes with them.
+  [[nodiscard]] std::uint64_t slices(std::array<render::Image, 3>* out) const;
+
+  void setPaused(bool paused);
+  void requestScore();                            // full score after the next step
+  void setBeam(const BeamSpec& beam);             // from the next step on
+  void setBaseline(const render::TransferFunction& tf);  // re-derives every brick
+  [[nodiscard]] BeamSpec beam() const;
+
+  // Stops after the step in progress and joins; the state below stays valid.
+  void stop();
+  // Waits until the session has run all its steps (or was stopped).
+  void waitFinished();
+  // Only while stopped or finished.
+  [[nodiscard]] const AblationState& state() const { return stepper_.state(); }
+
+ private:
+  void run();
+  void publishAll();
+  void publishChanged();
+  void publishStatus(const app::SessionStepper::Step* step, bool withScore);
+  void renderSlices(const ToolState& tool);
+
+  const app::Scenario& s_;
+  const app::Case& c_;
+  LiveOptions opt_;
+  std::vector<std::string> events_;  // sim thread only, copied into status_
+  app::SessionStepper stepper_;
+  std::int64_t stepsTotal_ = 0;
+  BeamSpec beam_;  // the beam in use or queued (guarded by mu_)
+  std::vector<std::uint8_t> baseLut_;
+  std::uint32_t seenVersion_ = 0;
+  std::vector<std::uint8_t> margin_;  // tumour ∪ margin shell for the slice contours
+
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<BrickBytes> pending_;
+  std::vector<std::int32_t> pendingSlot_;  // per brick: index into pending_, -1 none
+  LiveStatus status_;
+  std::array<render::Image, 3> slices_;
+  std::uint64_t slicesVersion_ = 0;
+  bool stop_ = false;
+  bool paused_ = false;
+  bool finished_ = false;
+  bool scoreRequested_ = false;
+  std::optional<BeamSpec> newBeam_;
+  std::optional<std::vector<std::uint8_t>> newBaseLut_;
+  std::thread thread_;
+};
+
+}  // namespace ablate::viewer

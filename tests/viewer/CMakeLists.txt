@@ -1,0 +1,17 @@
+# Viewer tests open a real GLFW window: they run under Xvfb with Mesa's software OpenGL
+# (llvmpipe), through the executable's emulator property so discovery and runs both get a display.
+if(NOT TARGET ablate_viewer)
+  return()
+endif()
+find_program(XVFB_RUN xvfb-run)
+if(NOT XVFB_RUN)
+  message(STATUS "viewer tests: off (xvfb-run not found)")
+  return()
+endif()
+ablate_add_test(ablate_viewer_tests
+  SOURCES viewer_test.cpp
+  LIBS ablate_viewer glfw
+  LABELS viewer
+  EMULATOR ${XVFB_RUN} -a env LIBGL_ALWAYS_SOFTWARE=1)
+add_dependencies(ablate_viewer_tests ablate)
+target_compile_definitions(ablate_viewer_tests PRIVATE ABLATE_EXE="$<TARGET_FILE:ablate>")

@@ -1,0 +1,241 @@
+// The viewer in a real GLFW window under Xvfb + Mesa llvmpipe: the GPU ray caster against the
+// CPU renderer on the same state, input through the GLFW callbacks, the score against
+// `ablate run`, recordings cut by closing the window, and `ablate view` without a display.
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <GLFW/glfw3.h>
+#include <gtest/gtest.h>
+
+#include "ablate/devices/recording.hpp"
+#include "ablate/render.hpp"
+#include "session.hpp"
+#include "viewer.hpp"
+
+namespace fs = std::filesystem;
+using namespace ablate;
+
+namespace {
+
+app::Scenario scenario(const std::string& name) {
+  return app::parseScenario(fs::path(ABLATE_SOURCE_DIR) / "scenarios" / name);
+}
+
+fs::path tempDir(const std::string& name) {
+  const fs::path d = fs::path(ABLATE_BINARY_DIR) / "test-out" / "viewer" / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+struct Diff {
+  double meanAbs = 0.0;       // over RGB of all pixels
+  double fractionOver = 0.0;  // pixels whose largest channel difference exceeds `limit`
+  double maxAbs = 0.0;
+};
+
+Diff compare(const render::Image& a, const render::Image& b, double limit) {
+  EXPECT_EQ(a.width, b.width);
+  EXPECT_EQ(a.height, b.height);
+  Diff d;
+  std::size_t over = 0;
+  for (std::size_t i = 0; i < a.pixels.size() && i < b.pixels.size(); ++i) {
+    double m = 0.0;
+    for (int c = 0; c < 4; ++c) {
+      const double e = std::abs(double(a.pixels[i][c]) - double(b.pixels[i][c]));
+      if (c < 3) d.meanAbs += e;
+      m = std::max(m, e);
+    }
+    d.maxAbs = std::max(d.maxAbs, m);
+    over += m > limit ? 1 : 0;
+  }
+  d.meanAbs /= 3.0 * double(a.pixels.size());
+  d.fractionOver = double(over) / double(a.pixels.size());
+  return d;
+}
+
+std::size_t covered(const render::Image& img) {
+  std::size_t n = 0;
+  for (const auto& p : img.pixels) n += p.a > 0.5F ? 1 : 0;
+  return n;
+}
+
+// The CPU renderer's image of the viewer's current state, camera, settings and transfer.
+render::Image cpuImage(viewer::Viewer& v) {
+  render::VolumeRenderer cpu(v.scenarioCase().ct, v.session().state(), v.transferFunction());
+  render::RenderSettings s = v.renderSettings();
+  s.threads = 2;
+  render::Overlays o;
+  o.tumourClass = v.overlays().tumourClass;
+  return cpu.render(v.camera(), s, o);
+}
+
+void expectClose(const render::Image& gpu, const render::Image& cpu) {
+  // Float32 on the GPU against double ray set-up on the CPU: a sample near a LUT step or a
+  // brick edge may classify differently, so a few pixels differ; the image as a whole agrees.
+  const Diff d = compare(gpu, cpu, 0.1);
+  EXPECT_LT(d.meanAbs, 0.004) << "max " << d.maxAbs;
+  EXPECT_LT(d.fractionOver, 0.005) << "mean " << d.meanAbs << " max " << d.maxAbs;
+}
+
+}  // namespace
+
+TEST(Viewer, GpuFrameMatchesCpuRendererAfterScriptedFrames) {
+  const app::Scenario s = scenario("liver-rf.json");  // semi-transparent: long rays, tumour tint
+  viewer::ViewerOptions o;
+  o.viewPx = 256;
+  o.speed = 0.0;  // as fast as the simulation goes
+  o.durationS = 120.0;
+  o.threads = 2;
+  o.visible = false;
+  viewer::Viewer v(s, std::move(o));
+  constexpr int kFrames = 20;
+  for (int f = 0; f < kFrames; ++f) ASSERT_TRUE(v.frame());
+  v.session().waitFinished();
+  v.session().stop();
+  ASSERT_TRUE(v.frame());  // takes the last bricks
+  EXPECT_TRUE(v.session().status().finished);
+  const AblationState& st = v.session().state();
+  ASSERT_GT(st.ablatedCount(), 100U);
+  const std::size_t bricks = st.brickVersion().size();
+  // Everything once at the start, then only changed bricks: far below a whole volume a frame.
+  EXPECT_GT(v.bricksUploaded(), bricks);
+  EXPECT_LT(v.bricksUploaded(), bricks * (kFrames + 1) / 4);
+
+  const render::Image gpu = v.readVolumeView();
+  const render::Image cpu = cpuImage(v);
+  ASSERT_GT(covered(cpu), std::size_t(256 * 256 / 10));
+  expectClose(gpu, cpu);
+}
+
+TEST(Viewer, OpaqueFrameWithShadingAndGradientMixMatchesCpu) {
+  app::Scenario s = scenario("layered-sphere.json");
+  viewer::ViewerOptions o;
+  o.viewPx = 200;
+  o.speed = 0.0;
+  o.durationS = 10.0;
+  o.visible = false;
+  o.ui = false;
+  viewer::Viewer v(s, std::move(o));
+  v.session().waitFinished();
+  v.session().stop();
+  ASSERT_TRUE(v.frame());
+  ASSERT_GT(v.session().state().ablatedCount(), 50U);
+  const render::Image cpu = cpuImage(v);
+  ASSERT_GT(covered(cpu), std::size_t(200 * 200 / 10));
+  expectClose(v.readVolumeView(), cpu);
+}
+
+TEST(Viewer, KeyAndScrollThroughGlfwChangeTheTransferFunction) {
+  const app::Scenario s = scenario("layered-sphere.json");
+  viewer::ViewerOptions o;
+  o.viewPx = 160;
+  o.speed = 0.0;
+  o.durationS = 2.0;
+  o.visible = false;
+  viewer::Viewer v(s, std::move(o));  // with the ImGui panels, whose callbacks chain to ours
+  v.session().waitFinished();
+  v.session().stop();
+  ASSERT_TRUE(v.frame());
+  const render::Image before = v.readVolumeView();
+  const double x0 = v.transferFunction().opacityOverDensity.front().x;
+
+  // The callbacks GLFW would call: take them out and put them back.
+  GLFWwindow* w = v.window();
+  const GLFWkeyfun key = glfwSetKeyCallback(w, nullptr);
+  glfwSetKeyCallback(w, key);
+  ASSERT_NE(key, nullptr);
+  key(w, GLFW_KEY_RIGHT_BRACKET, glfwGetKeyScancode(GLFW_KEY_RIGHT_BRACKET), GLFW_PRESS, 0);
+  key(w, GLFW_KEY_RIGHT_BRACKET, glfwGetKeyScancode(GLFW_KEY_RIGHT_BRACKET), GLFW_RELEASE, 0);
+  EXPECT_NEAR(v.transferFunction().opacityOverDensity.front().x, x0 + 0.05, 1e-12);
+  ASSERT_TRUE(v.frame());
+  const render::Image afterKey = v.readVolumeView();
+  EXPECT_GT(compare(before, afterKey, 0.05).fractionOver, 0.005);  // the surface moved
+  expectClose(afterKey, cpuImage(v));                              // and is the CPU's
+
+  const GLFWscrollfun scroll = glfwSetScrollCallback(w, nullptr);
+  glfwSetScrollCallback(w, scroll);
+  ASSERT_NE(scroll, nullptr);
+  scroll(w, 0.0, -8.0);  // opacity × 1.25^−8 ≈ 0.17: tissue turns translucent
+  EXPECT_NEAR(v.transferFunction().opacityOverDensity.back().y, std::pow(1.25, -8.0), 1e-12);
+  ASSERT_TRUE(v.frame());
+  const render::Image afterScroll = v.readVolumeView();
+  EXPECT_GT(compare(afterKey, afterScroll, 0.05).fractionOver, 0.05);
+  expectClose(afterScroll, cpuImage(v));
+}
+
+TEST(Viewer, ScoreEqualsAblateRunReport) {
+  const app::Scenario s = scenario("liver-rf.json");
+  app::RunOptions ro;
+  ro.writeOutputs = false;
+  ro.durationS = 90.0;
+  const app::RunResult run = app::runScenario(s, std::move(ro));
+
+  viewer::ViewerOptions o;
+  o.viewPx = 128;
+  o.speed = 0.0;
+  o.durationS = 90.0;
+  o.threads = 2;  // deposition is thread-count independent
+  o.visible = false;
+  viewer::Viewer v(s, std::move(o));
+  while (!v.session().status().finished) ASSERT_TRUE(v.frame());
+  v.session().waitFinished();
+  const viewer::LiveStatus st = v.session().status();
+  ASSERT_TRUE(st.score.has_value());
+  EXPECT_DOUBLE_EQ(st.timeS, run.report["simulation"]["durationS"].get<double>());
+  EXPECT_EQ(*st.score, run.report["score"]);
+  EXPECT_EQ(st.stateHash, run.report["stateHash"].get<std::string>());
+  EXPECT_GT(st.score->at("coverage").get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(st.emittedJ, run.report["energy"]["emittedJ"].get<double>());
+}
+
+TEST(Viewer, ClosingMidSessionLeavesAValidRecording) {
+  const app::Scenario s = scenario("layered-sphere.json");
+  const fs::path file = tempDir("record") / "tool.jsonl";
+  std::int64_t stepsSeen = 0;
+  {
+    viewer::ViewerOptions o;
+    o.viewPx = 96;
+    o.speed = 20.0;  // 0.5 s steps at 40 per second: 30 s take 1.5 s, so closing cuts it
+    o.visible = false;
+    o.ui = false;
+    o.recordTo = file;
+    viewer::Viewer v(s, std::move(o));
+    while (v.session().status().steps < 5) ASSERT_TRUE(v.frame());
+    stepsSeen = v.session().status().steps;
+    glfwSetWindowShouldClose(v.window(), GLFW_TRUE);
+    EXPECT_FALSE(v.frame());
+  }  // closes: the simulation stops after its step in progress
+  const devices::Recording r = devices::readRecording(file);
+  EXPECT_FALSE(r.truncated);
+  ASSERT_GE(std::int64_t(r.samples.size()), stepsSeen);
+  EXPECT_LT(r.samples.size(), 60U);  // cut mid-session
+  for (std::size_t i = 0; i < r.samples.size(); ++i) {
+    EXPECT_DOUBLE_EQ(r.samples[i].state.timeS, 0.5 * double(i));
+  }
+}
+
+TEST(Viewer, ViewWithoutDisplayFailsWithOneLineAndRunIsUnaffected) {
+  const fs::path d = tempDir("nodisplay");
+  const std::string scen = (fs::path(ABLATE_SOURCE_DIR) / "scenarios" / "layered-sphere.json").string();
+  const std::string env = "env -u DISPLAY -u WAYLAND_DISPLAY ";
+  const int view = std::system((env + ABLATE_EXE + " view " + scen + " >" + (d / "out.txt").string() + " 2>" +
+                                (d / "err.txt").string()).c_str());
+  ASSERT_TRUE(WIFEXITED(view));
+  EXPECT_EQ(WEXITSTATUS(view), 1);
+  std::ifstream err(d / "err.txt");
+  std::stringstream ss;
+  ss << err.rdbuf();
+  const std::string text = ss.str();
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1) << text;
+  EXPECT_NE(text.find("display"), std::string::npos) << text;
+
+  const int run = std::system((env + ABLATE_EXE + " run " + scen + " --duration 2 --quiet --out " +
+                               (d / "run").string()).c_str());
+  ASSERT_TRUE(WIFEXITED(run));
+  EXPECT_EQ(WEXITSTATUS(run), 0);
+  EXPECT_TRUE(fs::exists(d / "run" / "report.json"));
+}
