@@ -29,9 +29,9 @@ void main() {
 // clipped to the voxel-centre box), trilinear density over the padded bytes, LUT opacity,
 // post-classified colour of the interpolated HU, tint, charring, gradient and Phong.
 const char* const kFragment = R"(#version 430 core
-layout(binding = 0) uniform usampler3D uDensity;
+layout(binding = 0) uniform sampler3D uDensity;  // R8, linear: the trilinear density in one fetch
 layout(binding = 1) uniform usampler3D uFill;
-layout(binding = 2) uniform isampler3D uHu;
+layout(binding = 2) uniform sampler3D uHu;  // R16_SNORM, linear
 layout(binding = 3) uniform usampler3D uClass;
 layout(binding = 4) uniform usampler3D uBrickMax;
 layout(binding = 5) uniform sampler1D uAlpha;
@@ -67,8 +67,10 @@ uniform vec3 uTint;
 uniform float uTintStrength;
 out vec4 fragColor;
 
-float dAt(ivec3 p) { return float(texelFetch(uDensity, p, 0).r); }
-float huAt(ivec3 p) { return float(texelFetch(uHu, clamp(p, ivec3(0), uN - 1), 0).r); }
+// Trilinear density (bytes) at an unpadded index position; the texture carries a zero ring.
+float dLin(vec3 p) { return texture(uDensity, (p + 1.5) / vec3(uN + 2)).r * 255.0; }
+// Trilinear HU; clamp-to-edge repeats the border like renderer.cpp's clamped neighbours.
+float huLin(vec3 p) { return texture(uHu, (p + 0.5) / vec3(uN)).r * 32767.0; }
 
 void main() {
   float x = gl_FragCoord.x - 0.5;
@@ -134,17 +136,11 @@ void main() {
       w[6] = (1.0 - f.x) * f.y * f.z;
       w[7] = f.x * f.y * f.z;
       ivec3 q = ii + 1;
-      float dens = 0.0;
-      for (int c = 0; c < 8; ++c) {
-        dens += w[c] * dAt(q + ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1));
-      }
+      float dens = dLin(pc);
       float alpha = texelFetch(uAlpha, int(dens * 8.0), 0).r;
       if (alpha > 0.0) {
         ivec3 nI = ii + ivec3(greaterThanEqual(f, vec3(0.5)));
-        float huS = 0.0;
-        for (int c = 0; c < 8; ++c) {
-          huS += w[c] * float(texelFetch(uHu, ii + ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1), 0).r);
-        }
+        float huS = huLin(pc);
         int ci = clamp(int(floor(huS + 0.5)) + 1024, 0, 4095);
         vec3 col = texelFetch(uColor, ci, 0).rgb;
         int cNear = int(texelFetch(uClass, nI, 0).r);
@@ -165,23 +161,16 @@ void main() {
           }
         }
         if (uShading != 0) {
-          vec3 gi = vec3(0.0);
-          for (int c = 0; c < 8; ++c) {
-            ivec3 p = q + ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
-            gi += w[c] * vec3(dAt(p + ivec3(1, 0, 0)) - dAt(p - ivec3(1, 0, 0)),
-                              dAt(p + ivec3(0, 1, 0)) - dAt(p - ivec3(0, 1, 0)),
-                              dAt(p + ivec3(0, 0, 1)) - dAt(p - ivec3(0, 0, 1)));
-          }
+          // Σ_c w_c (v[c+e] − v[c−e]) of renderer.cpp is the trilinear field at p ± e.
+          vec3 gi = vec3(dLin(pc + vec3(1, 0, 0)) - dLin(pc - vec3(1, 0, 0)),
+                         dLin(pc + vec3(0, 1, 0)) - dLin(pc - vec3(0, 1, 0)),
+                         dLin(pc + vec3(0, 0, 1)) - dLin(pc - vec3(0, 0, 1)));
           if (uGradientMix != 0) {
             float wo = texelFetch(uMix, cNear, 0).r;
             if (wo > 0.0) {
-              vec3 gh = vec3(0.0);
-              for (int c = 0; c < 8; ++c) {
-                ivec3 p = ii + ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
-                gh += w[c] * vec3(huAt(p + ivec3(1, 0, 0)) - huAt(p - ivec3(1, 0, 0)),
-                                  huAt(p + ivec3(0, 1, 0)) - huAt(p - ivec3(0, 1, 0)),
-                                  huAt(p + ivec3(0, 0, 1)) - huAt(p - ivec3(0, 0, 1)));
-              }
+              vec3 gh = vec3(huLin(pc + vec3(1, 0, 0)) - huLin(pc - vec3(1, 0, 0)),
+                             huLin(pc + vec3(0, 1, 0)) - huLin(pc - vec3(0, 1, 0)),
+                             huLin(pc + vec3(0, 0, 1)) - huLin(pc - vec3(0, 0, 1)));
               gi = (1.0 - wo) * gi + wo * (gh * (255.0 / 1000.0));
             }
           }
@@ -221,12 +210,16 @@ GLuint compile(GLenum type, const char* src) {
   return s;
 }
 
-GLuint texture3D(GLenum internal, GLenum format, GLenum type, glm::ivec3 size, const void* data) {
+GLuint texture3D(GLenum internal, GLenum format, GLenum type, glm::ivec3 size, const void* data,
+                 GLenum filter = GL_NEAREST) {
   GLuint t = 0;
   glGenTextures(1, &t);
   glBindTexture(GL_TEXTURE_3D, t);
-  glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-  glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GLint(filter));
+  glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GLint(filter));
+  glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
   glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
   glTexImage3D(GL_TEXTURE_3D, 0, GLint(internal), size.x, size.y, size.z, 0, format, type, data);
   return t;
@@ -279,9 +272,9 @@ GpuRaycaster::GpuRaycaster(const HuVolume& ct, const ClassVolume& classes, const
   const glm::ivec3 p = n_ + 2;
   density_.assign(std::size_t(p.x) * std::size_t(p.y) * std::size_t(p.z), 0);
   // The padding ring stays 0, as in the CPU renderer; uploaded once.
-  densityTex_ = texture3D(GL_R8UI, GL_RED_INTEGER, GL_UNSIGNED_BYTE, p, density_.data());
+  densityTex_ = texture3D(GL_R8, GL_RED, GL_UNSIGNED_BYTE, p, density_.data(), GL_LINEAR);
   fillTex_ = texture3D(GL_R8UI, GL_RED_INTEGER, GL_UNSIGNED_BYTE, p, density_.data());
-  huTex_ = texture3D(GL_R16I, GL_RED_INTEGER, GL_SHORT, n_, ct.data());
+  huTex_ = texture3D(GL_R16_SNORM, GL_RED, GL_SHORT, n_, ct.data(), GL_LINEAR);
   classTex_ = texture3D(GL_R8UI, GL_RED_INTEGER, GL_UNSIGNED_BYTE, n_, classes.data());
   brickMax_.assign(std::size_t(nb_.x) * std::size_t(nb_.y) * std::size_t(nb_.z), 0);
   brickTex_ = texture3D(GL_R8UI, GL_RED_INTEGER, GL_UNSIGNED_BYTE, nb_, brickMax_.data());
@@ -319,8 +312,8 @@ void GpuRaycaster::uploadBricks(const std::vector<BrickBytes>& bricks) {
     const glm::ivec3 lo = bi * kBrick;
     const glm::ivec3 size = glm::min(glm::ivec3(kBrick), n_ - lo);
     glBindTexture(GL_TEXTURE_3D, densityTex_);
-    glTexSubImage3D(GL_TEXTURE_3D, 0, lo.x + 1, lo.y + 1, lo.z + 1, size.x, size.y, size.z,
-                    GL_RED_INTEGER, GL_UNSIGNED_BYTE, b.density.data());
+    glTexSubImage3D(GL_TEXTURE_3D, 0, lo.x + 1, lo.y + 1, lo.z + 1, size.x, size.y, size.z, GL_RED,
+                    GL_UNSIGNED_BYTE, b.density.data());
     glBindTexture(GL_TEXTURE_3D, fillTex_);
     glTexSubImage3D(GL_TEXTURE_3D, 0, lo.x + 1, lo.y + 1, lo.z + 1, size.x, size.y, size.z,
                     GL_RED_INTEGER, GL_UNSIGNED_BYTE, b.fill.data());

@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 #include <string>
 
@@ -77,6 +78,8 @@ void expectClose(const render::Image& gpu, const render::Image& cpu) {
   // Float32 on the GPU against double ray set-up on the CPU: a sample near a LUT step or a
   // brick edge may classify differently, so a few pixels differ; the image as a whole agrees.
   const Diff d = compare(gpu, cpu, 0.1);
+  std::cout << "GPU vs CPU: mean |diff| " << d.meanAbs << ", pixels > 0.1: " << d.fractionOver * 100.0
+            << " %, max " << d.maxAbs << "\n";
   EXPECT_LT(d.meanAbs, 0.004) << "max " << d.maxAbs;
   EXPECT_LT(d.fractionOver, 0.005) << "mean " << d.meanAbs << " max " << d.maxAbs;
 }
