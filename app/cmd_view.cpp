@@ -37,7 +37,9 @@ CommandRunner registerView(CLI::App& app) {
   cmd->add_option("--frames", o->frames, "close after this many frames (scripted runs, frame-time logs)");
   cmd->add_flag("--hidden", o->hidden, "do not map the window (frame-time logs under Xvfb)");
   return [cmd, o]() -> int {
-    if (!*cmd) return -1;
+    if (!*cmd) {
+      return -1;
+    }
 #ifdef ABLATE_HAS_VIEWER
     const Scenario s = parseScenario(o->scenario);
     viewer::ViewerOptions vo;
@@ -46,9 +48,15 @@ CommandRunner registerView(CLI::App& app) {
     vo.speed = o->speed;
     vo.visible = !o->hidden;
     vo.keyboardTool = o->keyboard;
-    if (o->durationS > 0) vo.durationS = o->durationS;
-    if (!o->record.empty()) vo.recordTo = o->record;
-    if (!o->replay.empty()) vo.replay = o->replay;
+    if (o->durationS > 0) {
+      vo.durationS = o->durationS;
+    }
+    if (!o->record.empty()) {
+      vo.recordTo = o->record;
+    }
+    if (!o->replay.empty()) {
+      vo.replay = o->replay;
+    }
     try {
       viewer::Viewer v(s, std::move(vo));
       v.run(o->frames > 0 ? std::optional<std::uint64_t>(o->frames) : std::nullopt);

@@ -302,8 +302,8 @@ void GpuRaycaster::uploadBricks(const std::vector<BrickBytes>& bricks) {
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   glPixelStorei(GL_UNPACK_ROW_LENGTH, kBrick);
   glPixelStorei(GL_UNPACK_IMAGE_HEIGHT, kBrick);
-  const std::size_t px = std::size_t(n_.x + 2);
-  const std::size_t pxy = px * std::size_t(n_.y + 2);
+  const std::size_t px = std::size_t(n_.x) + 2;
+  const std::size_t pxy = px * (std::size_t(n_.y) + 2);
   std::vector<std::uint8_t> mark(brickMax_.size(), 0);
   for (const BrickBytes& b : bricks) {
     const glm::ivec3 bi(int(b.index % std::uint32_t(nb_.x)),
@@ -322,7 +322,7 @@ void GpuRaycaster::uploadBricks(const std::vector<BrickBytes>& bricks) {
         for (int i = 0; i < size.x; ++i) {
           density_[std::size_t(lo.x + i + 1) + px * std::size_t(lo.y + j + 1) +
                    pxy * std::size_t(lo.z + k + 1)] =
-              b.density[std::size_t(i + kBrick * (j + kBrick * k))];
+              b.density[std::size_t(i) + std::size_t(kBrick) * (std::size_t(j) + std::size_t(kBrick) * std::size_t(k))];
         }
       }
     }

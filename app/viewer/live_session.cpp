@@ -35,7 +35,7 @@ void deriveBrick(const HuVolume& ct, const AblationState& state,
                               std::size_t(kBrick) * (std::size_t(j - by * kBrick) +
                                                      std::size_t(kBrick) * std::size_t(k - bz * kBrick));
         // The same bytes as VolumeRenderer::updateBrick, so both renderers classify alike.
-        const std::uint8_t base = baseLut[std::size_t(int(ct[v]) + 32768)];
+        const std::uint8_t base = baseLut[std::size_t(int(ct[v])) + 32768U];
         const bool abl = state.ablated(v);
         const double f = state.fill(v);
         out.density[q] = std::uint8_t(std::lround(double(base) * (1.0 - f)));

@@ -28,8 +28,8 @@ constexpr int kBrick = 1 << AblationState::kBrickLog2;
 // One brick's derived bytes, 8³ in x-fastest order (voxels outside the grid are 0).
 struct BrickBytes {
   std::uint32_t index = 0;  // bx + nbx·(by + nby·bz)
-  std::array<std::uint8_t, kBrick * kBrick * kBrick> density{};
-  std::array<std::uint8_t, kBrick * kBrick * kBrick> fill{};
+  std::array<std::uint8_t, std::size_t(kBrick) * kBrick * kBrick> density{};
+  std::array<std::uint8_t, std::size_t(kBrick) * kBrick * kBrick> fill{};
 };
 
 // The byte LUT baseline(HU) over HU + 32768, as the CPU renderer builds it.

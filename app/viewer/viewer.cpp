@@ -261,8 +261,12 @@ void Viewer::onKey(int key, int action, int mods) {
   const std::lock_guard lock(keyboard_->mu);
   ToolState& p = keyboard_->pose;
   if (key == GLFW_KEY_SPACE) {
-    if (action == GLFW_PRESS) p.energyOn = true;  // energy while held
-    if (action == GLFW_RELEASE) p.energyOn = false;
+    if (action == GLFW_PRESS) {
+      p.energyOn = true;  // energy while held
+    }
+    if (action == GLFW_RELEASE) {
+      p.energyOn = false;
+    }
     return;
   }
   if (!press) {
@@ -343,7 +347,9 @@ void Viewer::drawTool() {
     double z = glm::dot(v, forward);
     double u = glm::dot(v, right), w = glm::dot(v, upv);
     if (camera_.projection != render::Projection::Orthographic) {
-      if (z <= 1e-6) return false;
+      if (z <= 1e-6) {
+        return false;
+      }
       u /= z;
       w /= z;
     }
@@ -424,9 +430,15 @@ void Viewer::drawUi() {
                 st.energyOn ? "ON" : "off", st.deviceStatus == devices::DeviceStatus::Timeout ? "yes" : "no");
     ImGui::Text("status %s, %.0f W, tip (%.1f, %.1f, %.1f) mm", statusName(st.deviceStatus), st.tool.powerW,
                 st.tool.tipMm.x, st.tool.tipMm.y, st.tool.tipMm.z);
-    if (opt_.recordTo) ImGui::Text("recording to %s", opt_.recordTo->string().c_str());
-    if (opt_.replay) ImGui::Text("replaying %s", opt_.replay->string().c_str());
-    for (const std::string& e : st.events) ImGui::TextWrapped("%s", e.c_str());
+    if (opt_.recordTo) {
+      ImGui::Text("recording to %s", opt_.recordTo->string().c_str());
+    }
+    if (opt_.replay) {
+      ImGui::Text("replaying %s", opt_.replay->string().c_str());
+    }
+    for (const std::string& e : st.events) {
+      ImGui::TextWrapped("%s", e.c_str());
+    }
   }
   if (ImGui::CollapsingHeader("Transfer functions", ImGuiTreeNodeFlags_DefaultOpen)) {
     render::TransferFunction& tf = ui_->edit;
@@ -471,7 +483,9 @@ void Viewer::drawUi() {
         ui_->transferError = e.what();  // keep editing; the last valid function stays shown
       }
     }
-    if (!ui_->transferError.empty()) ImGui::TextColored(ImVec4(1, 0.4F, 0.3F, 1), "%s", ui_->transferError.c_str());
+    if (!ui_->transferError.empty()) {
+      ImGui::TextColored(ImVec4(1, 0.4F, 0.3F, 1), "%s", ui_->transferError.c_str());
+    }
     ImGui::Checkbox("shading", &settings_.shading);
     ImGui::SameLine();
     ImGui::Checkbox("gradient mix", &settings_.gradientMix);
@@ -493,21 +507,31 @@ void Viewer::drawUi() {
           float v = 0.0F;
           if constexpr (std::is_same_v<T, ParallelBeam>) {
             v = float(shape.radiusMm);
-            if (ImGui::DragFloat("radius mm", &v, 0.5F, 0.5F, 200.0F)) shape.radiusMm = double(v);
+            if (ImGui::DragFloat("radius mm", &v, 0.5F, 0.5F, 200.0F)) {
+              shape.radiusMm = double(v);
+            }
           } else if constexpr (std::is_same_v<T, ConeBeam>) {
             v = float(shape.halfAngleDeg);
-            if (ImGui::DragFloat("half angle deg", &v, 0.5F, 0.5F, 89.0F)) shape.halfAngleDeg = double(v);
+            if (ImGui::DragFloat("half angle deg", &v, 0.5F, 0.5F, 89.0F)) {
+              shape.halfAngleDeg = double(v);
+            }
           } else if constexpr (std::is_same_v<T, FocusedBeam>) {
             v = float(shape.focusDepthMm);
-            if (ImGui::DragFloat("focus depth mm", &v, 0.5F, 1.0F, 300.0F)) shape.focusDepthMm = double(v);
+            if (ImGui::DragFloat("focus depth mm", &v, 0.5F, 1.0F, 300.0F)) {
+              shape.focusDepthMm = double(v);
+            }
           } else {
             v = float(shape.tipLengthMm);
-            if (ImGui::DragFloat("active tip mm", &v, 0.5F, 1.0F, 60.0F)) shape.tipLengthMm = double(v);
+            if (ImGui::DragFloat("active tip mm", &v, 0.5F, 1.0F, 60.0F)) {
+              shape.tipLengthMm = double(v);
+            }
           }
         },
         b.shape);
     float sp = float(b.raySpacingMm);
-    if (ImGui::DragFloat("ray spacing mm", &sp, 0.05F, 0.1F, 5.0F)) b.raySpacingMm = double(sp);
+    if (ImGui::DragFloat("ray spacing mm", &sp, 0.05F, 0.1F, 5.0F)) {
+      b.raySpacingMm = double(sp);
+    }
     ImGui::DragInt("rays", &b.rays, 8.0F, 0, 100000);
     if (ImGui::Button("Apply beam")) {
       try {
@@ -517,7 +541,9 @@ void Viewer::drawUi() {
         ui_->beamError = e.what();
       }
     }
-    if (!ui_->beamError.empty()) ImGui::TextColored(ImVec4(1, 0.4F, 0.3F, 1), "%s", ui_->beamError.c_str());
+    if (!ui_->beamError.empty()) {
+      ImGui::TextColored(ImVec4(1, 0.4F, 0.3F, 1), "%s", ui_->beamError.c_str());
+    }
   }
   if (ImGui::CollapsingHeader("Keys")) {
     ImGui::TextWrapped(
@@ -533,7 +559,9 @@ void Viewer::drawUi() {
   if (ver != ui_->slicesSeen) {
     (void)session_->slices(&imgs);
     for (std::size_t a = 0; a < 3; ++a) {
-      if (imgs[a].width == 0) continue;
+      if (imgs[a].width == 0) {
+        continue;
+      }
       glBindTexture(GL_TEXTURE_2D, ui_->sliceTex[a]);
       glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
       glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
@@ -549,11 +577,14 @@ void Viewer::drawUi() {
   const float side = std::max(80.0F, std::min(float(opt_.viewPx) / 3.0F - 8.0F, float(fbH) - sliceY - 30.0F));
   const char* names[3] = {"axial", "coronal", "sagittal"};
   for (std::size_t a = 0; a < 3; ++a) {
-    if (ui_->sliceSize[a].x == 0) continue;
+    if (ui_->sliceSize[a].x == 0) {
+      continue;
+    }
     ImGui::SetNextWindowPos(ImVec2(4.0F + float(a) * (side + 8.0F), sliceY), ImGuiCond_Once);
     ImGui::Begin(names[a], nullptr, ImGuiWindowFlags_AlwaysAutoResize);
     const float aspect = float(ui_->sliceSize[a].y) / float(ui_->sliceSize[a].x);
-    ImGui::Image(reinterpret_cast<ImTextureID>(static_cast<std::uintptr_t>(ui_->sliceTex[a])),
+    // ImGui 1.86 takes a GL texture name as its void* ImTextureID.
+    ImGui::Image(reinterpret_cast<ImTextureID>(static_cast<std::uintptr_t>(ui_->sliceTex[a])),  // NOLINT(performance-no-int-to-ptr)
                  ImVec2(side, side * aspect));
     ImGui::End();
   }

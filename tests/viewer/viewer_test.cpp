@@ -26,7 +26,7 @@ app::Scenario scenario(const std::string& name) {
 }
 
 fs::path tempDir(const std::string& name) {
-  const fs::path d = fs::path(ABLATE_BINARY_DIR) / "test-out" / "viewer" / name;
+  fs::path d = fs::path(ABLATE_BINARY_DIR) / "test-out" / "viewer" / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
@@ -225,7 +225,8 @@ TEST(Viewer, ViewWithoutDisplayFailsWithOneLineAndRunIsUnaffected) {
   const fs::path d = tempDir("nodisplay");
   const std::string scen = (fs::path(ABLATE_SOURCE_DIR) / "scenarios" / "layered-sphere.json").string();
   const std::string env = "env -u DISPLAY -u WAYLAND_DISPLAY ";
-  const int view = std::system((env + ABLATE_EXE + " view " + scen + " >" + (d / "out.txt").string() + " 2>" +
+  // One test process, one thread: system() is safe here.
+  const int view = std::system(  // NOLINT(concurrency-mt-unsafe)(env + ABLATE_EXE + " view " + scen + " >" + (d / "out.txt").string() + " 2>" +
                                 (d / "err.txt").string()).c_str());
   ASSERT_TRUE(WIFEXITED(view));
   EXPECT_EQ(WEXITSTATUS(view), 1);
@@ -236,7 +237,7 @@ TEST(Viewer, ViewWithoutDisplayFailsWithOneLineAndRunIsUnaffected) {
   EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1) << text;
   EXPECT_NE(text.find("display"), std::string::npos) << text;
 
-  const int run = std::system((env + ABLATE_EXE + " run " + scen + " --duration 2 --quiet --out " +
+  const int run = std::system(  // NOLINT(concurrency-mt-unsafe)(env + ABLATE_EXE + " run " + scen + " --duration 2 --quiet --out " +
                                (d / "run").string()).c_str());
   ASSERT_TRUE(WIFEXITED(run));
   EXPECT_EQ(WEXITSTATUS(run), 0);
