@@ -226,8 +226,9 @@ TEST(Viewer, ViewWithoutDisplayFailsWithOneLineAndRunIsUnaffected) {
   const std::string scen = (fs::path(ABLATE_SOURCE_DIR) / "scenarios" / "layered-sphere.json").string();
   const std::string env = "env -u DISPLAY -u WAYLAND_DISPLAY ";
   // One test process, one thread: system() is safe here.
-  const int view = std::system(  // NOLINT(concurrency-mt-unsafe)(env + ABLATE_EXE + " view " + scen + " >" + (d / "out.txt").string() + " 2>" +
-                                (d / "err.txt").string()).c_str());
+  const std::string viewCmd = env + ABLATE_EXE + " view " + scen + " >" + (d / "out.txt").string() +
+                              " 2>" + (d / "err.txt").string();
+  const int view = std::system(viewCmd.c_str());  // NOLINT(concurrency-mt-unsafe)
   ASSERT_TRUE(WIFEXITED(view));
   EXPECT_EQ(WEXITSTATUS(view), 1);
   std::ifstream err(d / "err.txt");
@@ -237,8 +238,9 @@ TEST(Viewer, ViewWithoutDisplayFailsWithOneLineAndRunIsUnaffected) {
   EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1) << text;
   EXPECT_NE(text.find("display"), std::string::npos) << text;
 
-  const int run = std::system(  // NOLINT(concurrency-mt-unsafe)(env + ABLATE_EXE + " run " + scen + " --duration 2 --quiet --out " +
-                               (d / "run").string()).c_str());
+  const std::string runCmd = env + ABLATE_EXE + " run " + scen + " --duration 2 --quiet --out " +
+                             (d / "run").string();
+  const int run = std::system(runCmd.c_str());  // NOLINT(concurrency-mt-unsafe)
   ASSERT_TRUE(WIFEXITED(run));
   EXPECT_EQ(WEXITSTATUS(run), 0);
   EXPECT_TRUE(fs::exists(d / "run" / "report.json"));
