@@ -80,8 +80,8 @@ void expectClose(const render::Image& gpu, const render::Image& cpu) {
   const Diff d = compare(gpu, cpu, 0.1);
   std::cout << "GPU vs CPU: mean |diff| " << d.meanAbs << ", pixels > 0.1: " << d.fractionOver * 100.0
             << " %, max " << d.maxAbs << "\n";
-  EXPECT_LT(d.meanAbs, 0.004) << "max " << d.maxAbs;
-  EXPECT_LT(d.fractionOver, 0.005) << "mean " << d.meanAbs << " max " << d.maxAbs;
+  EXPECT_LT(d.meanAbs, 0.002) << "max " << d.maxAbs;
+  EXPECT_LT(d.fractionOver, 0.003) << "mean " << d.meanAbs << " max " << d.maxAbs;
 }
 
 }  // namespace
@@ -244,4 +244,43 @@ TEST(Viewer, ViewWithoutDisplayFailsWithOneLineAndRunIsUnaffected) {
   ASSERT_TRUE(WIFEXITED(run));
   EXPECT_EQ(WEXITSTATUS(run), 0);
   EXPECT_TRUE(fs::exists(d / "run" / "report.json"));
+}
+
+TEST(Viewer, KeyboardToolMovesTheTipAndSpaceDeliversEnergy) {
+  const app::Scenario s = scenario("layered-sphere.json");
+  viewer::ViewerOptions o;
+  o.viewPx = 96;
+  o.speed = 4.0;  // a 0.5 s step every 125 ms of wall time
+  o.visible = false;
+  o.ui = false;
+  o.keyboardTool = true;
+  viewer::Viewer v(s, std::move(o));
+  GLFWwindow* w = v.window();
+  const GLFWkeyfun key = glfwSetKeyCallback(w, nullptr);
+  glfwSetKeyCallback(w, key);
+  ASSERT_TRUE(v.frame());
+  const auto waitSteps = [&](std::int64_t n) {
+    const std::int64_t until = v.session().status().steps + n;
+    while (v.session().status().steps < until && !v.session().status().finished) ASSERT_TRUE(v.frame());
+  };
+  waitSteps(1);
+  const viewer::LiveStatus start = v.session().status();
+  EXPECT_FALSE(start.energyOn);  // the keyboard tool starts with energy off
+  EXPECT_EQ(start.emittedJ, 0.0);
+  for (int i = 0; i < 3; ++i) key(w, GLFW_KEY_D, 0, GLFW_PRESS, 0);  // +x, 1 mm each
+  key(w, GLFW_KEY_E, 0, GLFW_PRESS, GLFW_MOD_SHIFT);                   // −z, 5 mm
+  key(w, GLFW_KEY_SPACE, 0, GLFW_PRESS, 0);
+  waitSteps(2);
+  const viewer::LiveStatus on = v.session().status();
+  EXPECT_NEAR(on.tool.tipMm.x, start.tool.tipMm.x + 3.0, 1e-9);
+  EXPECT_NEAR(on.tool.tipMm.z, start.tool.tipMm.z - 5.0, 1e-9);
+  EXPECT_TRUE(on.energyOn);
+  EXPECT_GT(on.emittedJ, 0.0);
+  key(w, GLFW_KEY_SPACE, 0, GLFW_RELEASE, 0);
+  waitSteps(2);
+  const viewer::LiveStatus off = v.session().status();
+  EXPECT_FALSE(off.energyOn);
+  ASSERT_FALSE(off.finished);
+  waitSteps(1);
+  EXPECT_EQ(v.session().status().emittedJ, off.emittedJ);  // nothing delivered once released
 }
