@@ -40,6 +40,17 @@ if(NOT IMGUI_BACKENDS_INCLUDE)
   return()
 endif()
 
+# The OpenGL 3 backend calls GL through the same prototypes as the viewer (gl.hpp, libGL)
+# instead of its bundled gl3w loader, whose proc table indexing trips UBSan.
+list(FILTER backend_sources INCLUDE REGEX "imgui_impl_(glfw|opengl3)")
+foreach(src ${backend_sources})
+  if(src MATCHES "imgui_impl_opengl3")
+    set_source_files_properties(${src} PROPERTIES
+      COMPILE_DEFINITIONS IMGUI_IMPL_OPENGL_LOADER_CUSTOM
+      COMPILE_OPTIONS "-include;${CMAKE_CURRENT_SOURCE_DIR}/gl.hpp")
+  endif()
+endforeach()
+
 # Third-party code: compiled without the project's warnings (sanitizer still applies).
 add_library(ablate_imgui_backends STATIC ${backend_sources})
 target_include_directories(ablate_imgui_backends SYSTEM PUBLIC ${IMGUI_BACKENDS_INCLUDE})
