@@ -8,10 +8,16 @@ if(NOT XVFB_RUN)
   message(STATUS "viewer tests: off (xvfb-run not found)")
   return()
 endif()
+set(viewer_env LIBGL_ALWAYS_SOFTWARE=1)
+if(ABLATE_SANITIZE)
+  # Mesa's GLX/llvmpipe driver leaks at exit (a bare GLFW window leaks 5 kB under ASan) from
+  # frames LSan cannot symbolise once the driver is unloaded; the other ASan/UBSan checks stay.
+  list(APPEND viewer_env ASAN_OPTIONS=detect_leaks=0)
+endif()
 ablate_add_test(ablate_viewer_tests
   SOURCES viewer_test.cpp
   LIBS ablate_viewer glfw
   LABELS viewer
-  EMULATOR ${XVFB_RUN} -a env LIBGL_ALWAYS_SOFTWARE=1)
+  EMULATOR ${XVFB_RUN} -a env ${viewer_env})
 add_dependencies(ablate_viewer_tests ablate)
 target_compile_definitions(ablate_viewer_tests PRIVATE ABLATE_EXE="$<TARGET_FILE:ablate>")
