@@ -20,4 +20,5 @@ CommandRunner registerPlant(CLI::App& app);
 CommandRunner registerConvert(CLI::App& app);
 CommandRunner registerRender(CLI::App& app);
 CommandRunner registerBench(CLI::App& app);
+CommandRunner registerView(CLI::App& app);
 }  // namespace ablate::app

@@ -12,8 +12,9 @@ int runAblate(int argc, char** argv) {
   CLI::App app{"Ablate: practise tumour ablation on real CT"};
   app.require_subcommand(1);
   const std::vector<CommandRegistrar> registrars = {
-      registerRun,   registerValidate, registerRecord, registerDevices, registerPhantom,
-      registerPlant, registerConvert,  registerRender, registerBench,   registerDemo,
+      registerRun,     registerValidate, registerRecord, registerDevices, registerPhantom,
+      registerPlant,   registerConvert,  registerRender, registerBench,   registerView,
+      registerDemo,
   };
   std::vector<CommandRunner> runners;
   runners.reserve(registrars.size());
