@@ -36,7 +36,9 @@ std::string hexHash(std::uint64_t h) {
 
 namespace {
 
-std::string where(const Scenario& s, const std::string& path) { return s.file.string() + ": " + path; }
+std::string where(const Scenario& s, const std::string& path) {
+  return s.file.string() + ": " + path;
+}
 
 // Rethrows an error from a library call as the scenario field it came from.
 template <class F>
@@ -49,28 +51,42 @@ auto atField(const Scenario& s, const std::string& path, F&& f) -> decltype(f())
 }
 
 phantoms::Phantom makePhantom(const VolumeSource& v) {
-  if (v.phantom == "layered-sphere")
-    return phantoms::layeredSphere(v.sizeVoxels > 0 ? v.sizeVoxels : 64, 4, v.spacingMm > 0 ? v.spacingMm : 1.0);
-  if (v.phantom == "hard-cube")
-    return phantoms::hardCubeInSoftCube(v.sizeVoxels > 0 ? v.sizeVoxels : 64, v.spacingMm > 0 ? v.spacingMm : 1.0);
+  if (v.phantom == "layered-sphere") {
+    return phantoms::layeredSphere(v.sizeVoxels > 0 ? v.sizeVoxels : 64, 4,
+                                   v.spacingMm > 0 ? v.spacingMm : 1.0);
+  }
+  if (v.phantom == "hard-cube") {
+    return phantoms::hardCubeInSoftCube(v.sizeVoxels > 0 ? v.sizeVoxels : 64,
+                                        v.spacingMm > 0 ? v.spacingMm : 1.0);
+  }
   if (v.phantom == "liver") {
     phantoms::LiverPhantomSpec spec;
-    if (v.sizeVoxels > 0) spec.sizeVoxels = v.sizeVoxels;
-    if (v.spacingMm > 0) spec.spacingMm = v.spacingMm;
+    if (v.sizeVoxels > 0) {
+      spec.sizeVoxels = v.sizeVoxels;
+    }
+    if (v.spacingMm > 0) {
+      spec.spacingMm = v.spacingMm;
+    }
     return phantoms::liverPhantom(spec);
   }
-  return phantoms::slab(v.sizeVoxels > 0 ? v.sizeVoxels : 64, 50.0, 0, v.spacingMm > 0 ? v.spacingMm : 1.0);
+  return phantoms::slab(v.sizeVoxels > 0 ? v.sizeVoxels : 64, 50.0, 0,
+                        v.spacingMm > 0 ? v.spacingMm : 1.0);
 }
 
 int labelValue(const std::map<int, std::string>& names, const std::string& name) {
-  for (const auto& [v, n] : names)
-    if (n == name) return v;
+  for (const auto& [v, n] : names) {
+    if (n == name) {
+      return v;
+    }
+  }
   return 0;
 }
 
 std::string labelList(const std::map<int, std::string>& names) {
   std::string s;
-  for (const auto& [v, n] : names) s += (s.empty() ? "" : ", ") + n + " (" + std::to_string(v) + ")";
+  for (const auto& [v, n] : names) {
+    s += (s.empty() ? "" : ", ") + n + " (" + std::to_string(v) + ")";
+  }
   return s.empty() ? "none" : s;
 }
 
@@ -88,7 +104,8 @@ TissueRules buildTissueRules(const Scenario& s, const std::map<int, std::string>
   for (const TissueRule& r : s.rules) {
     bool replaced = false;
     for (std::size_t i = 0; i < rules.size(); ++i) {
-      if (rules[i].name == r.name && rules[i].label == r.label && rules[i].huRange.has_value() == r.huRange.has_value()) {
+      if (rules[i].name == r.name && rules[i].label == r.label &&
+          rules[i].huRange.has_value() == r.huRange.has_value()) {
         rules[i] = r;
         fromPreset[i] = false;
         replaced = true;
@@ -107,7 +124,9 @@ TissueRules buildTissueRules(const Scenario& s, const std::map<int, std::string>
       return it->second;
     }
     const int c = int(out.table.tissues.size());
-    if (c > 255) throw InputError(where(s, r.jsonPath), "more than 256 tissues");
+    if (c > 255) {
+      throw InputError(where(s, r.jsonPath), "more than 256 tissues");
+    }
     out.table.tissues.push_back(r.tissue);
     classOf[r.name] = c;
     return c;
@@ -115,18 +134,26 @@ TissueRules buildTissueRules(const Scenario& s, const std::map<int, std::string>
   for (std::size_t i = 0; i < rules.size(); ++i) {
     const TissueRule& r = rules[i];
     const int c = classFor(r);
-    if (r.huRange) out.huRules.push_back({(*r.huRange)[0], (*r.huRange)[1], c});
+    if (r.huRange) {
+      out.huRules.push_back({(*r.huRange)[0], (*r.huRange)[1], c});
+    }
     if (r.label) {
       const int v = labelValue(labelNames, *r.label);
       if (v == 0) {
-        if (fromPreset[i]) continue;  // a preset's rule for a structure this case lacks
-        throw InputError(where(s, r.jsonPath + ".label"),
-                         "no label named \"" + *r.label + "\" (labels: " + labelList(labelNames) + ")");
+        if (fromPreset[i]) {
+          continue;  // a preset's rule for a structure this case lacks
+        }
+        throw InputError(
+            where(s, r.jsonPath + ".label"),
+            "no label named \"" + *r.label + "\" (labels: " + labelList(labelNames) + ")");
       }
       out.labelRules[v] = c;
     }
   }
-  atField(s, "tissues", [&] { out.validate("tissues"); return 0; });
+  atField(s, "tissues", [&] {
+    out.validate("tissues");
+    return 0;
+  });
   return out;
 }
 
@@ -146,10 +173,15 @@ Case loadCase(const Scenario& s) {
     c.labelNames = std::move(p.labelNames);
   }
   if (s.labels) {
-    io::LabelMap m = atField(s, "labels.path", [&] { return io::readLabels(s.labels->path, c.ct.grid()); });
+    io::LabelMap m =
+        atField(s, "labels.path", [&] { return io::readLabels(s.labels->path, c.ct.grid()); });
     c.labels = std::move(m.labels);
-    for (const auto& [v, n] : m.names) c.labelNames[v] = n;
-    for (const auto& [v, n] : s.labels->names) c.labelNames[v] = n;
+    for (const auto& [v, n] : m.names) {
+      c.labelNames[v] = n;
+    }
+    for (const auto& [v, n] : s.labels->names) {
+      c.labelNames[v] = n;
+    }
   }
   for (std::size_t i = 0; i < s.lesions.size(); ++i) {
     const LesionEntry& e = s.lesions[i];
@@ -165,26 +197,38 @@ Case loadCase(const Scenario& s) {
     spec.label = e.label;
     if (spec.label == 0) {
       spec.label = labelValue(c.labelNames, e.name);
-      for (int v = 1; spec.label == 0 && v < 256; ++v)
-        if (!c.labelNames.count(v)) spec.label = v;
+      for (int v = 1; spec.label == 0 && v < 256; ++v) {
+        if (!c.labelNames.count(v)) {
+          spec.label = v;
+        }
+      }
     }
     const std::size_t voxels = atField(s, path, [&] { return plantLesion(c.ct, c.labels, spec); });
-    if (voxels == 0) throw InputError(where(s, path + ".centerMm"), "the lesion lies outside the volume");
+    if (voxels == 0) {
+      throw InputError(where(s, path + ".centerMm"), "the lesion lies outside the volume");
+    }
     c.labelNames[spec.label] = e.name;
   }
   c.rules = buildTissueRules(s, c.labelNames);
   c.classes = classify(c.ct, &c.labels, c.rules);
   if (!s.score.tumour.empty()) {
     c.tumourLabel = labelValue(c.labelNames, s.score.tumour);
-    if (c.tumourLabel == 0)
-      throw InputError(where(s, "score.tumour"), "no label named \"" + s.score.tumour + "\" (labels: " + labelList(c.labelNames) + ")");
-    if (auto it = c.rules.labelRules.find(c.tumourLabel); it != c.rules.labelRules.end()) c.tumourClass = it->second;
+    if (c.tumourLabel == 0) {
+      throw InputError(
+          where(s, "score.tumour"),
+          "no label named \"" + s.score.tumour + "\" (labels: " + labelList(c.labelNames) + ")");
+    }
+    if (auto it = c.rules.labelRules.find(c.tumourLabel); it != c.rules.labelRules.end()) {
+      c.tumourClass = it->second;
+    }
   }
   for (std::size_t i = 0; i < s.score.critical.size(); ++i) {
     const int v = labelValue(c.labelNames, s.score.critical[i]);
-    if (v == 0)
+    if (v == 0) {
       throw InputError(where(s, "score.critical[" + std::to_string(i) + "]"),
-                       "no label named \"" + s.score.critical[i] + "\" (labels: " + labelList(c.labelNames) + ")");
+                       "no label named \"" + s.score.critical[i] +
+                           "\" (labels: " + labelList(c.labelNames) + ")");
+    }
     c.criticalLabels[s.score.critical[i]] = v;
   }
   return c;
@@ -192,7 +236,9 @@ Case loadCase(const Scenario& s) {
 
 std::unique_ptr<devices::ToolDevice> makeDevice(const Scenario& s) {
   if (s.device.type == "scripted") {
-    auto keys = atField(s, "device.keyframes", [&] { return devices::parseKeyframes(s.device.keyframes, "device.keyframes"); });
+    auto keys = atField(s, "device.keyframes", [&] {
+      return devices::parseKeyframes(s.device.keyframes, "device.keyframes");
+    });
     if (s.space == "RAS") {
       const glm::dquat flip(0.0, 0.0, 0.0, 1.0);  // half a turn about z: RAS <-> LPS
       for (auto& k : keys) {
@@ -202,9 +248,10 @@ std::unique_ptr<devices::ToolDevice> makeDevice(const Scenario& s) {
     }
     return std::make_unique<devices::ScriptedDevice>(std::move(keys));
   }
-  if (s.device.type == "recording")
+  if (s.device.type == "recording") {
     return std::make_unique<devices::ReplayDevice>(
         atField(s, "device.path", [&] { return devices::readRecording(s.device.path); }));
+  }
   return makeHidDevice(s);
 }
 
@@ -217,16 +264,23 @@ void ZoneCounter::update() {
   const glm::ivec3 n = st_.grid().size;
   const int b = 1 << AblationState::kBrickLog2;
   for (std::size_t i = 0; i < ver.size(); ++i) {
-    if (ver[i] <= seen_) continue;
-    const glm::ivec3 bi(int(i % std::size_t(nb.x)), int((i / std::size_t(nb.x)) % std::size_t(nb.y)),
+    if (ver[i] <= seen_) {
+      continue;
+    }
+    const glm::ivec3 bi(int(i % std::size_t(nb.x)),
+                        int((i / std::size_t(nb.x)) % std::size_t(nb.y)),
                         int(i / (std::size_t(nb.x) * std::size_t(nb.y))));
     std::array<std::size_t, 2> cnt{0, 0};
-    for (int z = bi.z * b; z < std::min(n.z, (bi.z + 1) * b); ++z)
-      for (int y = bi.y * b; y < std::min(n.y, (bi.y + 1) * b); ++y)
+    for (int z = bi.z * b; z < std::min(n.z, (bi.z + 1) * b); ++z) {
+      for (int y = bi.y * b; y < std::min(n.y, (bi.y + 1) * b); ++y) {
         for (int x = bi.x * b; x < std::min(n.x, (bi.x + 1) * b); ++x) {
           const std::size_t v = st_.grid().linear(x, y, z);
-          if (st_.ablated(v)) ++cnt[tumour_ > 0 && labels_[v] == tumour_ ? 0 : 1];
+          if (st_.ablated(v)) {
+            ++cnt[tumour_ > 0 && labels_[v] == tumour_ ? 0 : 1];
+          }
         }
+      }
+    }
     total_[0] += cnt[0] - perBrick_[i][0];
     total_[1] += cnt[1] - perBrick_[i][1];
     perBrick_[i] = cnt;
@@ -242,13 +296,16 @@ devices::SafetyConfig safetyConfig(const Scenario& s) {
 }
 }  // namespace
 
-SessionStepper::SessionStepper(const Scenario& s, const Case& c, std::unique_ptr<devices::ToolDevice> device,
-                               int threads, std::function<void(const std::string&)> log)
+SessionStepper::SessionStepper(const Scenario& s, const Case& c,
+                               std::unique_ptr<devices::ToolDevice> device, int threads,
+                               std::function<void(const std::string&)> log)
     : s_(s),
       state_(c.classes, c.rules.table, s.precision),
       device_(std::move(device), safetyConfig(s),
               [log = std::move(log)](const devices::SafetyEvent& e) {
-                if (!log) return;
+                if (!log) {
+                  return;
+                }
                 char buf[32];
                 std::snprintf(buf, sizeof buf, "t=%.3f s: ", e.timeS);
                 log(buf + e.message);
@@ -259,9 +316,14 @@ SessionStepper::SessionStepper(const Scenario& s, const Case& c, std::unique_ptr
       zone_(state_, c.labels, c.tumourLabel) {
   ds_.threads = threads;
   // raySpacingMm 0 (the default): half the smallest voxel spacing (docs/speed-vs-error.md).
-  if (beam_.raySpacingMm == 0.0) beam_.raySpacingMm = 0.5 * c.ct.grid().minSpacingMm();
-  if (c.tumourLabel > 0)
-    for (std::uint8_t l : c.labels.values()) tumourVoxels_ += l == c.tumourLabel ? 1 : 0;
+  if (beam_.raySpacingMm == 0.0) {
+    beam_.raySpacingMm = 0.5 * c.ct.grid().minSpacingMm();
+  }
+  if (c.tumourLabel > 0) {
+    for (std::uint8_t l : c.labels.values()) {
+      tumourVoxels_ += l == c.tumourLabel ? 1 : 0;
+    }
+  }
 }
 
 SessionStepper::Step SessionStepper::step() {
@@ -271,9 +333,12 @@ SessionStepper::Step SessionStepper::step() {
   out.energyOn = out.sample.state.energyOn && out.sample.state.powerW > 0.0;
   if (out.energyOn) {
     const auto d0 = std::chrono::steady_clock::now();
-    const auto rays = atField(s_, "beam", [&] { return castRays(beam_, out.sample.state, out.sample.state.powerW * dtS_); });
+    const auto rays = atField(s_, "beam", [&] {
+      return castRays(beam_, out.sample.state, out.sample.state.powerW * dtS_);
+    });
     state_.deposit(rays, ds_);
-    out.depositMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - d0).count();
+    out.depositMs =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - d0).count();
   }
   zone_.update();
   ++k_;
@@ -291,10 +356,14 @@ void writeTextAtomic(const fs::path& path, const std::string& text) {
   const fs::path tmp = path.string() + ".tmp";
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError(path.string(), "cannot write the file");
+    if (!out) {
+      throw InputError(path.string(), "cannot write the file");
+    }
     out << text;
     out.flush();
-    if (!out) throw InputError(path.string(), "write failed");
+    if (!out) {
+      throw InputError(path.string(), "write failed");
+    }
   }
   fs::rename(tmp, path);
 }
@@ -305,24 +374,34 @@ std::string frameName(double tS) {
   return buf;
 }
 
-json optionalNumber(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+json optionalNumber(const std::optional<double>& v) {
+  return v ? json(*v) : json(nullptr);
+}
 
 }  // namespace
 
 render::Camera scenarioCamera(const Scenario& s, const Grid& g) {
   const CameraSpec& c = s.render.camera;
-  if (c.framing) return render::Camera::framing(g, s.toWorld(c.viewDir), s.toWorld(c.up), c.fovDeg);
-  if (c.projection == "orthographic")
-    return render::Camera::orthographic(s.toWorld(c.eyeMm), s.toWorld(c.targetMm), s.toWorld(c.up), c.heightMm);
-  return render::Camera::lookAt(s.toWorld(c.eyeMm), s.toWorld(c.targetMm), s.toWorld(c.up), c.fovDeg);
+  if (c.framing) {
+    return render::Camera::framing(g, s.toWorld(c.viewDir), s.toWorld(c.up), c.fovDeg);
+  }
+  if (c.projection == "orthographic") {
+    return render::Camera::orthographic(s.toWorld(c.eyeMm), s.toWorld(c.targetMm), s.toWorld(c.up),
+                                        c.heightMm);
+  }
+  return render::Camera::lookAt(s.toWorld(c.eyeMm), s.toWorld(c.targetMm), s.toWorld(c.up),
+                                c.fovDeg);
 }
 
 Score scoreState(const Scenario& s, const Case& c, const AblationState& state) {
   const Grid& g = c.ct.grid();
   const Mask ablated = ablatedMask(state);
-  const Mask tumour = c.tumourLabel > 0 ? labelMask(c.labels, std::uint8_t(c.tumourLabel)) : Mask(g, std::uint8_t{0});
+  const Mask tumour = c.tumourLabel > 0 ? labelMask(c.labels, std::uint8_t(c.tumourLabel))
+                                        : Mask(g, std::uint8_t{0});
   std::map<std::string, Mask> critical;
-  for (const auto& [name, v] : c.criticalLabels) critical.emplace(name, labelMask(c.labels, std::uint8_t(v)));
+  for (const auto& [name, v] : c.criticalLabels) {
+    critical.emplace(name, labelMask(c.labels, std::uint8_t(v)));
+  }
   ScoreOptions so;
   so.marginMm = s.score.marginMm;
   return atField(s, "score", [&] { return scoreAblation(tumour, ablated, critical, so); });
@@ -330,8 +409,10 @@ Score scoreState(const Scenario& s, const Case& c, const AblationState& state) {
 
 json scoreJson(const Scenario& s, const Score& score) {
   json structures = json::object();
-  for (const auto& [name, st] : score.structures)
-    structures[name] = {{"ablatedMl", st.ablatedMl}, {"minDistanceMm", optionalNumber(st.minDistanceMm)}};
+  for (const auto& [name, st] : score.structures) {
+    structures[name] = {{"ablatedMl", st.ablatedMl},
+                        {"minDistanceMm", optionalNumber(st.minDistanceMm)}};
+  }
   const std::string m = std::to_string(int(std::lround(s.score.marginMm)));
   return {{"tumour", s.score.tumour},
           {"tumourMl", score.tumourMl},
@@ -356,21 +437,33 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   std::vector<std::string> events;
   auto log = [&](const std::string& m) {
     events.push_back(m);
-    if (opt.log) opt.log(m);
+    if (opt.log) {
+      opt.log(m);
+    }
   };
-  if (opt.writeOutputs) fs::create_directories(opt.outDir);
+  if (opt.writeOutputs) {
+    fs::create_directories(opt.outDir);
+  }
   std::unique_ptr<devices::ToolDevice> dev = opt.device ? std::move(opt.device) : makeDevice(s);
-  if (opt.recordTo && opt.recordTo->has_parent_path()) fs::create_directories(opt.recordTo->parent_path());
-  if (opt.recordTo) dev = std::make_unique<devices::RecordingDevice>(std::move(dev), *opt.recordTo);
+  if (opt.recordTo && opt.recordTo->has_parent_path()) {
+    fs::create_directories(opt.recordTo->parent_path());
+  }
+  if (opt.recordTo) {
+    dev = std::make_unique<devices::RecordingDevice>(std::move(dev), *opt.recordTo);
+  }
   SessionStepper stepper(s, c, std::move(dev), opt.threads, log);
   const AblationState& state = stepper.state();
 
   const double durationS = opt.durationS.value_or(s.durationS);
   const auto steps = std::int64_t(std::llround(durationS / s.dtS));
-  if (steps < 1) throw InputError(where(s, "simulation.durationS"), "shorter than one time step dtS");
+  if (steps < 1) {
+    throw InputError(where(s, "simulation.durationS"), "shorter than one time step dtS");
+  }
 
   RenderSpec rs = s.render;
-  if (opt.renderSizePx) rs.widthPx = rs.heightPx = *opt.renderSizePx;
+  if (opt.renderSizePx) {
+    rs.widthPx = rs.heightPx = *opt.renderSizePx;
+  }
   render::RenderSettings rset;
   rset.widthPx = rs.widthPx;
   rset.heightPx = rs.heightPx;
@@ -378,8 +471,10 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   rset.gradientMix = rs.gradientMix;
   rset.charring = rs.charring;
   const render::Camera camera = scenarioCamera(s, g);
-  render::VolumeRenderer renderer(c.ct, state, rs.transfer == "opaque" ? render::TransferFunction::opaqueSurface()
-                                                                        : render::TransferFunction::semiTransparent());
+  render::VolumeRenderer renderer(c.ct, state,
+                                  rs.transfer == "opaque"
+                                      ? render::TransferFunction::opaqueSurface()
+                                      : render::TransferFunction::semiTransparent());
   render::Overlays overlays;
   overlays.tumourClass = c.tumourClass;
   overlays.ablationOutline = true;
@@ -395,7 +490,8 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   const ZoneCounter& zone = stepper.zone();
 
   std::ostringstream csv;
-  csv << "timeS,energyOn,powerW,deliveredJ,absorbedJ,escapedJ,cutoffJ,ablatedMl,tumourAblatedMl,coverage,healthyAblatedMl\n";
+  csv << "timeS,energyOn,powerW,deliveredJ,absorbedJ,escapedJ,cutoffJ,ablatedMl,tumourAblatedMl,"
+         "coverage,healthyAblatedMl\n";
   std::vector<PlotPoint> coverageCurve, healthyCurve;
   ToolState lastPose;
   const bool tty = opt.progress && isatty(STDERR_FILENO) == 1;
@@ -412,9 +508,9 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
     const double healthyMl = double(zone.healthy()) * voxelMl;
     const double coverage = tumourVoxels > 0 ? double(zone.tumour()) / double(tumourVoxels) : 0.0;
     char row[512];
-    std::snprintf(row, sizeof row, "%.6g,%d,%.6g,%.17g,%.17g,%.17g,%.17g,%.9g,%.9g,%.9g,%.9g\n", tEnd, on ? 1 : 0,
-                  on ? sample.state.powerW : 0.0, l.emittedJ, l.absorbedJ, l.escapedJ, l.cutoffJ,
-                  tumourMl + healthyMl, tumourMl, coverage, healthyMl);
+    std::snprintf(row, sizeof row, "%.6g,%d,%.6g,%.17g,%.17g,%.17g,%.17g,%.9g,%.9g,%.9g,%.9g\n",
+                  tEnd, on ? 1 : 0, on ? sample.state.powerW : 0.0, l.emittedJ, l.absorbedJ,
+                  l.escapedJ, l.cutoffJ, tumourMl + healthyMl, tumourMl, coverage, healthyMl);
     csv << row;
     coverageCurve.push_back({tEnd, coverage * 100.0});
     healthyCurve.push_back({tEnd, healthyMl});
@@ -424,29 +520,36 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
         overlays.tool = sample.state;
         const auto r0 = std::chrono::steady_clock::now();
         const render::Image& img = renderer.renderIncremental(camera, rset, overlays);
-        renderMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - r0).count();
+        renderMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - r0)
+                        .count();
         ++frames;
         const std::string name = frameName(tEnd);
         images::writePng(opt.outDir / name, img);
-        if (std::find(written.begin(), written.end(), name) == written.end()) written.push_back(name);
+        if (std::find(written.begin(), written.end(), name) == written.end()) {
+          written.push_back(name);
+        }
       }
       ++nextFrame;
     }
     if (tty) {
       const int w = 30;
       const int done = int(double(w) * double(k + 1) / double(steps));
-      std::fprintf(stderr, "\r[%s%s] %3d%%  t = %.1f / %.1f s  coverage %5.1f%%", std::string(std::size_t(done), '#').c_str(),
-                   std::string(std::size_t(w - done), ' ').c_str(), int(100 * (k + 1) / steps), tEnd,
-                   double(steps) * s.dtS, coverage * 100.0);
+      std::fprintf(stderr, "\r[%s%s] %3d%%  t = %.1f / %.1f s  coverage %5.1f%%",
+                   std::string(std::size_t(done), '#').c_str(),
+                   std::string(std::size_t(w - done), ' ').c_str(), int(100 * (k + 1) / steps),
+                   tEnd, double(steps) * s.dtS, coverage * 100.0);
       std::fflush(stderr);
     }
   }
-  if (tty) std::fprintf(stderr, "\n");
+  if (tty) {
+    std::fprintf(stderr, "\n");
+  }
 
   // Score on the final state.
   const Score score = scoreState(s, c, state);
   const Mask ablated = ablatedMask(state);
-  const Mask tumour = c.tumourLabel > 0 ? labelMask(c.labels, std::uint8_t(c.tumourLabel)) : Mask(g, std::uint8_t{0});
+  const Mask tumour = c.tumourLabel > 0 ? labelMask(c.labels, std::uint8_t(c.tumourLabel))
+                                        : Mask(g, std::uint8_t{0});
 
   const Ledger& l = state.total();
   json report;
@@ -454,33 +557,43 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   report["volume"] = {{"size", {g.size.x, g.size.y, g.size.z}},
                       {"spacingMm", {g.spacingMm.x, g.spacingMm.y, g.spacingMm.z}},
                       {"voxelMl", voxelMl}};
-  report["energy"] = {{"emittedJ", l.emittedJ}, {"absorbedJ", l.absorbedJ}, {"escapedJ", l.escapedJ},
-                      {"cutoffJ", l.cutoffJ}, {"imbalanceJ", l.imbalanceJ()}};
+  report["energy"] = {{"emittedJ", l.emittedJ},
+                      {"absorbedJ", l.absorbedJ},
+                      {"escapedJ", l.escapedJ},
+                      {"cutoffJ", l.cutoffJ},
+                      {"imbalanceJ", l.imbalanceJ()}};
   report["ablatedMl"] = score.ablatedMl;
   report["score"] = scoreJson(s, score);
-  report["timing"] = {{"depositMsPerStep", depositMs / double(steps)},
-                      {"renderMsPerFrame", frames > 0 ? renderMs / frames : 0.0},
-                      {"steps", steps},
-                      {"threads", opt.threads},
-                      {"wallS", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+  report["timing"] = {
+      {"depositMsPerStep", depositMs / double(steps)},
+      {"renderMsPerFrame", frames > 0 ? renderMs / frames : 0.0},
+      {"steps", steps},
+      {"threads", opt.threads},
+      {"wallS", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
   report["stateHash"] = hexHash(state.stateHash());
   report["device"] = {{"name", stepper.deviceName()}, {"events", events}};
-  report["simulation"] = {{"dtS", s.dtS}, {"durationS", double(steps) * s.dtS}, {"raySteps", l.raySteps}};
+  report["simulation"] = {
+      {"dtS", s.dtS}, {"durationS", double(steps) * s.dtS}, {"raySteps", l.raySteps}};
 
   if (opt.writeOutputs) {
     io::writeVolume(opt.outDir / "ablation.nrrd", ablated);
     io::writeVolume(opt.outDir / "energy.nrrd", state.energyVolume());
     writeTextAtomic(opt.outDir / "timeline.csv", csv.str());
-    writePlot(opt.outDir / "timeline.png", "coverage (%) and healthy tissue ablated (mL) over time (s)",
-              {{"coverage %", {0.1F, 0.8F, 0.2F}, coverageCurve}, {"healthy mL", {0.9F, 0.3F, 0.2F}, healthyCurve}});
+    writePlot(opt.outDir / "timeline.png",
+              "coverage (%) and healthy tissue ablated (mL) over time (s)",
+              {{"coverage %", {0.1F, 0.8F, 0.2F}, coverageCurve},
+               {"healthy mL", {0.9F, 0.3F, 0.2F}, healthyCurve}});
     written.insert(written.end(), {"ablation.nrrd", "energy.nrrd", "timeline.csv", "timeline.png"});
     if (rs.slices) {
-      Mask shell = c.tumourLabel > 0 ? marginShell(tumour, s.score.marginMm) : Mask(g, std::uint8_t{0});
+      Mask shell =
+          c.tumourLabel > 0 ? marginShell(tumour, s.score.marginMm) : Mask(g, std::uint8_t{0});
       std::vector<std::uint8_t> margin(shell.size());
-      for (std::size_t i = 0; i < margin.size(); ++i) margin[i] = (shell[i] != 0 || tumour[i] != 0) ? 1 : 0;
+      for (std::size_t i = 0; i < margin.size(); ++i) {
+        margin[i] = (shell[i] != 0 || tumour[i] != 0) ? 1 : 0;
+      }
       for (const auto& [axis, name] : {std::pair{render::SliceAxis::Axial, "axial"},
-                                      std::pair{render::SliceAxis::Coronal, "coronal"},
-                                      std::pair{render::SliceAxis::Sagittal, "sagittal"}}) {
+                                       std::pair{render::SliceAxis::Coronal, "coronal"},
+                                       std::pair{render::SliceAxis::Sagittal, "sagittal"}}) {
         render::SliceSettings ss;
         ss.axis = axis;
         ss.throughMm = lastPose.tipMm;
@@ -488,7 +601,9 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
         ss.levelHu = rs.levelHu;
         ss.tumourClass = c.tumourClass;
         const std::string file = std::string("slice_") + name + ".png";
-        images::writePng(opt.outDir / file, render::renderSlice(c.ct, state, ss, c.tumourLabel > 0 ? &margin : nullptr));
+        images::writePng(
+            opt.outDir / file,
+            render::renderSlice(c.ct, state, ss, c.tumourLabel > 0 ? &margin : nullptr));
         written.push_back(file);
       }
     }
@@ -499,36 +614,48 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   std::ostringstream sum;
   char line[256];
   sum << "Ablate run: " << s.name << "\n";
-  std::snprintf(line, sizeof line, "  volume     %d x %d x %d voxels, %.3g x %.3g x %.3g mm\n", g.size.x, g.size.y, g.size.z,
-                g.spacingMm.x, g.spacingMm.y, g.spacingMm.z);
+  std::snprintf(line, sizeof line, "  volume     %d x %d x %d voxels, %.3g x %.3g x %.3g mm\n",
+                g.size.x, g.size.y, g.size.z, g.spacingMm.x, g.spacingMm.y, g.spacingMm.z);
   sum << line;
-  std::snprintf(line, sizeof line, "  simulated  %.1f s in %lld steps of %.3g s (%s beam, %d thread%s)\n", double(steps) * s.dtS,
-                static_cast<long long>(steps), s.dtS, beamTypeName(s.beam.shape), opt.threads, opt.threads == 1 ? "" : "s");
+  std::snprintf(line, sizeof line,
+                "  simulated  %.1f s in %lld steps of %.3g s (%s beam, %d thread%s)\n",
+                double(steps) * s.dtS, static_cast<long long>(steps), s.dtS,
+                beamTypeName(s.beam.shape), opt.threads, opt.threads == 1 ? "" : "s");
   sum << line;
-  std::snprintf(line, sizeof line, "  energy     %.1f J emitted = %.1f absorbed + %.1f escaped + %.3g cut off\n", l.emittedJ,
-                l.absorbedJ, l.escapedJ, l.cutoffJ);
+  std::snprintf(line, sizeof line,
+                "  energy     %.1f J emitted = %.1f absorbed + %.1f escaped + %.3g cut off\n",
+                l.emittedJ, l.absorbedJ, l.escapedJ, l.cutoffJ);
   sum << line;
-  std::snprintf(line, sizeof line, "  ablated    %.2f mL (tumour %.2f mL, healthy %.2f mL)\n", score.ablatedMl,
-                score.tumourAblatedMl, score.healthyAblatedMl);
+  std::snprintf(line, sizeof line, "  ablated    %.2f mL (tumour %.2f mL, healthy %.2f mL)\n",
+                score.ablatedMl, score.tumourAblatedMl, score.healthyAblatedMl);
   sum << line;
   if (c.tumourLabel > 0) {
-    std::snprintf(line, sizeof line, "  tumour     %.2f mL, coverage %.1f%%, residual %.2f mL\n", score.tumourMl,
-                  score.coverage * 100.0, score.residualTumourMl);
+    std::snprintf(line, sizeof line, "  tumour     %.2f mL, coverage %.1f%%, residual %.2f mL\n",
+                  score.tumourMl, score.coverage * 100.0, score.residualTumourMl);
     sum << line;
     if (score.minMarginMm) {
-      std::snprintf(line, sizeof line, "  margin     minimum %+.1f mm (target %.0f mm): %.0f%% < 0, %.0f%% < %.0f, %.0f%% complete\n",
+      std::snprintf(line, sizeof line,
+                    "  margin     minimum %+.1f mm (target %.0f mm): %.0f%% < 0, %.0f%% < %.0f, "
+                    "%.0f%% complete\n",
                     *score.minMarginMm, s.score.marginMm, 100 * score.marginHistogram.belowZero,
-                    100 * score.marginHistogram.belowMargin, s.score.marginMm, 100 * score.marginHistogram.atLeastMargin);
+                    100 * score.marginHistogram.belowMargin, s.score.marginMm,
+                    100 * score.marginHistogram.atLeastMargin);
       sum << line;
     }
   }
   for (const auto& [name, st] : score.structures) {
-    std::snprintf(line, sizeof line, "  %-10s %.2f mL ablated, distance to zone %s\n", name.c_str(), st.ablatedMl,
-                  st.minDistanceMm ? (std::to_string(*st.minDistanceMm).substr(0, 5) + " mm").c_str() : "n/a");
+    std::snprintf(line, sizeof line, "  %-10s %.2f mL ablated, distance to zone %s\n", name.c_str(),
+                  st.ablatedMl,
+                  st.minDistanceMm
+                      ? (std::to_string(*st.minDistanceMm).substr(0, 5) + " mm").c_str()
+                      : "n/a");
     sum << line;
   }
   sum << "  state hash " << hexHash(state.stateHash()) << "\n";
-  if (opt.writeOutputs) sum << "  wrote      " << (opt.outDir / "report.json").string() << " and " << written.size() - 1 << " more files\n";
+  if (opt.writeOutputs) {
+    sum << "  wrote      " << (opt.outDir / "report.json").string() << " and " << written.size() - 1
+        << " more files\n";
+  }
   return {report, sum.str()};
 }
 

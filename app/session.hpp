@@ -2,14 +2,14 @@
 // A practice case end to end: load the CT (or phantom), labels and planted lesions, build the
 // tissue classes, drive the tool from its device at a fixed time step, deposit, render, score,
 // and write the report and images. `ablate run`, `ablate record` and the tests share this.
+#include <array>
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <map>
 #include <memory>
 #include <optional>
 #include <string>
-#include <array>
-#include <cstdint>
 #include <vector>
 
 #include <nlohmann/json.hpp>
