@@ -240,6 +240,14 @@ struct Marcher {
   mutable glm::ivec3 lastMarkedLo{-1};
   mutable glm::ivec3 lastMarkedHi{-1};
 
+  // Writes only when the value changes: neighbouring bricks marked by other threads share
+  // cache lines, and a store per sample would bounce them between cores.
+  void setVersion(std::size_t brick) const {
+    if (brickVersion[brick] != version) {
+      brickVersion[brick] = version;
+    }
+  }
+
   void markChanged(glm::ivec3 lo, glm::ivec3 hi) const {
     hi = glm::min(hi, n - 1);
     lo >>= AblationState::kBrickLog2;
@@ -252,9 +260,9 @@ struct Marcher {
     for (int z = lo.z; z <= hi.z; ++z) {
       for (int y = lo.y; y <= hi.y; ++y) {
         for (int x = lo.x; x <= hi.x; ++x) {
-          brickVersion[std::size_t(x) +
-                       std::size_t(bricks.x) *
-                           (std::size_t(y) + std::size_t(bricks.y) * std::size_t(z))] = version;
+          setVersion(std::size_t(x) +
+                     std::size_t(bricks.x) *
+                         (std::size_t(y) + std::size_t(bricks.y) * std::size_t(z)));
         }
       }
     }
@@ -330,9 +338,9 @@ struct Marcher {
       if ((bx ^ bx1) | (by ^ by1) | (bz ^ bz1)) {
         markChanged({i0, j0, k0}, {i0 + 1, j0 + 1, k0 + 1});
       } else {  // one brick: the common case
-        brickVersion[std::size_t(bx) +
-                     std::size_t(bricks.x) *
-                         (std::size_t(by) + std::size_t(bricks.y) * std::size_t(bz))] = version;
+        setVersion(std::size_t(bx) +
+                   std::size_t(bricks.x) *
+                       (std::size_t(by) + std::size_t(bricks.y) * std::size_t(bz)));
       }
     }
     return took;
@@ -466,7 +474,11 @@ struct Marcher {
           if (((bx ^ ((i0 + 1) >> BL)) | (by ^ ((j0 + 1) >> BL)) | (bz ^ ((k0 + 1) >> BL))) != 0) {
             markChanged({i0, j0, k0}, {i0 + 1, j0 + 1, k0 + 1});
           } else {
-            bv[std::size_t(bx) + nbx * std::size_t(by) + nbxy * std::size_t(bz)] = ver;
+            std::uint32_t& slot =
+                bv[std::size_t(bx) + nbx * std::size_t(by) + nbxy * std::size_t(bz)];
+            if (slot != ver) {  // write once per step: threads share these cache lines
+              slot = ver;
+            }
           }
         }
       } else {
@@ -538,7 +550,9 @@ struct Marcher {
   // to out. Coarse points every few voxels along the clipped segment; each covers the samples
   // within half a coarse step of it, dilated by the splat kernel's reach. A superset is all
   // the scheduler needs: a larger footprint only adds waiting, never a wrong order.
-  void footprint(const Ray& ray, std::vector<std::uint32_t>& out) const {
+  // `seen[b] == stamp` marks bricks already listed for this ray (one stamp per ray).
+  void footprint(const Ray& ray, std::vector<std::uint32_t>& out, std::vector<std::uint32_t>& seen,
+                 std::uint32_t stamp) const {
     if (!(ray.energyJ > 0.0)) {
       return;
     }
@@ -575,7 +589,11 @@ struct Marcher {
       for (int z = lo.z; z <= hi.z; ++z) {
         for (int y = lo.y; y <= hi.y; ++y) {
           for (int x = lo.x; x <= hi.x; ++x) {
-            out.push_back(std::uint32_t(x + bricks.x * (y + bricks.y * z)));
+            const auto b = std::uint32_t(x + bricks.x * (y + bricks.y * z));
+            if (seen[b] != stamp) {
+              seen[b] = stamp;
+              out.push_back(b);
+            }
           }
         }
       }
@@ -663,29 +681,33 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
     // may touch, the last earlier ray that may touch it. A ray runs only once they are done;
     // since each of them waited for its own predecessors, every earlier ray sharing a brick
     // is done, which is all the sequential order requires.
-    std::vector<std::vector<std::uint32_t>> fp(nRays);
-#pragma omp parallel for num_threads(s.threads) schedule(dynamic, 16)
-    for (std::size_t i = 0; i < nRays; ++i) {
-      m.footprint(rays[i], fp[i]);
-    }
     constexpr std::uint32_t kNone = ~std::uint32_t{0};
+    std::vector<std::vector<std::uint32_t>> fp(nRays);
+#pragma omp parallel num_threads(s.threads)
+    {
+      std::vector<std::uint32_t> seen(brickVersion_.size(), kNone);
+#pragma omp for schedule(dynamic, 16)
+      for (std::size_t i = 0; i < nRays; ++i) {
+        m.footprint(rays[i], fp[i], seen, std::uint32_t(i));
+      }
+    }
     std::vector<std::uint32_t> lastRay(brickVersion_.size(), kNone);
     std::vector<std::uint32_t> lastWave(brickVersion_.size(), 0);
     std::vector<std::uint32_t> wave(nRays, 0);
     std::vector<std::size_t> predStart(nRays + 1, 0);
     std::vector<std::uint32_t> preds;
+    std::vector<std::uint32_t> predSeen(nRays, kNone);  // predSeen[p] == i: p listed for ray i
     std::uint32_t nWaves = 0;
     for (std::size_t i = 0; i < nRays; ++i) {
       std::uint32_t w = 0;
-      const std::size_t first = preds.size();
       for (std::uint32_t b : fp[i]) {
         w = std::max(w, lastWave[b]);
-        if (lastRay[b] != kNone) {
-          preds.push_back(lastRay[b]);
+        const std::uint32_t p = lastRay[b];
+        if (p != kNone && predSeen[p] != std::uint32_t(i)) {
+          predSeen[p] = std::uint32_t(i);
+          preds.push_back(p);
         }
       }
-      std::sort(preds.begin() + std::ptrdiff_t(first), preds.end());
-      preds.erase(std::unique(preds.begin() + std::ptrdiff_t(first), preds.end()), preds.end());
       predStart[i + 1] = preds.size();
       ++w;
       for (std::uint32_t b : fp[i]) {
@@ -708,8 +730,25 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
         start[w] += start[w - 1];
       }
       std::vector<std::size_t> order(nRays);
-      for (std::size_t i = 0; i < nRays; ++i) {
-        order[start[wave[i]]++] = i;
+      {
+        std::vector<std::size_t> fill(start.begin(), start.end() - 1);
+        for (std::size_t i = 0; i < nRays; ++i) {
+          order[fill[wave[i]]++] = i;
+        }
+      }
+      // Inside a wave the order is free (its rays are disjoint): interleave the two halves so
+      // that rays claimed at the same time lie far apart and share no cache lines.
+      for (std::uint32_t w = 1; w <= nWaves; ++w) {
+        const std::size_t b = start[w], e = start[w + 1], half = (e - b + 1) / 2;
+        std::vector<std::size_t> mixed;
+        mixed.reserve(e - b);
+        for (std::size_t k = 0; k < half; ++k) {
+          mixed.push_back(order[b + k]);
+          if (b + half + k < e) {
+            mixed.push_back(order[b + half + k]);
+          }
+        }
+        std::copy(mixed.begin(), mixed.end(), order.begin() + std::ptrdiff_t(b));
       }
       std::unique_ptr<std::atomic<bool>[]> done(new std::atomic<bool>[nRays]);
       for (std::size_t i = 0; i < nRays; ++i) {
