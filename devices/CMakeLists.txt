@@ -18,6 +18,7 @@ add_library(ablate_devices STATIC
   src/scripted.cpp
   src/recording.cpp
   src/open.cpp
+  src/reconnect.cpp
 )
 add_library(ablate::devices ALIAS ablate_devices)
 target_include_directories(ablate_devices PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

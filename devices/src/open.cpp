@@ -1,4 +1,5 @@
 #include "ablate/devices/open.hpp"
+#include "ablate/devices/reconnect.hpp"
 
 #include "ablate/devices/hid_files.hpp"
 #include "ablate/devices/hid_live.hpp"
@@ -6,6 +7,18 @@
 #include "ablate/error.hpp"
 
 namespace ablate::devices {
+
+namespace {
+// A live interface that is reopened when it comes back after an unplug. Opening it now makes a
+// device that is not there at all fail here, with the reason.
+std::unique_ptr<ToolDevice> reconnecting(const std::string& path, const HidOpenOptions& options) {
+  std::unique_ptr<ToolDevice> first = openHidDevice(path, options);
+  const std::string name = first->name();
+  return std::make_unique<ReconnectingDevice>(
+      [path, options] { return std::unique_ptr<ToolDevice>(openHidDevice(path, options)); },
+      std::move(first), name);
+}
+}  // namespace
 
 std::unique_ptr<ToolDevice> openDevice(const std::string& spec, const ToolMapping& mapping) {
   const auto colon = spec.find(':');
@@ -20,21 +33,22 @@ std::unique_ptr<ToolDevice> openDevice(const std::string& spec, const ToolMappin
       throw InputError(arg, "hid-recorder file has no R: descriptor line");
     }
     HidDecoder decoder(parseReportDescriptor(rec.descriptor, arg + ": R:"), rec.identity);
-    return std::make_unique<HidToolDevice>(std::move(decoder), mapping,
-                                           std::make_unique<RecordedReportSource>(std::move(rec.reports)),
-                                           "hid-recorder " + arg);
+    return std::make_unique<HidToolDevice>(
+        std::move(decoder), mapping, std::make_unique<RecordedReportSource>(std::move(rec.reports)),
+        "hid-recorder " + arg);
   }
   if (kind == "hid") {
     HidOpenOptions options;
     options.mapping = mapping;
     if (!arg.empty()) {
-      return openHidDevice(arg, options);
+      return reconnecting(arg, options);
     }
     for (const auto& d : enumerateHid()) {
       try {
-        const auto role = HidDecoder(parseReportDescriptor(readHidDescriptor(d.path), d.path), d.identity).role();
+        const auto role =
+            HidDecoder(parseReportDescriptor(readHidDescriptor(d.path), d.path), d.identity).role();
         if (role != DeviceRole::Unknown) {
-          return openHidDevice(d.path, options);
+          return reconnecting(d.path, options);
         }
       } catch (const InputError&) {
         // unreadable interfaces (permissions, vendor blobs) are skipped
