@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
@@ -59,8 +60,11 @@ void writePlot(const std::filesystem::path& file, const std::string& title,
     line(img, left + 1, y, right - 1, y, grey);
   }
   // Text needs a font; where none is installed the plot is still written, unlabelled.
+  // OpenImageIO's default font is not on Debian; DejaVu (fonts-dejavu-core, in setup) is.
+  const std::string dejavu = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+  const std::string font = std::filesystem::exists(dejavu) ? dejavu : std::string();
   auto text = [&](int x, int y, const std::string& s, const float* c, int size = 14) {
-    (void)OIIO::ImageBufAlgo::render_text(img, x, y, s, size, "", {c, 3});
+    (void)OIIO::ImageBufAlgo::render_text(img, x, y, s, size, font, {c, 3});
   };
   text(left, 24, title, black, 15);
   text(right - 30, heightPx - 12, fmt(xMax) + " s", black);
