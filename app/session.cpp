@@ -479,8 +479,15 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   overlays.tumourClass = c.tumourClass;
   overlays.ablationOutline = true;
 
-  std::vector<double> frameTimes = rs.framesAtS;
-  frameTimes.push_back(double(steps) * s.dtS);
+  // Frames at the requested times within the run, and always at its end.
+  const double endS = double(steps) * s.dtS;
+  std::vector<double> frameTimes;
+  for (double t : rs.framesAtS) {
+    if (t < endS - 0.5 * s.dtS) {
+      frameTimes.push_back(t);
+    }
+  }
+  frameTimes.push_back(endS);
   std::size_t nextFrame = 0;
   std::vector<std::string> written;
   double depositMs = 0.0, renderMs = 0.0;
@@ -496,6 +503,26 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   ToolState lastPose;
   const bool tty = opt.progress && isatty(STDERR_FILENO) == 1;
 
+  auto writeFrame = [&](double tS, const ToolState* pose) {
+    if (!opt.writeOutputs) {
+      return;
+    }
+    overlays.tool = pose != nullptr ? std::optional<ToolState>(*pose) : std::nullopt;
+    const auto r0 = std::chrono::steady_clock::now();
+    const render::Image& img = renderer.renderIncremental(camera, rset, overlays);
+    renderMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - r0).count();
+    ++frames;
+    const std::string name = frameName(tS);
+    images::writePng(opt.outDir / name, img);
+    if (std::find(written.begin(), written.end(), name) == written.end()) {
+      written.push_back(name);
+    }
+  };
+  // Frames asked for at the start show the untouched case (the tool is not known yet).
+  while (nextFrame < frameTimes.size() && frameTimes[nextFrame] < 0.5 * s.dtS) {
+    writeFrame(0.0, nullptr);
+    ++nextFrame;
+  }
   for (std::int64_t k = 0; k < steps; ++k) {
     const SessionStepper::Step st = stepper.step();
     const devices::DeviceSample& sample = st.sample;
@@ -516,19 +543,7 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
     healthyCurve.push_back({tEnd, healthyMl});
 
     while (nextFrame < frameTimes.size() && frameTimes[nextFrame] <= tEnd + 0.5 * s.dtS) {
-      if (opt.writeOutputs) {
-        overlays.tool = sample.state;
-        const auto r0 = std::chrono::steady_clock::now();
-        const render::Image& img = renderer.renderIncremental(camera, rset, overlays);
-        renderMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - r0)
-                        .count();
-        ++frames;
-        const std::string name = frameName(tEnd);
-        images::writePng(opt.outDir / name, img);
-        if (std::find(written.begin(), written.end(), name) == written.end()) {
-          written.push_back(name);
-        }
-      }
+      writeFrame(tEnd, &sample.state);
       ++nextFrame;
     }
     if (tty) {
