@@ -162,6 +162,20 @@ std::uint64_t LiveSession::slices(std::array<render::Image, 3>* out) const {
   return slicesVersion_;
 }
 
+namespace {
+// FNV-1a 64 over a brick's derived bytes.
+std::uint64_t brickHash(const BrickBytes& b) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (std::uint8_t v : b.density) {
+    h = (h ^ v) * 1099511628211ULL;
+  }
+  for (std::uint8_t v : b.fill) {
+    h = (h ^ v) * 1099511628211ULL;
+  }
+  return h;
+}
+}  // namespace
+
 void LiveSession::publishAll() {
   const std::size_t nb = stepper_.state().brickVersion().size();
   std::vector<BrickBytes> bricks(nb);
@@ -169,6 +183,10 @@ void LiveSession::publishAll() {
     deriveBrick(c_.ct, stepper_.state(), baseLut_, b, bricks[b]);
   }
   seenVersion_ = stepper_.state().version();
+  publishedHash_.resize(nb);
+  for (std::uint32_t b = 0; b < nb; ++b) {
+    publishedHash_[b] = brickHash(bricks[b]);
+  }
   const std::lock_guard lock(mu_);
   pending_ = std::move(bricks);
   for (std::uint32_t b = 0; b < nb; ++b) {
@@ -182,7 +200,14 @@ void LiveSession::publishChanged() {
   std::vector<BrickBytes> bricks;
   for (std::uint32_t b = 0; b < bv.size(); ++b) {
     if (bv[b] > seenVersion_) {
-      deriveBrick(c_.ct, st, baseLut_, b, bricks.emplace_back());
+      BrickBytes& out = bricks.emplace_back();
+      deriveBrick(c_.ct, st, baseLut_, b, out);
+      const std::uint64_t h = brickHash(out);
+      if (b < publishedHash_.size() && publishedHash_[b] == h) {
+        bricks.pop_back();  // the renderer's bytes are unchanged
+      } else if (b < publishedHash_.size()) {
+        publishedHash_[b] = h;
+      }
     }
   }
   seenVersion_ = st.version();

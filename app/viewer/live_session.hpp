@@ -111,6 +111,9 @@ class LiveSession {
   BeamSpec beam_;  // the beam in use or queued (guarded by mu_)
   std::vector<std::uint8_t> baseLut_;
   std::uint32_t seenVersion_ = 0;
+  // Per brick: a hash of the bytes last handed to the renderer. A brick whose energy changed
+  // too little to alter a byte is not uploaded again (far rays deposit traces everywhere).
+  std::vector<std::uint64_t> publishedHash_;
   std::vector<std::uint8_t> margin_;  // tumour ∪ margin shell for the slice contours
 
   mutable std::mutex mu_;
