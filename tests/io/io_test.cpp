@@ -447,6 +447,10 @@ TEST(Inv3, ReadsSyntheticProject) {
 TEST(Inv3, ReadsDebianCraniumWhenFetched) {
   const fs::path p = fs::path(ABLATE_SOURCE_DIR) / "data" / "Cranium.inv3";
   if (!fs::exists(p)) {
+    // CI runs the setup script, so there the file must be there.
+    if (ablate::testing::sharedDataRequired()) {
+      FAIL() << p << " absent although .ci/run ran cmake/setup-debian.sh";
+    }
     GTEST_SKIP() << p << " absent: run cmake/setup-debian.sh";
   }
   const auto ct = ablate::io::readCt(p);
