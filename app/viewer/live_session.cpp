@@ -8,14 +8,6 @@
 
 namespace ablate::viewer {
 
-std::vector<std::uint8_t> baselineLut(const render::TransferFunction& tf) {
-  std::vector<std::uint8_t> lut(65536);
-  for (int h = 0; h < 65536; ++h) {
-    lut[std::size_t(h)] = std::uint8_t(std::lround(255.0 * tf.baseline(double(h - 32768))));
-  }
-  return lut;
-}
-
 void deriveBrick(const HuVolume& ct, const AblationState& state,
                  const std::vector<std::uint8_t>& baseLut, std::uint32_t index, BrickBytes& out) {
   const glm::ivec3 nb = state.brickCounts();
@@ -31,18 +23,15 @@ void deriveBrick(const HuVolume& ct, const AblationState& state,
     for (int j = by * kBrick; j < std::min(n.y, (by + 1) * kBrick); ++j) {
       for (int i = bx * kBrick; i < std::min(n.x, (bx + 1) * kBrick); ++i) {
         const std::size_t v = g.linear(i, j, k);
-        const std::size_t q = std::size_t(i - bx * kBrick) +
-                              std::size_t(kBrick) * (std::size_t(j - by * kBrick) +
-                                                     std::size_t(kBrick) * std::size_t(k - bz * kBrick));
+        const std::size_t q =
+            std::size_t(i - bx * kBrick) +
+            std::size_t(kBrick) *
+                (std::size_t(j - by * kBrick) + std::size_t(kBrick) * std::size_t(k - bz * kBrick));
         // The same bytes as VolumeRenderer::updateBrick, so both renderers classify alike.
         const std::uint8_t base = baseLut[std::size_t(int(ct[v])) + 32768U];
-        const bool abl = state.ablated(v);
-        const double f = state.fill(v);
-        out.density[q] = std::uint8_t(std::lround(double(base) * (1.0 - f)));
-        out.fill[q] = abl ? 255
-                          : (state.thresholdJ(v) > 0.0
-                                 ? std::uint8_t(1 + std::min(253L, std::lround(f * 253.0)))
-                                 : 0);
+        const render::DerivedVoxel dv = render::deriveVoxel(state, v, base);
+        out.density[q] = dv.density;
+        out.fill[q] = dv.fill;
       }
     }
   }
@@ -68,7 +57,7 @@ LiveSession::LiveSession(const app::Scenario& s, const app::Case& c,
                [this](const std::string& m) { events_.push_back(m); }),
       stepsTotal_(stepCount(s, options)),
       beam_(s.beam),
-      baseLut_(baselineLut(tf)),
+      baseLut_(render::baselineLut(tf)),
       pendingSlot_(stepper_.state().brickVersion().size(), -1) {
   if (opt_.slices && c.tumourLabel > 0) {
     const Mask tumour = labelMask(c.labels, std::uint8_t(c.tumourLabel));
@@ -84,7 +73,9 @@ LiveSession::LiveSession(const app::Scenario& s, const app::Case& c,
   thread_ = std::thread([this] { run(); });
 }
 
-LiveSession::~LiveSession() { stop(); }
+LiveSession::~LiveSession() {
+  stop();
+}
 
 void LiveSession::stop() {
   {
@@ -131,7 +122,7 @@ BeamSpec LiveSession::beam() const {
 }
 
 void LiveSession::setBaseline(const render::TransferFunction& tf) {
-  auto lut = baselineLut(tf);
+  auto lut = render::baselineLut(tf);
   {
     const std::lock_guard lock(mu_);
     newBaseLut_ = std::move(lut);
@@ -263,8 +254,8 @@ void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool with
 
 void LiveSession::renderSlices(const ToolState& tool) {
   std::array<render::Image, 3> imgs;
-  const std::array<render::SliceAxis, 3> axes = {render::SliceAxis::Axial, render::SliceAxis::Coronal,
-                                                 render::SliceAxis::Sagittal};
+  const std::array<render::SliceAxis, 3> axes = {
+      render::SliceAxis::Axial, render::SliceAxis::Coronal, render::SliceAxis::Sagittal};
   for (std::size_t a = 0; a < 3; ++a) {
     render::SliceSettings ss;
     ss.axis = axes[a];
@@ -272,7 +263,8 @@ void LiveSession::renderSlices(const ToolState& tool) {
     ss.windowHu = s_.render.windowHu;
     ss.levelHu = s_.render.levelHu;
     ss.tumourClass = c_.tumourClass;
-    imgs[a] = render::renderSlice(c_.ct, stepper_.state(), ss, margin_.empty() ? nullptr : &margin_);
+    imgs[a] =
+        render::renderSlice(c_.ct, stepper_.state(), ss, margin_.empty() ? nullptr : &margin_);
   }
   const std::lock_guard lock(mu_);
   slices_ = std::move(imgs);
@@ -345,8 +337,9 @@ void LiveSession::run() {
     cv_.notify_all();
     if (opt_.speed > 0.0 && !last) {
       // Fixed time step, paced against the wall clock (never faster than `speed`).
-      const auto due = t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
-                                double(stepper_.stepsDone() - pacedFrom) * s_.dtS / opt_.speed));
+      const auto due =
+          t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                   double(stepper_.stepsDone() - pacedFrom) * s_.dtS / opt_.speed));
       std::unique_lock lock(mu_);
       cv_.wait_until(lock, due, [&] { return stop_; });
     }

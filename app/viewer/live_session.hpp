@@ -32,8 +32,6 @@ struct BrickBytes {
   std::array<std::uint8_t, std::size_t(kBrick) * kBrick * kBrick> fill{};
 };
 
-// The byte LUT baseline(HU) over HU + 32768, as the CPU renderer builds it.
-[[nodiscard]] std::vector<std::uint8_t> baselineLut(const render::TransferFunction& tf);
 // Derives brick `index` exactly as VolumeRenderer::updateBrick (OpacitySource::Energy).
 void deriveBrick(const HuVolume& ct, const AblationState& state,
                  const std::vector<std::uint8_t>& baseLut, std::uint32_t index, BrickBytes& out);
@@ -83,8 +81,8 @@ class LiveSession {
   [[nodiscard]] std::uint64_t slices(std::array<render::Image, 3>* out) const;
 
   void setPaused(bool paused);
-  void requestScore();                            // full score after the next step
-  void setBeam(const BeamSpec& beam);             // from the next step on
+  void requestScore();                                   // full score after the next step
+  void setBeam(const BeamSpec& beam);                    // from the next step on
   void setBaseline(const render::TransferFunction& tf);  // re-derives every brick
   [[nodiscard]] BeamSpec beam() const;
 

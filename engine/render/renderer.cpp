@@ -141,6 +141,14 @@ std::size_t VolumeRenderer::derivedBytes() const {
   return density_.size() + fill_.size() + brickMax_.size() + brickAblated_.size() + baseLut_.size();
 }
 
+std::vector<std::uint8_t> baselineLut(const TransferFunction& tf) {
+  std::vector<std::uint8_t> lut(65536);
+  for (int h = 0; h < 65536; ++h) {
+    lut[std::size_t(h)] = std::uint8_t(std::lround(255.0 * tf.baseline(double(h - 32768))));
+  }
+  return lut;
+}
+
 bool VolumeRenderer::updateBrick(int bx, int by, int bz) {
   bool changed = false;
   const std::size_t px = std::size_t(p_.x);
@@ -158,17 +166,9 @@ bool VolumeRenderer::updateBrick(int bx, int by, int bz) {
             std::size_t(i + 1) + px * std::size_t(j + 1) + pxy * std::size_t(k + 1);
         // HU + 32768 as an unsigned 16-bit index (flipping the sign bit of the int16).
         const std::uint8_t base = baseLut_[std::uint16_t(std::uint16_t(ct_[v]) ^ 0x8000U)];
-        const bool abl = state_.ablated(v);
-        const double f = state_.fill(v);
-        const std::uint8_t d =
-            binary ? (abl ? 0 : base) : std::uint8_t(std::lround(double(base) * (1.0 - f)));
-        // Tissue that cannot take up energy (threshold 0: air) is never "close to ablation".
-        // 0: cannot take up energy (air); 1..254: fill 0..1; 255: ablated.
-        const std::uint8_t fl =
-            abl ? 255
-                : (state_.thresholdJ(v) > 0.0
-                       ? std::uint8_t(1 + std::min(253L, std::lround(f * 253.0)))
-                       : 0);
+        const DerivedVoxel dv = deriveVoxel(state_, v, base);
+        const std::uint8_t d = binary ? (dv.fill == 255 ? 0 : base) : dv.density;
+        const std::uint8_t fl = dv.fill;
         changed = changed || d != density_[q] || fl != fill_[q];
         density_[q] = d;
         fill_[q] = fl;
@@ -212,10 +212,7 @@ void VolumeRenderer::syncDerived(bool all, int threads, std::vector<std::uint32_
   const std::vector<std::uint32_t>& bv = state_.brickVersion();
   if (!derivedValid_) {
     all = true;
-    baseLut_.resize(65536);
-    for (int h = 0; h < 65536; ++h) {
-      baseLut_[std::size_t(h)] = std::uint8_t(std::lround(255.0 * tf_.baseline(double(h - 32768))));
-    }
+    baseLut_ = baselineLut(tf_);
   }
   std::vector<std::uint32_t> changed;
   for (std::uint32_t b = 0; b < bv.size(); ++b) {

@@ -1,4 +1,6 @@
 #pragma once
+#include <algorithm>
+#include <cmath>
 // CPU volume ray caster for the two-volume state (paper section 4.2): rays sample V_O (HU) and
 // the energy-derived density in lock step with trilinear interpolation; colour comes from a
 // colour transfer function on V_O, opacity from an opacity transfer function on the density
@@ -157,6 +159,27 @@ struct FrameStats {
   std::size_t bricksUpdated = 0;  // bricks re-derived (changed energy)
   std::size_t bricksChanged = 0;  // of those, bricks whose derived bytes changed
 };
+
+// The renderer's derived bytes, shared with the GPU viewer so both classify alike.
+// baseline(V_O) as a byte per HU (index HU + 32768).
+[[nodiscard]] std::vector<std::uint8_t> baselineLut(const TransferFunction& tf);
+struct DerivedVoxel {
+  std::uint8_t density = 0;  // baseline · (1 − fill), 0..255
+  std::uint8_t fill = 0;     // 0: cannot take up energy (air); 1..254: fill 0..1; 255: ablated
+};
+// The energy-derived bytes of voxel `v` with baseline byte `base` (OpacitySource::Energy).
+[[nodiscard]] inline DerivedVoxel deriveVoxel(const AblationState& state, std::size_t v,
+                                              std::uint8_t base) {
+  const bool abl = state.ablated(v);
+  const double f = state.fill(v);
+  DerivedVoxel d;
+  d.density = std::uint8_t(std::lround(double(base) * (1.0 - f)));
+  d.fill =
+      abl ? 255
+          : (state.thresholdJ(v) > 0.0 ? std::uint8_t(1 + std::min(253L, std::lround(f * 253.0)))
+                                       : 0);
+  return d;
+}
 
 class VolumeRenderer {
  public:
