@@ -1,12 +1,24 @@
 #include "ablate/deposition.hpp"
 
 #include <algorithm>
+#include <functional>
 #include <atomic>
 #include <cmath>
 #include <cstring>
 #include <memory>
+#include <mutex>
+#include <queue>
 #include <string>
 #include <thread>
+#include <type_traits>
+
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define ABLATE_DEPOSIT_X86 1
+#include <immintrin.h>
+#else
+#define ABLATE_DEPOSIT_X86 0
+#endif
 
 #include <glm/glm.hpp>
 
@@ -82,6 +94,33 @@ AblationState::AblationState(ClassVolume tissueClass, TissueTable table, EnergyP
   const glm::ivec3 n = classes_.grid().size;
   bricks_ = (n + ((1 << kBrickLog2) - 1)) >> kBrickLog2;
   brickVersion_.assign(std::size_t(bricks_.x) * std::size_t(bricks_.y) * std::size_t(bricks_.z), 0);
+  // A brick's one tissue class over its voxels and the next layer on +x, +y, +z (every
+  // trilinear cell whose lower corner lies in the brick), or -1 where they differ.
+  brickClass_.assign(brickVersion_.size(), -1);
+  const int side = 1 << kBrickLog2;
+  for (int bz = 0; bz < bricks_.z; ++bz) {
+    for (int by = 0; by < bricks_.y; ++by) {
+      for (int bx = 0; bx < bricks_.x; ++bx) {
+        const glm::ivec3 lo = glm::ivec3(bx, by, bz) * side;
+        const glm::ivec3 hi = glm::min(lo + side, n - 1);
+        const std::uint8_t c0 = classes_.at(lo.x, lo.y, lo.z);
+        bool one = true;
+        for (int z = lo.z; z <= hi.z && one; ++z) {
+          for (int y = lo.y; y <= hi.y && one; ++y) {
+            const std::uint8_t* row = &classes_.at(0, y, z);
+            for (int x = lo.x; x <= hi.x; ++x) {
+              one = one && row[x] == c0;
+            }
+          }
+        }
+        if (one) {
+          brickClass_[std::size_t(bx) + std::size_t(bricks_.x) *
+                                            (std::size_t(by) + std::size_t(bricks_.y) * std::size_t(bz))] =
+              std::int16_t(c0);
+        }
+      }
+    }
+  }
 }
 
 double AblationState::fill(std::size_t voxel) const {
@@ -149,17 +188,141 @@ std::uint64_t AblationState::stateHash() const {
 
 std::size_t AblationState::stateBytes() const {
   return classes_.size() * sizeof(std::uint8_t) + energyF_.size() * sizeof(float) +
-         energyD_.size() * sizeof(double) + brickVersion_.size() * sizeof(std::uint32_t);
+         energyD_.size() * sizeof(double) + brickVersion_.size() * sizeof(std::uint32_t) +
+         brickClass_.size() * sizeof(std::int16_t);
 }
 
 namespace {
 
 constexpr double kReachTolerance = 1e-12;
 
-struct Material {
-  double alphaFull;  // 1 − exp(−μ·stepMm)
-  float capJ;        // threshold per voxel
+// The eight-voxel update of an interior trilinear sample, voxels numbered
+// v = dx + 2·dy + 4·dz from `base`. Each voxel follows equation (6) as absorb() does, with
+// the received share computed as want = ((w_yz·w_x)·α)·E (the ray's energy E last, so that
+// only one product waits for it):
+//     stored = e            where e ≥ cap (saturated, or a zero threshold),
+//              cap          where want ≥ (cap − e)·(1 − kReachTolerance),
+//              min(T(e + want), cap)  otherwise,
+// and takes up double(stored) − double(e). In float storage the middle case is implied by
+// the last (a value within 1e-12 of cap rounds to cap), so the AVX2 kernel computes
+// max(e, min(T(e + want), cap)), which equals the three cases there. The eight uptakes are summed in the fixed order
+// ((t0+t4) + (t2+t6)) + ((t1+t5) + (t3+t7)). The scalar and the AVX2 kernel perform the
+// same IEEE operations in the same order (no fused multiply-add), so they agree bit for bit.
+template <class T>
+struct Splat8Scalar {
+  const double* alpha;  // per class, for a full step
+  const float* cap;     // per class, J per voxel
+  [[gnu::always_inline]] inline double operator()(T* __restrict en,
+                                                  const std::uint8_t* __restrict cl,
+                                                  std::size_t base, std::size_t sy, std::size_t sz,
+                                                  double e, double fx, double fy, double fz,
+                                                  int uniformClass) const {
+    const double wx[2] = {1.0 - fx, fx};
+    const double wyz[4] = {(1.0 - fy) * (1.0 - fz), fy * (1.0 - fz), (1.0 - fy) * fz, fy * fz};
+    const std::size_t off[8] = {0, 1, sy, sy + 1, sz, sz + 1, sz + sy, sz + sy + 1};
+    double took[8];
+    for (int v = 0; v < 8; ++v) {
+      const std::size_t idx = base + off[v];
+      const std::uint8_t c = uniformClass >= 0 ? std::uint8_t(uniformClass) : cl[idx];
+      const T capT = T(cap[c]);
+      const T ev = en[idx];
+      const double want = ((wyz[v >> 1] * wx[v & 1]) * alpha[c]) * e;
+      const double room = double(capT) - double(ev);
+      T stored = ev;
+      if (ev < capT) {
+        if (want >= room * (1.0 - kReachTolerance)) {
+          stored = capT;
+        } else {
+          const T next = T(double(ev) + want);
+          stored = next < capT ? next : capT;
+        }
+      }
+      en[idx] = stored;
+      took[v] = double(stored) - double(ev);
+    }
+    return ((took[0] + took[4]) + (took[2] + took[6])) + ((took[1] + took[5]) + (took[3] + took[7]));
+  }
 };
+
+#if ABLATE_DEPOSIT_X86
+bool hasAvx2() {
+  static const bool yes = __builtin_cpu_supports("avx2") != 0;
+  return yes;
+}
+
+// Float energies, double arithmetic, four voxels (one z plane: dx + 2·dy) per vector.
+struct Splat8Avx2 {
+  const double* alpha;
+  const float* cap;
+
+  [[gnu::target("avx2"), gnu::always_inline]] inline static __m128 loadPlane(const float* p,
+                                                                            std::size_t sy) {
+    const __m128d lo = _mm_load_sd(reinterpret_cast<const double*>(p));
+    return _mm_castpd_ps(_mm_loadh_pd(lo, reinterpret_cast<const double*>(p + sy)));
+  }
+  [[gnu::target("avx2"), gnu::always_inline]] inline static void storePlane(float* p,
+                                                                           std::size_t sy,
+                                                                           __m128 v) {
+    _mm_storel_pd(reinterpret_cast<double*>(p), _mm_castps_pd(v));
+    _mm_storeh_pd(reinterpret_cast<double*>(p + sy), _mm_castps_pd(v));
+  }
+  // One plane: caps capf (float), coefficients c = w·α, the ray's energy E in every lane;
+  // stores the new energies and returns the uptakes.
+  [[gnu::target("avx2"), gnu::always_inline]] inline static __m256d plane(float* p,
+                                                                          std::size_t sy,
+                                                                          __m128 capf, __m256d c,
+                                                                          __m256d e) {
+    const __m128 ef = loadPlane(p, sy);
+    const __m256d ed = _mm256_cvtps_pd(ef);
+    const __m128 next = _mm256_cvtpd_ps(_mm256_add_pd(ed, _mm256_mul_pd(c, e)));
+    const __m128 stored = _mm_max_ps(ef, _mm_min_ps(next, capf));
+    storePlane(p, sy, stored);
+    return _mm256_sub_pd(_mm256_cvtps_pd(stored), ed);
+  }
+
+  [[gnu::target("avx2")]] inline double operator()(
+      float* __restrict en, const std::uint8_t* __restrict cl, std::size_t base, std::size_t sy,
+      std::size_t sz, double e, double fx, double fy, double fz, int uniformClass) const {
+    __m256d a0, a1;
+    __m128 k0, k1;
+    std::uint16_t c0 = 0, c1 = 0, c2 = 0, c3 = 0;  // class pairs (dx = 0, 1) of the four rows
+    if (uniformClass < 0) {
+      std::memcpy(&c0, cl + base, 2);
+      std::memcpy(&c1, cl + base + sy, 2);
+      std::memcpy(&c2, cl + base + sz, 2);
+      std::memcpy(&c3, cl + base + sz + sy, 2);
+      if (((c0 ^ c1) | (c0 ^ c2) | (c0 ^ c3) | ((c0 ^ (c0 >> 8)) & 0xFF)) == 0) {
+        uniformClass = cl[base];  // one tissue around this sample
+      }
+    }
+    if (uniformClass >= 0) {  // the common case: one tissue around the sample
+      a0 = a1 = _mm256_set1_pd(alpha[uniformClass]);
+      k0 = k1 = _mm_set1_ps(cap[uniformClass]);
+    } else {
+      const std::uint8_t* q0 = cl + base;
+      const std::uint8_t* q1 = cl + base + sy;
+      const std::uint8_t* q2 = cl + base + sz;
+      const std::uint8_t* q3 = cl + base + sz + sy;
+      a0 = _mm256_setr_pd(alpha[q0[0]], alpha[q0[1]], alpha[q1[0]], alpha[q1[1]]);
+      a1 = _mm256_setr_pd(alpha[q2[0]], alpha[q2[1]], alpha[q3[0]], alpha[q3[1]]);
+      k0 = _mm_setr_ps(cap[q0[0]], cap[q0[1]], cap[q1[0]], cap[q1[1]]);
+      k1 = _mm_setr_ps(cap[q2[0]], cap[q2[1]], cap[q3[0]], cap[q3[1]]);
+    }
+    const double gx = 1.0 - fx, gy = 1.0 - fy, gz = 1.0 - fz;
+    const __m256d wx = _mm256_setr_pd(gx, fx, gx, fx);
+    const __m256d w0 = _mm256_setr_pd(gy * gz, gy * gz, fy * gz, fy * gz);
+    const __m256d w1 = _mm256_setr_pd(gy * fz, gy * fz, fy * fz, fy * fz);
+    const __m256d q0 = _mm256_mul_pd(_mm256_mul_pd(w0, wx), a0);
+    const __m256d q1 = _mm256_mul_pd(_mm256_mul_pd(w1, wx), a1);
+    const __m256d ev = _mm256_set1_pd(e);
+    const __m256d t0 = plane(en + base, sy, k0, q0, ev);
+    const __m256d t1 = plane(en + base + sz, sy, k1, q1, ev);
+    const __m256d s = _mm256_add_pd(t0, t1);                                   // t_v + t_{v+4}
+    const __m128d h = _mm_add_pd(_mm256_castpd256_pd128(s), _mm256_extractf128_pd(s, 1));
+    return _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)));  // (s0+s2) + (s1+s3)
+  }
+};
+#endif
 
 struct RayResult {
   double absorbedJ = 0.0;
@@ -219,6 +382,9 @@ inline void trilinearAxis(double p, int n, int& i0, double& f) {
   f = p - double(i0);
 }
 
+// The dependency schedule of one deposition step: ray r may run once every earlier ray that
+// may touch one of its bricks is done (its predecessors). Ready rays are handed out lowest
+// index first, which keeps the order close to the sequential one (and its cache reuse).
 template <class T>
 struct Marcher {
   const Grid& grid;
@@ -228,10 +394,11 @@ struct Marcher {
   T* energy;
   const double* mu;
   const float* thr;
-  const double* alphaFull;   // per class, for a full step
-  const Material* material;  // per class: α for a full step and the cap, packed
+  const double* alphaFull;  // per class, for a full step
   std::uint32_t* brickVersion;
+  const std::int16_t* brickClass;  // per brick: its one tissue class, or -1
   std::uint32_t version;
+  bool simd;  // the AVX2 kernel where the CPU has it
   glm::ivec3 bricks;
   SplatKernel kernel;
   double stepMm;
@@ -410,141 +577,246 @@ struct Marcher {
     return s;
   }
 
-  // The full steps of a trilinear march: the hot loop, with every pointer that the energy
-  // stores could otherwise alias held in __restrict locals. Same arithmetic as absorb() and
-  // splatTrilinear(), bit for bit. Returns true when the ray was cut off.
-  bool fullStepsTrilinear(const Clipped& c, std::int64_t nSteps, double& e, double stopBelow,
-                          RayResult& r) {
-    T* __restrict en = energy;
-    const std::uint8_t* __restrict cl = cls;
-    const Material* __restrict mt = material;
-    std::uint32_t* __restrict bv = brickVersion;
-    const std::uint32_t ver = version;
-    const double lx = double(n.x - 1), ly = double(n.y - 1), lz = double(n.z - 1);
-    const std::size_t SY = sy, SZ = sz;
-    const int BL = AblationState::kBrickLog2;
-    const std::size_t nbx = std::size_t(bricks.x),
-                      nbxy = std::size_t(bricks.x) * std::size_t(bricks.y);
-    const double step = stepMm, t0 = c.tEnter;
-    const glm::dvec3 p0 = c.p0, d = c.dir;
-    const double keep = 1.0 - kReachTolerance;
-    auto one = [&](std::size_t idx, double rec) -> double {
-      const Material m = mt[cl[idx]];
-      const T cap = T(m.capJ);
-      const T ev = en[idx];
-      if (!(ev < cap)) {
-        return 0.0;
-      }
-      const double want = rec * m.alphaFull;
-      const double room = double(cap) - double(ev);
-      if (want >= room * keep) {
-        en[idx] = cap;
-        return room;
-      }
-      const T next = T(double(ev) + want);
-      if (next >= cap) {
-        en[idx] = cap;
-        return room;
-      }
-      en[idx] = next;
-      return double(next) - double(ev);
+  // One ray's march along its full steps: sample k sits at a + k·b in index space (the
+  // midpoint of the k-th step), and the samples in [kIn, kOut) have all eight trilinear
+  // neighbours inside the grid.
+  struct RayMarch {
+    Clipped c;
+    Steps s;
+    glm::dvec3 a{0.0}, b{0.0};
+    std::int64_t kIn = 0, kOut = 0;
+    std::int64_t k = 0;  // next full step
+    double e = 0.0;      // energy the ray carries, J
+    double stopBelow = 0.0;
+    bool cutOff = false;
+    std::size_t brick = ~std::size_t{0};  // brick of the last interior sample's lower corner
+    int uniformClass = -1;                // its one tissue class, or -1 when mixed
+    std::uint64_t markedKey = ~std::uint64_t{0};  // bricks last marked changed by this ray
+    RayResult r;
+  };
+
+  [[nodiscard]] glm::dvec3 fullSample(const RayMarch& m, std::int64_t k) const {
+    return m.a + double(k) * m.b;
+  }
+  [[nodiscard]] bool interior(const glm::dvec3& p) const {
+    return p.x >= 0.0 && p.y >= 0.0 && p.z >= 0.0 && p.x < double(n.x - 1) &&
+           p.y < double(n.y - 1) && p.z < double(n.z - 1);
+  }
+
+  // The full steps k in [0, full) whose sample lies in [0, n − 1) along one axis. The
+  // sample coordinate a + k·b is monotonic in k (rounding is monotonic), so the set is an
+  // interval: estimated by division, then settled with the exact test.
+  static void axisInterior(double a, double b, int n, std::int64_t full, std::int64_t& lo,
+                           std::int64_t& hi) {
+    const double top = double(n - 1);
+    auto in = [&](std::int64_t k) {
+      const double q = a + double(k) * b;
+      return q >= 0.0 && q < top;
     };
-    auto full = [this](std::uint8_t cc) { return alphaFull[cc]; };
-    for (std::int64_t k = 0; k < nSteps; ++k) {
-      const double t = t0 + (double(k) + 0.5) * step;
-      const glm::dvec3 p = p0 + t * d;
-      double took = 0.0;
-      if (p.x >= 0.0 && p.y >= 0.0 && p.z >= 0.0 && p.x < lx && p.y < ly && p.z < lz) {
-        const int i0 = int(p.x), j0 = int(p.y), k0 = int(p.z);
-        const double fx = p.x - double(i0), fy = p.y - double(j0), fz = p.z - double(k0);
-        const std::size_t base = std::size_t(i0) + std::size_t(j0) * SY + std::size_t(k0) * SZ;
-        const double ex0 = (1.0 - fx) * e, ex1 = fx * e;
-        const double wy0z0 = (1.0 - fy) * (1.0 - fz), wy1z0 = fy * (1.0 - fz);
-        const double wy0z1 = (1.0 - fy) * fz, wy1z1 = fy * fz;
-        took = one(base, wy0z0 * ex0);
-        took += one(base + 1, wy0z0 * ex1);
-        took += one(base + SY, wy1z0 * ex0);
-        took += one(base + SY + 1, wy1z0 * ex1);
-        took += one(base + SZ, wy0z1 * ex0);
-        took += one(base + SZ + 1, wy0z1 * ex1);
-        took += one(base + SZ + SY, wy1z1 * ex0);
-        took += one(base + SZ + SY + 1, wy1z1 * ex1);
-        if (took > 0.0) {
-          const int bx = i0 >> BL, by = j0 >> BL, bz = k0 >> BL;
-          if (((bx ^ ((i0 + 1) >> BL)) | (by ^ ((j0 + 1) >> BL)) | (bz ^ ((k0 + 1) >> BL))) != 0) {
-            markChanged({i0, j0, k0}, {i0 + 1, j0 + 1, k0 + 1});
-          } else {
-            std::uint32_t& slot =
-                bv[std::size_t(bx) + nbx * std::size_t(by) + nbxy * std::size_t(bz)];
-            if (slot != ver) {  // write once per step: threads share these cache lines
-              slot = ver;
+    if (b == 0.0) {
+      lo = 0;
+      hi = in(0) ? full : 0;
+      return;
+    }
+    const double u = (0.0 - a) / b, v = (top - a) / b;
+    auto clampK = [full](double x) {
+      return x <= 0.0 ? std::int64_t{0} : x >= double(full) ? full : std::int64_t(x);
+    };
+    lo = clampK(std::ceil(std::min(u, v)));
+    hi = std::max(lo, clampK(std::floor(std::max(u, v)) + 1.0));
+    while (lo > 0 && in(lo - 1)) {
+      --lo;
+    }
+    while (lo < full && !in(lo)) {
+      ++lo;
+    }
+    hi = std::max(hi, lo);
+    while (hi < full && in(hi)) {
+      ++hi;
+    }
+    while (hi > lo && !in(hi - 1)) {
+      --hi;
+    }
+  }
+
+  // Sets a march up for `ray`. Returns false when there are no full steps to march (no
+  // energy, missing the grid, or shorter than one step); finish() completes it either way.
+  bool start(RayMarch& m, const Ray& ray) const {
+    m = RayMarch{};
+    m.e = ray.energyJ;
+    if (!(m.e > 0.0)) {
+      m.e = 0.0;
+      return false;
+    }
+    m.c = clip(grid, grid.worldToIndexMatrix(), ray);
+    if (!m.c.hit()) {
+      return false;
+    }
+    m.s = stepsOf(m.c);
+    m.stopBelow = cutoffFraction * ray.energyJ;
+    m.a = m.c.p0 + (m.c.tEnter + 0.5 * stepMm) * m.c.dir;
+    m.b = stepMm * m.c.dir;
+    m.kIn = 0;
+    m.kOut = m.s.full;
+    for (int ax = 0; ax < 3; ++ax) {
+      std::int64_t lo = 0, hi = 0;
+      axisInterior(m.a[ax], m.b[ax], n[ax], m.s.full, lo, hi);
+      m.kIn = std::max(m.kIn, lo);
+      m.kOut = std::min(m.kOut, hi);
+    }
+    if (m.kOut < m.kIn) {
+      m.kIn = m.kOut = 0;
+    }
+    return m.s.full > 0;
+  }
+
+  // One interior full step (all eight neighbours exist) through the Splat8 kernel.
+  template <class Splat8>
+  [[gnu::always_inline]] inline double interiorStep(RayMarch& m, const glm::dvec3& p,
+                                                    const Splat8& splat8) {
+    constexpr int kLog = AblationState::kBrickLog2;
+    constexpr int kMask = (1 << kLog) - 1;
+    const int i0 = int(p.x), j0 = int(p.y), k0 = int(p.z);
+    const std::size_t base = std::size_t(i0) + std::size_t(j0) * sy + std::size_t(k0) * sz;
+    const std::size_t nbx = std::size_t(bricks.x), nbxy = nbx * std::size_t(bricks.y);
+    const std::size_t b0 = std::size_t(i0 >> kLog) + nbx * std::size_t(j0 >> kLog) +
+                           nbxy * std::size_t(k0 >> kLog);
+    if (b0 != m.brick) {
+      m.brick = b0;
+      m.uniformClass = brickClass[b0];
+    }
+    const double took = splat8(energy, cls, base, sy, sz, m.e, p.x - double(i0),
+                               p.y - double(j0), p.z - double(k0), m.uniformClass);
+    if (took > 0.0) {
+      // The cell reaches into the next brick along an axis where its lower corner is the
+      // brick's last voxel.
+      const unsigned dx = (i0 & kMask) == kMask ? 1U : 0U;
+      const unsigned dy = (j0 & kMask) == kMask ? 1U : 0U;
+      const unsigned dz = (k0 & kMask) == kMask ? 1U : 0U;
+      const std::uint64_t key = (std::uint64_t(b0) << 3) | dx | (dy << 1) | (dz << 2);
+      if (key != m.markedKey) {
+        m.markedKey = key;
+        for (unsigned z = 0; z <= dz; ++z) {
+          for (unsigned y = 0; y <= dy; ++y) {
+            for (unsigned x = 0; x <= dx; ++x) {
+              setVersion(b0 + x + nbx * y + nbxy * z);
             }
           }
         }
-      } else {
-        took = splatTrilinear(p, e, full);
       }
-      r.absorbedJ += took;
-      e -= took;
-      ++r.steps;
-      if (e < stopBelow || e <= 0.0) {
-        r.cutoffJ =
-            e;  // may be a rounding residue of a few ulp below zero; kept so the ledger closes
-        return true;
-      }
+    }
+    return took;
+  }
+
+  // Takes up `took` from the ray; true when that cut it off.
+  static bool account(RayMarch& m, double took) {
+    m.r.absorbedJ += took;
+    m.e -= took;
+    ++m.r.steps;
+    ++m.k;
+    if (m.e < m.stopBelow || m.e <= 0.0) {
+      m.cutOff = true;
+      return true;
     }
     return false;
   }
 
+  // The full trilinear steps: the hot loop. Samples before kIn and from kOut on may lie at
+  // the grid's edge and are tested; those between are interior by construction.
+  template <class Splat8>
+  inline void fullSteps(RayMarch& m, const Splat8& splat8) {
+    auto full = [this](std::uint8_t cc) { return alphaFull[cc]; };
+    auto checked = [&](std::int64_t end) {
+      while (m.k < end) {
+        const glm::dvec3 p = fullSample(m, m.k);
+        const double took =
+            interior(p) ? interiorStep(m, p, splat8) : splatTrilinear(p, m.e, full);
+        if (account(m, took)) {
+          return false;
+        }
+      }
+      return true;
+    };
+    if (!checked(m.kIn)) {
+      return;
+    }
+    while (m.k < m.kOut) {
+      if (account(m, interiorStep(m, fullSample(m, m.k), splat8))) {
+        return;
+      }
+    }
+    checked(m.s.full);
+  }
+
+  // After the full steps: the shorter last step, then what is left escapes.
+  void finish(RayMarch& m, const Ray& ray) {
+    RayResult& r = m.r;
+    if (!(ray.energyJ > 0.0)) {
+      return;
+    }
+    if (!m.c.hit()) {
+      r.escapedJ = ray.energyJ;
+      return;
+    }
+    if (m.cutOff) {
+      r.cutoffJ = m.e;  // may be a rounding residue of a few ulp below zero; kept so the ledger closes
+      return;
+    }
+    auto full = [this](std::uint8_t cl) { return alphaFull[cl]; };
+    for (; m.k < m.s.full; ++m.k) {  // full steps of a Gaussian march
+      const double took = splat(fullSample(m, m.k), m.e, full);
+      r.absorbedJ += took;
+      m.e -= took;
+      ++r.steps;
+      if (m.e < m.stopBelow || m.e <= 0.0) {
+        r.cutoffJ = m.e;
+        return;
+      }
+    }
+    if (m.s.remMm > 0.0) {
+      const double rem = m.s.remMm;
+      auto partial = [this, rem](std::uint8_t cl) { return -std::expm1(-mu[cl] * rem); };
+      const double t = m.c.tEnter + double(m.s.full) * stepMm + 0.5 * rem;
+      const double took = splat(m.c.p0 + t * m.c.dir, m.e, partial);
+      r.absorbedJ += took;
+      m.e -= took;
+      ++r.steps;
+      if (m.e < m.stopBelow || m.e <= 0.0) {
+        r.cutoffJ = m.e;
+        return;
+      }
+    }
+    r.escapedJ = m.e;
+  }
+
+  template <class Splat8>
+  RayResult marchWith(const Ray& ray, const Splat8& splat8) {
+    RayMarch m;
+    if (start(m, ray) && kernel.type == SplatKernelType::Trilinear) {
+      fullSteps(m, splat8);
+    }
+    finish(m, ray);
+    return m.r;
+  }
+
   // Marches one ray; call on a per-ray copy (it caches the last marked brick box).
   RayResult march(const Ray& ray) {
-    RayResult r;
-    const double e0 = ray.energyJ;
-    if (!(e0 > 0.0)) {
-      return r;
-    }
-    const Clipped c = clip(grid, grid.worldToIndexMatrix(), ray);
-    if (!c.hit()) {
-      r.escapedJ = e0;
-      return r;
-    }
-    const Steps s = stepsOf(c);
-    const double stopBelow = cutoffFraction * e0;
-    double e = e0;
-    auto full = [this](std::uint8_t cl) { return alphaFull[cl]; };
-    if (kernel.type == SplatKernelType::Trilinear) {
-      if (fullStepsTrilinear(c, s.full, e, stopBelow, r)) {
-        return r;
+#if ABLATE_DEPOSIT_X86
+    if constexpr (std::is_same_v<T, float>) {
+      if (simd && hasAvx2()) {
+        return marchAvx2(ray);
       }
     }
-    for (std::int64_t k = kernel.type == SplatKernelType::Trilinear ? s.full : 0; k < s.full; ++k) {
-      const double t = c.tEnter + (double(k) + 0.5) * stepMm;
-      const double took = splat(c.p0 + t * c.dir, e, full);
-      r.absorbedJ += took;
-      e -= took;
-      ++r.steps;
-      if (e < stopBelow || e <= 0.0) {
-        r.cutoffJ =
-            e;  // may be a rounding residue of a few ulp below zero; kept so the ledger closes
-        return r;
-      }
-    }
-    if (s.remMm > 0.0) {
-      const double rem = s.remMm;
-      auto partial = [this, rem](std::uint8_t cl) { return -std::expm1(-mu[cl] * rem); };
-      const double t = c.tEnter + double(s.full) * stepMm + 0.5 * rem;
-      const double took = splat(c.p0 + t * c.dir, e, partial);
-      r.absorbedJ += took;
-      e -= took;
-      ++r.steps;
-      if (e < stopBelow || e <= 0.0) {
-        r.cutoffJ = e;
-        return r;
-      }
-    }
-    r.escapedJ = e;
-    return r;
+#endif
+    return marchWith(ray, Splat8Scalar<T>{alphaFull, thr});
   }
+
+#if ABLATE_DEPOSIT_X86
+  // flatten: the loop and its kernel are inlined here and compiled for AVX2 as one.
+  [[gnu::target("avx2"), gnu::flatten]] RayResult marchAvx2(const Ray& ray) {
+    return marchWith(ray, Splat8Avx2{alphaFull, thr});
+  }
+#endif
 
   // A superset of the bricks this ray's splats can touch (whatever its energy does), appended
   // to out. Coarse points every few voxels along the clipped segment; each covers the samples
@@ -642,10 +914,8 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
     throw InputError("deposition.stepMm", "must be at least 1/1000 of the smallest voxel spacing");
   }
   std::vector<double> alphaFull(256);
-  std::vector<Material> material(256);
   for (std::size_t c = 0; c < 256; ++c) {
     alphaFull[c] = -std::expm1(-muPerMm_[c] * stepMm);
-    material[c] = {alphaFull[c], thresholdJ_[c]};
   }
 
   const Marcher<T> m{g,
@@ -657,9 +927,10 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
                      muPerMm_.data(),
                      thresholdJ_.data(),
                      alphaFull.data(),
-                     material.data(),
                      brickVersion_.data(),
+                     brickClass_.data(),
                      version_ + 1,
+                     s.simd,
                      bricks_,
                      s.kernel,
                      stepMm,

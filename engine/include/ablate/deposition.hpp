@@ -10,6 +10,10 @@
 // and the ray continues with E − Σ ΔE_i until it leaves the grid (escaped) or falls below
 // cutoffFraction of its starting energy (cut off).
 //
+// Interior trilinear samples update their eight voxels in one kernel (scalar, or AVX2 where
+// the CPU has it): the same IEEE operations in the same order, no fused multiply-add, so the
+// result does not depend on the kernel either (see Splat8Scalar in deposition.cpp).
+//
 // Determinism: the result of a step is, bit for bit, that of processing the rays one after
 // another in the order given. With several threads, rays are grouped into waves so that no
 // two rays of one wave can touch a common 8³ brick and every ray runs after each earlier
@@ -39,6 +43,7 @@ struct DepositionSettings {
   double stepMm = 0.0;           // 0: the grid's smallest spacing
   double cutoffFraction = 1e-6;  // stop a ray below this fraction of its starting energy
   int threads = 1;               // >= 1; results do not depend on it
+  bool simd = true;              // AVX2 kernel where the CPU has it; results do not depend on it
   void validate(const std::string& where = "deposition") const;
 };
 
@@ -121,6 +126,7 @@ class AblationState {
   glm::ivec3 bricks_{0};
   std::uint32_t version_ = 0;
   std::vector<std::uint32_t> brickVersion_;
+  std::vector<std::int16_t> brickClass_;  // per brick: its one tissue class (see deposition.cpp), or -1
   Ledger total_;
 };
 
