@@ -406,6 +406,55 @@ TEST(Determinism, StateIsBitIdenticalForOneTwoAndFourThreads) {
   }
 }
 
+TEST(Determinism, VectorAndScalarKernelsGiveTheSameBits) {
+  // Several tissues in a random pattern (cells of one tissue and mixed cells, bricks of one
+  // tissue and mixed bricks), thresholds low enough that voxels saturate, one tissue that
+  // never absorbs: every branch of the eight-voxel update is taken.
+  Grid g;
+  g.size = {40, 36, 32};
+  g.spacingMm = {1.0, 0.8, 1.2};
+  TissueTable t;
+  t.tissues.push_back(Tissue{"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
+  t.tissues.push_back(Tissue{"soft", 0.08, 2.0, {1, 1, 1}, 1.0F, false});
+  t.tissues.push_back(Tissue{"tumour", 0.2, 0.5, {1, 0, 0}, 1.0F, false});
+  t.tissues.push_back(Tissue{"bone", 0.6, 40.0, {1, 1, 1}, 1.0F, false});
+  ClassVolume cls(g, std::uint8_t{1});
+  std::uint32_t rng = 12345;
+  for (int z = 0; z < g.size.z; ++z) {
+    for (int y = 0; y < g.size.y; ++y) {
+      for (int x = 0; x < g.size.x; ++x) {
+        rng = rng * 1664525U + 1013904223U;
+        if (z >= 16) {  // the far half: random tissue per voxel; the near half stays soft
+          cls.at(x, y, z) = std::uint8_t((rng >> 24) % 4);
+        }
+      }
+    }
+  }
+  for (const auto& [name, beam] : beamsForLedger()) {
+    const bool needle = std::holds_alternative<NeedleBeam>(beam.shape);
+    const ToolState pose =
+        needle ? poseAt({19.3, 14.1, 19.0}, {0, 0, 1}) : poseAt({19.3, 14.1, -3.0}, {0.1, 0.05, 1});
+    const auto rays = castRays(beam, pose, 2.0);
+    std::uint64_t hash[2] = {0, 0};
+    Ledger total[2];
+    for (int simd = 0; simd < 2; ++simd) {
+      AblationState st(cls, t);
+      DepositionSettings ds;
+      ds.simd = simd == 1;
+      for (int s = 0; s < 30; ++s) {
+        st.deposit(rays, ds);
+      }
+      EXPECT_GT(st.ablatedCount(), 0U) << name;
+      hash[simd] = st.stateHash();
+      total[simd] = st.total();
+    }
+    EXPECT_EQ(hash[0], hash[1]) << name;
+    EXPECT_EQ(total[0].absorbedJ, total[1].absorbedJ) << name;
+    EXPECT_EQ(total[0].escapedJ, total[1].escapedJ) << name;
+    EXPECT_EQ(total[0].cutoffJ, total[1].cutoffJ) << name;
+  }
+}
+
 TEST(Determinism, RepeatedRunsGiveTheSameHash) {
   auto run = [] {
     AblationState st = homogeneousState({16, 16, 16}, 1.0, 0.2, 8.0);
