@@ -1,8 +1,9 @@
 #include "ablate/deposition.hpp"
 
 #include <algorithm>
-#include <functional>
 #include <atomic>
+#include <functional>
+#include <limits>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -48,6 +49,9 @@ void DepositionSettings::validate(const std::string& where) const {
   }
   if (threads < 1) {
     throw InputError(where + ".threads", "must be >= 1, got " + std::to_string(threads));
+  }
+  if (segmentSteps < 1) {
+    throw InputError(where + ".segmentSteps", "must be >= 1, got " + std::to_string(segmentSteps));
   }
   if (kernel.type == SplatKernelType::Gaussian) {
     if (!(kernel.sigmaVoxels > 0.0) || !std::isfinite(kernel.sigmaVoxels)) {
@@ -721,10 +725,24 @@ struct Marcher {
     return false;
   }
 
-  // The full trilinear steps: the hot loop. Samples before kIn and from kOut on may lie at
-  // the grid's edge and are tested; those between are interior by construction.
+  // The full steps of a started march up to kEnd (at most s.full). Trilinear samples before
+  // kIn and from kOut on may lie at the grid's edge and are tested; those between are
+  // interior by construction (the hot loop). Stops early when the ray is cut off.
   template <class Splat8>
-  inline void fullSteps(RayMarch& m, const Splat8& splat8) {
+  inline void stepsTo(RayMarch& m, std::int64_t kEnd, const Splat8& splat8) {
+    kEnd = std::min(kEnd, m.s.full);
+    if (m.cutOff) {
+      return;
+    }
+    if (kernel.type != SplatKernelType::Trilinear) {
+      auto full = [this](std::uint8_t cc) { return alphaFull[cc]; };
+      while (m.k < kEnd) {
+        if (account(m, splat(fullSample(m, m.k), m.e, full))) {
+          return;
+        }
+      }
+      return;
+    }
     auto full = [this](std::uint8_t cc) { return alphaFull[cc]; };
     auto checked = [&](std::int64_t end) {
       while (m.k < end) {
@@ -737,15 +755,16 @@ struct Marcher {
       }
       return true;
     };
-    if (!checked(m.kIn)) {
+    if (!checked(std::min(m.kIn, kEnd))) {
       return;
     }
-    while (m.k < m.kOut) {
+    const std::int64_t interiorEnd = std::min(m.kOut, kEnd);
+    while (m.k < interiorEnd) {
       if (account(m, interiorStep(m, fullSample(m, m.k), splat8))) {
         return;
       }
     }
-    checked(m.s.full);
+    checked(kEnd);
   }
 
   // After the full steps: the shorter last step, then what is left escapes.
@@ -761,17 +780,6 @@ struct Marcher {
     if (m.cutOff) {
       r.cutoffJ = m.e;  // may be a rounding residue of a few ulp below zero; kept so the ledger closes
       return;
-    }
-    auto full = [this](std::uint8_t cl) { return alphaFull[cl]; };
-    for (; m.k < m.s.full; ++m.k) {  // full steps of a Gaussian march
-      const double took = splat(fullSample(m, m.k), m.e, full);
-      r.absorbedJ += took;
-      m.e -= took;
-      ++r.steps;
-      if (m.e < m.stopBelow || m.e <= 0.0) {
-        r.cutoffJ = m.e;
-        return;
-      }
     }
     if (m.s.remMm > 0.0) {
       const double rem = m.s.remMm;
@@ -789,87 +797,111 @@ struct Marcher {
     r.escapedJ = m.e;
   }
 
+  // One segment of a ray's march: sets it up when `first`, marches the full steps up to kEnd,
+  // and completes it (the shorter last step, escape, cut-off) when `last`.
   template <class Splat8>
-  RayResult marchWith(const Ray& ray, const Splat8& splat8) {
-    RayMarch m;
-    if (start(m, ray) && kernel.type == SplatKernelType::Trilinear) {
-      fullSteps(m, splat8);
+  void segmentWith(RayMarch& m, const Ray& ray, bool first, std::int64_t kEnd, bool last,
+                   const Splat8& splat8) {
+    if (first) {
+      (void)start(m, ray);
     }
-    finish(m, ray);
-    return m.r;
+    stepsTo(m, kEnd, splat8);
+    if (last) {
+      finish(m, ray);
+    }
   }
 
-  // Marches one ray; call on a per-ray copy (it caches the last marked brick box).
-  RayResult march(const Ray& ray) {
+  // Marches the full steps [m.k, kEnd) of `ray` (see segmentWith); call on a per-ray copy of
+  // the Marcher (it caches the last marked brick box).
+  void segment(RayMarch& m, const Ray& ray, bool first, std::int64_t kEnd, bool last) {
 #if ABLATE_DEPOSIT_X86
     if constexpr (std::is_same_v<T, float>) {
       if (simd && hasAvx2()) {
-        return marchAvx2(ray);
+        segmentAvx2(m, ray, first, kEnd, last);
+        return;
       }
     }
 #endif
-    return marchWith(ray, Splat8Scalar<T>{alphaFull, thr});
+    segmentWith(m, ray, first, kEnd, last, Splat8Scalar<T>{alphaFull, thr});
+  }
+
+  RayResult march(const Ray& ray) {
+    RayMarch m;
+    segment(m, ray, true, std::numeric_limits<std::int64_t>::max(), true);
+    return m.r;
   }
 
 #if ABLATE_DEPOSIT_X86
   // flatten: the loop and its kernel are inlined here and compiled for AVX2 as one.
-  [[gnu::target("avx2"), gnu::flatten]] RayResult marchAvx2(const Ray& ray) {
-    return marchWith(ray, Splat8Avx2{alphaFull, thr});
+  [[gnu::target("avx2"), gnu::flatten]] void segmentAvx2(RayMarch& m, const Ray& ray, bool first,
+                                                         std::int64_t kEnd, bool last) {
+    segmentWith(m, ray, first, kEnd, last, Splat8Avx2{alphaFull, thr});
   }
 #endif
 
-  // A superset of the bricks this ray's splats can touch (whatever its energy does), appended
-  // to out. Coarse points every few voxels along the clipped segment; each covers the samples
-  // within half a coarse step of it, dilated by the splat kernel's reach. A superset is all
-  // the scheduler needs: a larger footprint only adds waiting, never a wrong order.
-  // `seen[b] == stamp` marks bricks already listed for this ray (one stamp per ray).
-  void footprint(const Ray& ray, std::vector<std::uint32_t>& out, std::vector<std::uint32_t>& seen,
-                 std::uint32_t stamp) const {
-    if (!(ray.energyJ > 0.0)) {
-      return;
+  // Cuts `ray` into segments of segSteps full steps (at least one; the last also carries the
+  // shorter step and the escape) and returns their number nSeg. For each segment: a superset of the bricks its splats can touch, whatever the ray's energy
+  // does. Segment s's bricks are out[offsets[s] .. offsets[s + 1]) (offsets gets nSeg + 1
+  // entries). Coarse points every few voxels along the segment; each covers the samples within
+  // half a coarse step of it, dilated by the splat kernel's reach. A superset is all the
+  // scheduler needs: a larger footprint only adds waiting, never a wrong order.
+  // `seen[b] == stamp` marks bricks already listed for the segment (a new stamp per segment).
+  std::int64_t footprints(const Ray& ray, std::int64_t segSteps, std::vector<std::uint32_t>& out,
+                          std::vector<std::uint32_t>& offsets, std::vector<std::uint32_t>& seen,
+                          std::uint32_t& stamp) const {
+    out.clear();
+    offsets.assign(1, 0);
+    const Clipped c = ray.energyJ > 0.0 ? clip(grid, grid.worldToIndexMatrix(), ray) : Clipped{};
+    if (!(ray.energyJ > 0.0) || !c.hit()) {
+      offsets.push_back(0);  // one segment that touches nothing
+      return 1;
     }
-    const Clipped c = clip(grid, grid.worldToIndexMatrix(), ray);
-    if (!c.hit()) {
-      return;
-    }
+    const std::int64_t nSeg = std::max<std::int64_t>(1, (stepsOf(c).full + segSteps - 1) / segSteps);
     const double maxComp = std::max({std::abs(c.dir.x), std::abs(c.dir.y), std::abs(c.dir.z)});
     const double coarseT = 4.0 / maxComp;  // at most 4 voxels per axis between coarse points
-    const double len = c.tExit - c.tEnter;
-    const auto nCoarse = std::int64_t(std::ceil(len / coarseT));
     const double reach =
         kernel.type == SplatKernelType::Trilinear ? 1.0 : double(kernel.radiusVoxels) + 0.5;
     glm::dvec3 half;
     for (int a = 0; a < 3; ++a) {
       half[a] = std::abs(c.dir[a]) * 0.5 * coarseT + reach + 1e-9;
     }
-    glm::ivec3 lastLo(-1), lastHi(-1);
-    for (std::int64_t k = 0; k <= nCoarse; ++k) {
-      const double t = std::min(c.tEnter + double(k) * coarseT, c.tExit);
-      const glm::dvec3 p = c.p0 + t * c.dir;
-      glm::ivec3 lo, hi;
-      for (int a = 0; a < 3; ++a) {
-        lo[a] =
-            std::clamp(int(std::floor(p[a] - half[a])), 0, n[a] - 1) >> AblationState::kBrickLog2;
-        hi[a] = std::clamp(int(std::floor(p[a] + half[a])) + 1, 0, n[a] - 1) >>
-                AblationState::kBrickLog2;
-      }
-      if (lo == lastLo && hi == lastHi) {
-        continue;
-      }
-      lastLo = lo;
-      lastHi = hi;
-      for (int z = lo.z; z <= hi.z; ++z) {
-        for (int y = lo.y; y <= hi.y; ++y) {
-          for (int x = lo.x; x <= hi.x; ++x) {
-            const auto b = std::uint32_t(x + bricks.x * (y + bricks.y * z));
-            if (seen[b] != stamp) {
-              seen[b] = stamp;
-              out.push_back(b);
+    for (std::int64_t sg = 0; sg < nSeg; ++sg) {
+      ++stamp;
+      const double tA = std::min(c.tEnter + double(sg * segSteps) * stepMm, c.tExit);
+      const double tB =
+          sg + 1 == nSeg ? c.tExit : std::min(c.tEnter + double((sg + 1) * segSteps) * stepMm, c.tExit);
+      const auto nCoarse = std::int64_t(std::ceil((tB - tA) / coarseT));
+      glm::ivec3 lastLo(-1), lastHi(-1);
+      for (std::int64_t k = 0; k <= nCoarse; ++k) {
+        const double t = std::min(tA + double(k) * coarseT, tB);
+        const glm::dvec3 p = c.p0 + t * c.dir;
+        glm::ivec3 lo, hi;
+        for (int a = 0; a < 3; ++a) {
+          lo[a] = std::clamp(int(std::floor(p[a] - half[a])), 0, n[a] - 1) >>
+                  AblationState::kBrickLog2;
+          hi[a] = std::clamp(int(std::floor(p[a] + half[a])) + 1, 0, n[a] - 1) >>
+                  AblationState::kBrickLog2;
+        }
+        if (lo == lastLo && hi == lastHi) {
+          continue;
+        }
+        lastLo = lo;
+        lastHi = hi;
+        for (int z = lo.z; z <= hi.z; ++z) {
+          for (int y = lo.y; y <= hi.y; ++y) {
+            for (int x = lo.x; x <= hi.x; ++x) {
+              const auto b = std::uint32_t(x + bricks.x * (y + bricks.y * z));
+              if (seen[b] != stamp) {
+                seen[b] = stamp;
+                out.push_back(b);
+              }
             }
           }
         }
       }
+      offsets.push_back(std::uint32_t(out.size()));
     }
+    return nSeg;
   }
 };
 
@@ -948,71 +980,93 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
   if (s.threads == 1 || nRays < kMinRaysPerThread * std::size_t(s.threads)) {
     sequential();
   } else {
-    // Footprints (parallel). Then, in ray order, each ray's predecessors: for every brick it
-    // may touch, the last earlier ray that may touch it. A ray runs only once they are done;
-    // since each of them waited for its own predecessors, every earlier ray sharing a brick
-    // is done, which is all the sequential order requires.
+    // Tasks: the segments of every ray, numbered in ray order, then segment order. Footprints
+    // (parallel). Then, in task order, each task's predecessors: its ray's previous segment,
+    // and for every brick it may touch, the last earlier task that may touch it. A task runs
+    // only once they are done; since each of them waited for its own predecessors, every
+    // earlier task sharing a brick is done, which is all the sequential order requires.
     constexpr std::uint32_t kNone = ~std::uint32_t{0};
+    const auto segSteps = std::int64_t(s.segmentSteps);
     std::vector<std::vector<std::uint32_t>> fp(nRays);
+    std::vector<std::vector<std::uint32_t>> fpOffsets(nRays);
 #pragma omp parallel num_threads(s.threads)
     {
       std::vector<std::uint32_t> seen(brickVersion_.size(), kNone);
+      std::uint32_t stamp = 0;
 #pragma omp for schedule(dynamic, 16)
       for (std::size_t i = 0; i < nRays; ++i) {
-        m.footprint(rays[i], fp[i], seen, std::uint32_t(i));
+        (void)m.footprints(rays[i], segSteps, fp[i], fpOffsets[i], seen, stamp);
       }
     }
-    std::vector<std::uint32_t> lastRay(brickVersion_.size(), kNone);
+    std::vector<std::size_t> taskBase(nRays + 1, 0);
+    for (std::size_t i = 0; i < nRays; ++i) {
+      taskBase[i + 1] = taskBase[i] + (fpOffsets[i].size() - 1);
+    }
+    const std::size_t nTasks = taskBase[nRays];
+    std::vector<std::uint32_t> taskRay(nTasks);
+    std::vector<std::uint32_t> lastTask(brickVersion_.size(), kNone);
     std::vector<std::uint32_t> lastWave(brickVersion_.size(), 0);
-    std::vector<std::uint32_t> wave(nRays, 0);
-    std::vector<std::size_t> predStart(nRays + 1, 0);
+    std::vector<std::uint32_t> wave(nTasks, 0);
+    std::vector<std::size_t> predStart(nTasks + 1, 0);
     std::vector<std::uint32_t> preds;
-    std::vector<std::uint32_t> predSeen(nRays, kNone);  // predSeen[p] == i: p listed for ray i
+    std::vector<std::uint32_t> predSeen(nTasks, kNone);  // predSeen[p] == t: p listed for task t
     std::uint32_t nWaves = 0;
     for (std::size_t i = 0; i < nRays; ++i) {
-      std::uint32_t w = 0;
-      for (std::uint32_t b : fp[i]) {
-        w = std::max(w, lastWave[b]);
-        const std::uint32_t p = lastRay[b];
-        if (p != kNone && predSeen[p] != std::uint32_t(i)) {
-          predSeen[p] = std::uint32_t(i);
-          preds.push_back(p);
+      for (std::size_t sg = 0; sg + 1 < fpOffsets[i].size(); ++sg) {
+        const auto t = std::uint32_t(taskBase[i] + sg);
+        taskRay[t] = std::uint32_t(i);
+        std::uint32_t w = 0;
+        if (sg > 0) {
+          w = wave[t - 1];
+          predSeen[t - 1] = t;
+          preds.push_back(t - 1);
         }
+        const auto bricksOf = std::span(fp[i]).subspan(fpOffsets[i][sg],
+                                                       fpOffsets[i][sg + 1] - fpOffsets[i][sg]);
+        for (std::uint32_t b : bricksOf) {
+          w = std::max(w, lastWave[b]);
+          const std::uint32_t p = lastTask[b];
+          if (p != kNone && predSeen[p] != t) {
+            predSeen[p] = t;
+            preds.push_back(p);
+          }
+        }
+        predStart[t + 1] = preds.size();
+        ++w;
+        for (std::uint32_t b : bricksOf) {
+          lastWave[b] = w;
+          lastTask[b] = t;
+        }
+        wave[t] = w;
+        nWaves = std::max(nWaves, w);
       }
-      predStart[i + 1] = preds.size();
-      ++w;
-      for (std::uint32_t b : fp[i]) {
-        lastWave[b] = w;
-        lastRay[b] = std::uint32_t(i);
-      }
-      wave[i] = w;
-      nWaves = std::max(nWaves, w);
     }
-    if (std::size_t(nWaves) * 2 > nRays) {
-      // Nearly every ray waits for the one before (a needle's rays share its tip): serial.
+    if (std::size_t(nWaves) * 2 > nTasks) {
+      // Nearly every task waits for the one before: serial.
       sequential();
     } else {
-      // Claim rays wave by wave (ray order inside a wave) so that predecessors are usually done.
+      // Claim tasks wave by wave (task order inside a wave): a task's predecessors lie in
+      // earlier waves, so they are claimed (by running threads) before it.
       std::vector<std::size_t> start(std::size_t(nWaves) + 2, 0);
-      for (std::size_t i = 0; i < nRays; ++i) {
-        ++start[wave[i] + 1];
+      for (std::size_t t = 0; t < nTasks; ++t) {
+        ++start[wave[t] + 1];
       }
       for (std::size_t w = 1; w < start.size(); ++w) {
         start[w] += start[w - 1];
       }
-      std::vector<std::size_t> order(nRays);
+      std::vector<std::uint32_t> order(nTasks);
       {
         std::vector<std::size_t> fill(start.begin(), start.end() - 1);
-        for (std::size_t i = 0; i < nRays; ++i) {
-          order[fill[wave[i]]++] = i;
+        for (std::size_t t = 0; t < nTasks; ++t) {
+          order[fill[wave[t]]++] = std::uint32_t(t);
         }
       }
-      // Inside a wave the order is free (its rays are disjoint): interleave the two halves so
-      // that rays claimed at the same time lie far apart and share no cache lines.
+      // Inside a wave the order is free (its tasks are disjoint): interleave the two halves so
+      // that tasks claimed at the same time lie far apart and share no cache lines.
+      std::vector<std::uint32_t> mixed;
       for (std::uint32_t w = 1; w <= nWaves; ++w) {
         const std::size_t b = start[w], e = start[w + 1], half = (e - b + 1) / 2;
-        std::vector<std::size_t> mixed;
-        mixed.reserve(e - b);
+        mixed.clear();
         for (std::size_t k = 0; k < half; ++k) {
           mixed.push_back(order[b + k]);
           if (b + half + k < e) {
@@ -1021,16 +1075,18 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
         }
         std::copy(mixed.begin(), mixed.end(), order.begin() + std::ptrdiff_t(b));
       }
-      std::unique_ptr<std::atomic<bool>[]> done(new std::atomic<bool>[nRays]);
-      for (std::size_t i = 0; i < nRays; ++i) {
-        done[i].store(false, std::memory_order_relaxed);
+      using March = typename Marcher<T>::RayMarch;
+      std::vector<March> marches(nRays);
+      std::unique_ptr<std::atomic<bool>[]> done(new std::atomic<bool>[nTasks]);
+      for (std::size_t t = 0; t < nTasks; ++t) {
+        done[t].store(false, std::memory_order_relaxed);
       }
       std::atomic<std::size_t> next{0};
 #pragma omp parallel num_threads(s.threads)
       {
-        for (std::size_t k = next.fetch_add(1); k < nRays; k = next.fetch_add(1)) {
-          const std::size_t r = order[k];
-          for (std::size_t q = predStart[r]; q < predStart[r + 1]; ++q) {
+        for (std::size_t k = next.fetch_add(1); k < nTasks; k = next.fetch_add(1)) {
+          const std::uint32_t t = order[k];
+          for (std::size_t q = predStart[t]; q < predStart[t + 1]; ++q) {
             // Claimed earlier by a running thread: progress is guaranteed, so wait for it.
             for (int spin = 0; !done[preds[q]].load(std::memory_order_acquire); ++spin) {
               if (spin > 64) {
@@ -1038,8 +1094,16 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
               }
             }
           }
-          results[r] = Marcher<T>(m).march(rays[r]);
-          done[r].store(true, std::memory_order_release);
+          const std::uint32_t r = taskRay[t];
+          const std::size_t sg = t - taskBase[r];
+          const bool last = t + 1 == taskBase[r + 1];
+          const std::int64_t kEnd =
+              last ? std::numeric_limits<std::int64_t>::max() : std::int64_t(sg + 1) * segSteps;
+          Marcher<T>(m).segment(marches[r], rays[r], sg == 0, kEnd, last);
+          if (last) {
+            results[r] = marches[r].r;
+          }
+          done[t].store(true, std::memory_order_release);
         }
       }
     }

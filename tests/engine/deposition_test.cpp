@@ -406,6 +406,53 @@ TEST(Determinism, StateIsBitIdenticalForOneTwoAndFourThreads) {
   }
 }
 
+TEST(Determinism, SegmentScheduleGivesTheSequentialBitsForConvergingBeams) {
+  // Rays longer than many segments, starting together (needle tip, cone apex, focus), on a
+  // tissue that saturates: the segment tasks must reproduce the ray-by-ray order exactly for
+  // any segment length and thread count.
+  auto beams = beamsForLedger();
+  std::get<ConeBeam>(beams[1].second.shape).radiusMm = 6.0;
+  beams[1].second.raySpacingMm = 0.35;
+  std::get<FocusedBeam>(beams[2].second.shape).radiusMm = 8.0;
+  beams[2].second.raySpacingMm = 0.4;
+  beams[3].second.rays = 1500;
+  std::get<ParallelBeam>(beams[0].second.shape).radiusMm = 5.0;
+  beams[0].second.raySpacingMm = 0.3;
+  for (const auto& [name, beam] : beams) {
+    for (SplatKernelType k : {SplatKernelType::Trilinear, SplatKernelType::Gaussian}) {
+      std::uint64_t ref = 0;
+      Ledger refLedger;
+      bool first = true;
+      for (const auto& [threads, segSteps] :
+           std::vector<std::pair<int, int>>{{1, 32}, {2, 3}, {2, 8}, {2, 32}, {3, 7}}) {
+        AblationState st = homogeneousState({40, 40, 96}, 1.0, 0.06, 3.0);
+        DepositionSettings ds;
+        ds.threads = threads;
+        ds.segmentSteps = segSteps;
+        ds.kernel.type = k;
+        const bool needle = std::holds_alternative<NeedleBeam>(beam.shape);
+        const ToolState pose = needle ? poseAt({19.5, 19.5, 30.0}, {0, 0, 1})
+                                      : poseAt({19.5, 19.5, -2.0}, {0.05, 0.1, 1});
+        const auto rays = castRays(beam, pose, 2.0);
+        ASSERT_GE(rays.size(), 512u) << name;
+        for (int s = 0; s < 3; ++s) st.deposit(rays, ds);
+        EXPECT_GT(st.ablatedCount(), 0U) << name;
+        if (first) {
+          ref = st.stateHash();
+          refLedger = st.total();
+          first = false;
+        } else {
+          EXPECT_EQ(st.stateHash(), ref) << name << " threads " << threads << " segment " << segSteps;
+          EXPECT_EQ(st.total().absorbedJ, refLedger.absorbedJ) << name;
+          EXPECT_EQ(st.total().escapedJ, refLedger.escapedJ) << name;
+          EXPECT_EQ(st.total().cutoffJ, refLedger.cutoffJ) << name;
+          EXPECT_EQ(st.total().raySteps, refLedger.raySteps) << name;
+        }
+      }
+    }
+  }
+}
+
 TEST(Determinism, VectorAndScalarKernelsGiveTheSameBits) {
   // Several tissues in a random pattern (cells of one tissue and mixed cells, bricks of one
   // tissue and mixed bricks), thresholds low enough that voxels saturate, one tissue that
@@ -498,6 +545,14 @@ TEST(Validation, BadParametersAreRejectedNotClamped) {
   ds = {};
   ds.stepMm = -1.0;
   EXPECT_THROW(st.deposit(std::span(&r, 1), ds), InputError);
+  ds = {};
+  ds.segmentSteps = 0;
+  try {
+    st.deposit(std::span(&r, 1), ds);
+    ADD_FAILURE() << "segmentSteps 0 accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("segmentSteps"), std::string::npos) << e.what();
+  }
   EXPECT_EQ(st.total().emittedJ, 0.0);  // rejected steps leave no trace
 }
 

@@ -15,11 +15,14 @@
 // result does not depend on the kernel either (see Splat8Scalar in deposition.cpp).
 //
 // Determinism: the result of a step is, bit for bit, that of processing the rays one after
-// another in the order given. With several threads, rays are grouped into waves so that no
-// two rays of one wave can touch a common 8³ brick and every ray runs after each earlier
-// ray whose brick footprint it shares; the waves run one after another, the rays inside a
-// wave in parallel. Disjoint rays commute exactly, so the outcome matches the sequential
-// order for any thread count. Ledger sums are reduced in ray order.
+// another in the order given. With several threads, each ray is cut into segments of
+// segmentSteps steps (tasks); a task runs after its ray's previous segment and after every
+// earlier task (in ray order, then segment order) whose brick footprint shares one of its
+// 8³ bricks. Every brick therefore sees its updates in the sequential order, and tasks that
+// share no brick commute exactly, so the outcome matches the sequential order for any thread
+// count and any segment length. Rays that all start in one place (a needle's tip, a cone's
+// apex) serialise only their first segments and pipeline the rest. Ledger sums are reduced
+// in ray order.
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -44,6 +47,7 @@ struct DepositionSettings {
   double cutoffFraction = 1e-6;  // stop a ray below this fraction of its starting energy
   int threads = 1;               // >= 1; results do not depend on it
   bool simd = true;              // AVX2 kernel where the CPU has it; results do not depend on it
+  int segmentSteps = 32;         // >= 1; steps per scheduled task with threads; results do not depend on it
   void validate(const std::string& where = "deposition") const;
 };
 
