@@ -758,13 +758,81 @@ struct Marcher {
     if (!checked(std::min(m.kIn, kEnd))) {
       return;
     }
-    const std::int64_t interiorEnd = std::min(m.kOut, kEnd);
-    while (m.k < interiorEnd) {
-      if (account(m, interiorStep(m, fullSample(m, m.k), splat8))) {
-        return;
-      }
+    if (!interiorRun(m, std::min(m.kOut, kEnd), splat8)) {
+      return;
     }
     checked(kEnd);
+  }
+
+  // interiorStep and account over the interior samples [m.k, end), with the march's and the
+  // marcher's state in locals: the kernel's vector stores may alias anything, so fields read
+  // through `this` or `m` would be reloaded (and m.e stored and reloaded) at every step. The
+  // same operations in the same order as interiorStep + account. False when cut off.
+  template <class Splat8>
+  [[gnu::always_inline]] inline bool interiorRun(RayMarch& m, std::int64_t end,
+                                                 const Splat8& splat8) {
+    constexpr int kLog = AblationState::kBrickLog2;
+    constexpr int kMask = (1 << kLog) - 1;
+    T* const en = energy;
+    const std::uint8_t* const cl = cls;
+    const std::size_t syL = sy, szL = sz;
+    const std::size_t nbx = std::size_t(bricks.x), nbxy = nbx * std::size_t(bricks.y);
+    const std::int16_t* const bc = brickClass;
+    const glm::dvec3 a = m.a, b = m.b;
+    const double stopBelow = m.stopBelow;
+    double e = m.e, absorbed = m.r.absorbedJ;
+    std::uint64_t steps = m.r.steps;
+    std::int64_t k = m.k;
+    std::size_t brick = m.brick;
+    int uniform = m.uniformClass;
+    std::uint64_t markedKey = m.markedKey;
+    bool cut = false;
+    while (k < end) {
+      const glm::dvec3 p = a + double(k) * b;
+      const int i0 = int(p.x), j0 = int(p.y), k0 = int(p.z);
+      const std::size_t base = std::size_t(i0) + std::size_t(j0) * syL + std::size_t(k0) * szL;
+      const std::size_t b0 = std::size_t(i0 >> kLog) + nbx * std::size_t(j0 >> kLog) +
+                             nbxy * std::size_t(k0 >> kLog);
+      if (b0 != brick) {
+        brick = b0;
+        uniform = bc[b0];
+      }
+      const double took = splat8(en, cl, base, syL, szL, e, p.x - double(i0), p.y - double(j0),
+                                 p.z - double(k0), uniform);
+      if (took > 0.0) {
+        const unsigned dx = (i0 & kMask) == kMask ? 1U : 0U;
+        const unsigned dy = (j0 & kMask) == kMask ? 1U : 0U;
+        const unsigned dz = (k0 & kMask) == kMask ? 1U : 0U;
+        const std::uint64_t key = (std::uint64_t(b0) << 3) | dx | (dy << 1) | (dz << 2);
+        if (key != markedKey) {
+          markedKey = key;
+          for (unsigned z = 0; z <= dz; ++z) {
+            for (unsigned y = 0; y <= dy; ++y) {
+              for (unsigned x = 0; x <= dx; ++x) {
+                setVersion(b0 + x + nbx * y + nbxy * z);
+              }
+            }
+          }
+        }
+      }
+      absorbed += took;
+      e -= took;
+      ++steps;
+      ++k;
+      if (e < stopBelow || e <= 0.0) {
+        cut = true;
+        break;
+      }
+    }
+    m.e = e;
+    m.r.absorbedJ = absorbed;
+    m.r.steps = steps;
+    m.k = k;
+    m.brick = brick;
+    m.uniformClass = uniform;
+    m.markedKey = markedKey;
+    m.cutOff = cut;
+    return !cut;
   }
 
   // After the full steps: the shorter last step, then what is left escapes.
