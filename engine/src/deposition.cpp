@@ -261,14 +261,16 @@ struct Splat8Avx2 {
 
   [[gnu::target("avx2"), gnu::always_inline]] inline static __m128 loadPlane(const float* p,
                                                                             std::size_t sy) {
-    const __m128d lo = _mm_load_sd(reinterpret_cast<const double*>(p));
-    return _mm_castpd_ps(_mm_loadh_pd(lo, reinterpret_cast<const double*>(p + sy)));
+    // movlps/movhps builtins: two floats from any 4-byte aligned address (a double load
+    // would need 8-byte alignment).
+    const __m128 lo = _mm_loadl_pi(_mm_setzero_ps(), reinterpret_cast<const __m64*>(p));
+    return _mm_loadh_pi(lo, reinterpret_cast<const __m64*>(p + sy));
   }
   [[gnu::target("avx2"), gnu::always_inline]] inline static void storePlane(float* p,
                                                                            std::size_t sy,
                                                                            __m128 v) {
-    _mm_storel_pd(reinterpret_cast<double*>(p), _mm_castps_pd(v));
-    _mm_storeh_pd(reinterpret_cast<double*>(p + sy), _mm_castps_pd(v));
+    _mm_storel_pi(reinterpret_cast<__m64*>(p), v);
+    _mm_storeh_pi(reinterpret_cast<__m64*>(p + sy), v);
   }
   // One plane: caps capf (float), coefficients c = w·α, the ray's energy E in every lane;
   // stores the new energies and returns the uptakes.
