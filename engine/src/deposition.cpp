@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <memory>
 #include <string>
 #include <thread>
@@ -150,6 +151,49 @@ std::uint64_t AblationState::stateHash() const {
 std::size_t AblationState::stateBytes() const {
   return classes_.size() * sizeof(std::uint8_t) + energyF_.size() * sizeof(float) +
          energyD_.size() * sizeof(double) + brickVersion_.size() * sizeof(std::uint32_t);
+}
+
+void AblationState::setTissueResponse(std::uint8_t tissueClass, double attenuationPerMm,
+                                      double thresholdJPerMl) {
+  const std::size_t c = tissueClass;
+  if (c >= table_.tissues.size()) {
+    throw InputError("tissueClass", "no tissue class " + std::to_string(c) + " (only " +
+                                        std::to_string(table_.tissues.size()) + " defined)");
+  }
+  const std::string where = "tissues[" + std::to_string(c) + "]";
+  Tissue t = table_.tissues[c];
+  t.attenuationPerMm = attenuationPerMm;
+  t.thresholdJPerMl = thresholdJPerMl;
+  t.validate(where);
+  const double thrJ = thresholdJPerMl * classes_.grid().voxelVolumeMl();
+  if (thrJ > double(std::numeric_limits<float>::max())) {
+    throw InputError(where + ".thresholdJPerMl", "threshold per voxel exceeds the float range");
+  }
+  const bool thresholdChanged =
+      float(thrJ) != thresholdJ_[c] || (thrJ > 0.0 && !t.heatSink) != ablatable_[c];
+  table_.tissues[c] = t;
+  muPerMm_[c] = attenuationPerMm;
+  thresholdJ_[c] = float(thrJ);
+  ablatable_[c] = thrJ > 0.0 && !t.heatSink;
+  if (!thresholdChanged) {
+    return;  // nothing stored or derived changes; μ applies from the next step
+  }
+  ++version_;
+  const glm::ivec3 n = classes_.grid().size;
+  const std::uint8_t* cls = classes_.data();
+  for (int z = 0; z < n.z; ++z) {
+    for (int y = 0; y < n.y; ++y) {
+      const std::size_t row = std::size_t(n.x) * (std::size_t(y) + std::size_t(n.y) * std::size_t(z));
+      const std::size_t brickRow =
+          std::size_t(bricks_.x) *
+          (std::size_t(y >> kBrickLog2) + std::size_t(bricks_.y) * std::size_t(z >> kBrickLog2));
+      for (int x = 0; x < n.x; ++x) {
+        if (cls[row + std::size_t(x)] == tissueClass) {
+          brickVersion_[brickRow + std::size_t(x >> kBrickLog2)] = version_;
+        }
+      }
+    }
+  }
 }
 
 namespace {

@@ -96,9 +96,22 @@ class AblationState {
   // FNV-1a 64 over the energy volume's bytes: equal states, equal hashes.
   [[nodiscard]] std::uint64_t stateHash() const;
 
+  // Changes tissue class `tissueClass`'s absorption μ and latent threshold from the next
+  // deposition step on (the viewer edits them live, between steps). Validated like the tissue
+  // table: InputError naming tissues[c].attenuationPerMm / .thresholdJPerMl, or tissueClass.
+  // The energy already absorbed stays exactly as it is (the edit creates or destroys none and
+  // the ledger is untouched): with a raised threshold a saturated voxel has room again and
+  // absorbs on; with a lowered one, voxels whose energy reaches the new threshold count as
+  // ablated (fill 1) and keep their energy above it, absorbing nothing more. A changed
+  // threshold is a new version: every brick holding a voxel of that class is marked with it,
+  // so renderers and counters re-derive them. A change of μ alone alters nothing stored and
+  // marks nothing; an edit to the current values is a no-op.
+  void setTissueResponse(std::uint8_t tissueClass, double attenuationPerMm, double thresholdJPerMl);
+
   // Change tracking for consumers (renderer, viewer), each keeping its own last-seen version:
-  // version() counts deposition steps; brickVersion()[b] is the version of the last step that
-  // changed a voxel of brick b (index bx + nbx*(by + nby*bz), bricks of 2^kBrickLog2 voxels).
+  // version() counts deposition steps and threshold edits; brickVersion()[b] is the version
+  // of the last step or edit that changed a voxel's energy or threshold in brick b (index
+  // bx + nbx*(by + nby*bz), bricks of 2^kBrickLog2 voxels).
   [[nodiscard]] glm::ivec3 brickCounts() const { return bricks_; }
   [[nodiscard]] std::uint32_t version() const { return version_; }
   [[nodiscard]] const std::vector<std::uint32_t>& brickVersion() const { return brickVersion_; }
