@@ -80,6 +80,20 @@ DeviceSample fromJson(const nlohmann::json& j, const std::string& where) {
   }
 }
 
+TissueEdit tissueEditFromJson(const nlohmann::json& j, const std::string& where) {
+  try {
+    const auto& e = j.at("tissueEdit");
+    TissueEdit out;
+    out.timeS = j.at("t").get<double>();
+    out.tissueClass = e.at("class").get<int>();
+    out.attenuationPerMm = e.at("attenuationPerMm").get<double>();
+    out.thresholdJPerMl = e.at("thresholdJPerMl").get<double>();
+    return out;
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(where, std::string("bad tissue edit: ") + e.what());
+  }
+}
+
 }  // namespace
 
 std::string_view toString(DeviceStatus s) {
@@ -120,8 +134,18 @@ Recorder::~Recorder() {
   }
 }
 
-void Recorder::write(const DeviceSample& sample) {
-  const std::string line = toJson(sample).dump() + "\n";
+void Recorder::write(const DeviceSample& sample) { writeLine(toJson(sample).dump() + "\n"); }
+
+void Recorder::write(const TissueEdit& edit) {
+  const nlohmann::json j = {{"t", edit.timeS},
+                            {"tissueEdit",
+                             {{"class", edit.tissueClass},
+                              {"attenuationPerMm", edit.attenuationPerMm},
+                              {"thresholdJPerMl", edit.thresholdJPerMl}}}};
+  writeLine(j.dump() + "\n");
+}
+
+void Recorder::writeLine(const std::string& line) {
   // One fwrite per line, then flush: a crash leaves whole lines plus at most one torn line.
   if (std::fwrite(line.data(), 1, line.size(), file_) != line.size() || std::fflush(file_) != 0) {
     throw InputError(path_.string(), "cannot write");
@@ -165,6 +189,10 @@ Recording readRecording(const std::filesystem::path& file) {
         throw InputError(where, std::string("not an ") + kFormat + " version 1 header");
       }
       rec.deviceName = j.value("device", "");
+      continue;
+    }
+    if (j.is_object() && j.contains("tissueEdit")) {
+      rec.tissueEdits.push_back(tissueEditFromJson(j, where));
       continue;
     }
     rec.samples.push_back(fromJson(j, where));

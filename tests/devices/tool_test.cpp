@@ -251,3 +251,34 @@ TEST(Recording, ACrashLeavesAValidPrefix) {
     EXPECT_NE(std::string(e.what()).find(":11: "), std::string::npos) << e.what();
   }
 }
+
+TEST(Recording, TissueEditsRoundTripBitForBitBetweenSamples) {
+  const auto file = tempFile("edits.jsonl");
+  const TissueEdit e{12.0, 2, 0.1 / 3.0, 1400.0 / 7.0};  // awkward doubles
+  {
+    Recorder r(file, "mock");
+    DeviceSample s;
+    r.write(s);
+    r.write(e);
+    s.state.timeS = 12.0;
+    r.write(s);
+  }
+  const auto rec = readRecording(file);
+  ASSERT_EQ(rec.samples.size(), 2U);  // the edit is no sample
+  ASSERT_EQ(rec.tissueEdits.size(), 1U);
+  EXPECT_EQ(rec.tissueEdits[0].timeS, e.timeS);
+  EXPECT_EQ(rec.tissueEdits[0].tissueClass, e.tissueClass);
+  EXPECT_EQ(rec.tissueEdits[0].attenuationPerMm, e.attenuationPerMm);
+  EXPECT_EQ(rec.tissueEdits[0].thresholdJPerMl, e.thresholdJPerMl);
+  {
+    std::ofstream bad(file, std::ios::app);
+    bad << "{\"t\":3.0,\"tissueEdit\":{\"class\":1}}\n";
+  }
+  try {
+    (void)readRecording(file);
+    FAIL() << "a tissue edit without its values must be an error";
+  } catch (const ablate::InputError& e2) {
+    EXPECT_NE(std::string(e2.what()).find(":5: "), std::string::npos) << e2.what();
+    EXPECT_NE(std::string(e2.what()).find("tissue edit"), std::string::npos) << e2.what();
+  }
+}
