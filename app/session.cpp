@@ -326,9 +326,40 @@ SessionStepper::SessionStepper(const Scenario& s, const Case& c,
   }
 }
 
+void SessionStepper::applyEdit(const devices::TissueEdit& e) {
+  if (e.tissueClass < 0 || e.tissueClass > 255) {
+    throw InputError("tissueClass", "no tissue class " + std::to_string(e.tissueClass));
+  }
+  state_.setTissueResponse(std::uint8_t(e.tissueClass), e.attenuationPerMm, e.thresholdJPerMl);
+  zone_.update();  // a new threshold changes which voxels count as ablated
+  if (editSink_) {
+    editSink_(e);
+  }
+}
+
+void SessionStepper::editTissue(int tissueClass, double attenuationPerMm, double thresholdJPerMl) {
+  applyEdit({timeS(), tissueClass, attenuationPerMm, thresholdJPerMl});
+}
+
+void SessionStepper::scheduleTissueEdits(std::vector<devices::TissueEdit> edits) {
+  scheduled_ = std::move(edits);
+  nextScheduled_ = 0;
+}
+
+std::vector<devices::TissueEdit> recordedTissueEdits(const Scenario& s) {
+  if (s.device.type != "recording") {
+    return {};
+  }
+  return atField(s, "device.path", [&] { return devices::readRecording(s.device.path); })
+      .tissueEdits;
+}
+
 SessionStepper::Step SessionStepper::step() {
   Step out;
   const double t = double(k_) * dtS_;
+  while (nextScheduled_ < scheduled_.size() && scheduled_[nextScheduled_].timeS <= t) {
+    applyEdit(scheduled_[nextScheduled_++]);
+  }
   out.sample = device_.poll(t);
   out.energyOn = out.sample.state.energyOn && out.sample.state.powerW > 0.0;
   if (out.energyOn) {
@@ -444,14 +475,25 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   if (opt.writeOutputs) {
     fs::create_directories(opt.outDir);
   }
+  std::vector<devices::TissueEdit> edits;
+  if (!opt.device) {
+    edits = recordedTissueEdits(s);
+  }
   std::unique_ptr<devices::ToolDevice> dev = opt.device ? std::move(opt.device) : makeDevice(s);
   if (opt.recordTo && opt.recordTo->has_parent_path()) {
     fs::create_directories(opt.recordTo->parent_path());
   }
+  devices::RecordingDevice* recorder = nullptr;
   if (opt.recordTo) {
-    dev = std::make_unique<devices::RecordingDevice>(std::move(dev), *opt.recordTo);
+    auto rec = std::make_unique<devices::RecordingDevice>(std::move(dev), *opt.recordTo);
+    recorder = rec.get();
+    dev = std::move(rec);
   }
   SessionStepper stepper(s, c, std::move(dev), opt.threads, log);
+  stepper.scheduleTissueEdits(std::move(edits));
+  if (recorder != nullptr) {
+    stepper.setTissueEditSink([recorder](const devices::TissueEdit& e) { recorder->record(e); });
+  }
   const AblationState& state = stepper.state();
 
   const double durationS = opt.durationS.value_or(s.durationS);

@@ -16,6 +16,7 @@
 
 #include "ablate/deposition.hpp"
 #include "ablate/devices/device.hpp"
+#include "ablate/devices/recording.hpp"
 #include "ablate/devices/safety.hpp"
 #include "ablate/render.hpp"
 #include "ablate/scoring.hpp"
@@ -88,8 +89,20 @@ class SessionStepper {
   // The beam used from the next step on (the viewer edits it live).
   void setBeam(const BeamSpec& beam) { beam_ = beam; }
   [[nodiscard]] const BeamSpec& beam() const { return beam_; }
+  // A tissue's absorption and threshold, changed between steps (the viewer's tissues panel):
+  // AblationState::setTissueResponse, then the zone counts follow. The edit goes to the sink
+  // (a recorder) stamped with the start of the next step. Throws InputError naming the field.
+  void editTissue(int tissueClass, double attenuationPerMm, double thresholdJPerMl);
+  // Edits read from a recording: each is applied (and passed to the sink) before the first
+  // step starting at or after its time, so a replay repeats the recorded session.
+  void scheduleTissueEdits(std::vector<devices::TissueEdit> edits);
+  void setTissueEditSink(std::function<void(const devices::TissueEdit&)> sink) {
+    editSink_ = std::move(sink);
+  }
 
  private:
+  void applyEdit(const devices::TissueEdit& e);
+
   const Scenario& s_;
   AblationState state_;
   devices::SafetyInterlock device_;
@@ -99,7 +112,14 @@ class SessionStepper {
   std::int64_t k_ = 0;
   ZoneCounter zone_;
   std::size_t tumourVoxels_ = 0;
+  std::vector<devices::TissueEdit> scheduled_;
+  std::size_t nextScheduled_ = 0;
+  std::function<void(const devices::TissueEdit&)> editSink_;
 };
+
+// The tissue edits of the recording a scenario's device replays (device.type "recording");
+// none for other devices.
+[[nodiscard]] std::vector<devices::TissueEdit> recordedTissueEdits(const Scenario& scenario);
 
 // The scenario's render camera on grid `g`.
 [[nodiscard]] render::Camera scenarioCamera(const Scenario& s, const Grid& g);

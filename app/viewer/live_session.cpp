@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "ablate/scoring.hpp"
 
@@ -52,10 +53,10 @@ LiveSession::LiveSession(const app::Scenario& s, const app::Case& c,
                          const render::TransferFunction& tf)
     : s_(s),
       c_(c),
-      opt_(options),
-      stepper_(s, c, std::move(device), options.threads,
+      opt_(std::move(options)),
+      stepper_(s, c, std::move(device), opt_.threads,
                [this](const std::string& m) { events_.push_back(m); }),
-      stepsTotal_(stepCount(s, options)),
+      stepsTotal_(stepCount(s, opt_)),
       beam_(s.beam),
       baseLut_(render::baselineLut(tf)),
       pendingSlot_(stepper_.state().brickVersion().size(), -1) {
@@ -67,8 +68,14 @@ LiveSession::LiveSession(const app::Scenario& s, const app::Case& c,
       margin_[i] = (shell[i] != 0 || tumour[i] != 0) ? 1 : 0;
     }
   }
+  if (opt_.recorder != nullptr) {
+    devices::RecordingDevice* rec = opt_.recorder;
+    stepper_.setTissueEditSink([rec](const devices::TissueEdit& e) { rec->record(e); });
+  }
+  stepper_.scheduleTissueEdits(std::move(opt_.tissueEdits));
   status_.stepsTotal = stepsTotal_;
   status_.deviceName = stepper_.deviceName();
+  status_.tissues = stepper_.state().tissues().tissues;
   publishAll();
   thread_ = std::thread([this] { run(); });
 }
@@ -126,6 +133,37 @@ void LiveSession::setBaseline(const render::TransferFunction& tf) {
   {
     const std::lock_guard lock(mu_);
     newBaseLut_ = std::move(lut);
+  }
+  cv_.notify_all();
+}
+
+void LiveSession::setTissueResponse(int tissueClass, double attenuationPerMm,
+                                    double thresholdJPerMl) {
+  const std::string where = "tissues[" + std::to_string(tissueClass) + "]";
+  Tissue t;
+  t.attenuationPerMm = attenuationPerMm;
+  t.thresholdJPerMl = thresholdJPerMl;
+  t.validate(where);
+  // What AblationState::setTissueResponse would reject on the simulation thread.
+  if (thresholdJPerMl * c_.ct.grid().voxelVolumeMl() > double(std::numeric_limits<float>::max())) {
+    throw InputError(where + ".thresholdJPerMl", "threshold per voxel exceeds the float range");
+  }
+  {
+    const std::lock_guard lock(mu_);
+    if (tissueClass < 0 || std::size_t(tissueClass) >= status_.tissues.size()) {
+      throw InputError("tissueClass", "no tissue class " + std::to_string(tissueClass));
+    }
+    // A newer value for a class replaces one still queued: only the latest reaches the step.
+    auto same = std::find_if(newTissue_.begin(), newTissue_.end(),
+                             [&](const devices::TissueEdit& e) { return e.tissueClass == tissueClass; });
+    const devices::TissueEdit e{0.0, tissueClass, attenuationPerMm, thresholdJPerMl};
+    if (same != newTissue_.end()) {
+      *same = e;
+    } else {
+      newTissue_.push_back(e);
+    }
+    status_.tissues[std::size_t(tissueClass)].attenuationPerMm = attenuationPerMm;
+    status_.tissues[std::size_t(tissueClass)].thresholdJPerMl = thresholdJPerMl;
   }
   cv_.notify_all();
 }
@@ -228,6 +266,8 @@ void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool with
   s.absorbedJ = stepper_.state().total().absorbedJ;
   s.events = events_;
   s.deviceName = stepper_.deviceName();
+  s.tissues = stepper_.state().tissues().tissues;
+  s.tissueEditsApplied = editsApplied_;
   if (withScore) {
     s.score = app::scoreJson(s_, app::scoreState(s_, c_, stepper_.state()));
     s.scoreAtS = s.timeS;
@@ -246,6 +286,10 @@ void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool with
     s.score = status_.score;
     s.scoreAtS = status_.scoreAtS;
     s.stateHash = status_.stateHash;
+  }
+  for (const devices::TissueEdit& e : newTissue_) {  // queued edits show at once
+    s.tissues[std::size_t(e.tissueClass)].attenuationPerMm = e.attenuationPerMm;
+    s.tissues[std::size_t(e.tissueClass)].thresholdJPerMl = e.thresholdJPerMl;
   }
   s.finished = finished_;
   s.paused = paused_;
@@ -286,7 +330,7 @@ void LiveSession::run() {
       std::unique_lock lock(mu_);
       // Paused or done: wait for a command without holding a step.
       cv_.wait(lock, [&] {
-        return stop_ || scoreRequested_ || newBaseLut_.has_value() ||
+        return stop_ || scoreRequested_ || newBaseLut_.has_value() || !newTissue_.empty() ||
                (!paused_ && stepper_.stepsDone() < stepsTotal_);
       });
       if (stop_) {
@@ -300,13 +344,24 @@ void LiveSession::run() {
       scoreRequested_ = false;
     }
     std::optional<std::vector<std::uint8_t>> lut;
+    std::vector<devices::TissueEdit> edits;
     {
       const std::lock_guard lock(mu_);
       lut.swap(newBaseLut_);
+      edits.swap(newTissue_);
+    }
+    // Tissue edits between steps: the step below already uses them.
+    for (const devices::TissueEdit& e : edits) {
+      stepper_.editTissue(e.tissueClass, e.attenuationPerMm, e.thresholdJPerMl);
+      ++editsApplied_;
     }
     if (lut) {
       baseLut_ = std::move(*lut);
       publishAll();
+    } else if (!edits.empty()) {
+      publishChanged();  // the bricks of an edited threshold
+      publishStatus(nullptr, false);
+      cv_.notify_all();
     }
     bool paused = false;
     {

@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "ablate/devices/recording.hpp"
 #include "ablate/render.hpp"
 #include "ablate/slice.hpp"
 #include "session.hpp"
@@ -55,6 +56,9 @@ struct LiveStatus {
   std::string stateHash;                // with the score
   std::vector<std::string> events;      // safety events so far
   std::string deviceName;
+  // Absorption and threshold per tissue class in use, with edits still queued laid over them.
+  std::vector<Tissue> tissues;
+  std::uint64_t tissueEditsApplied = 0;  // edits the simulation thread has applied so far
 };
 
 struct LiveOptions {
@@ -62,6 +66,10 @@ struct LiveOptions {
   std::optional<double> durationS;  // overrides simulation.durationS
   double speed = 1.0;               // simulated s per wall s; <= 0: as fast as possible
   bool slices = true;               // publish the three slice views
+  // The recorder wrapping the session's device (owned by it), which then also records tissue
+  // edits; and the edits of a replayed recording, applied at their times.
+  devices::RecordingDevice* recorder = nullptr;
+  std::vector<devices::TissueEdit> tissueEdits;
 };
 
 class LiveSession {
@@ -84,6 +92,10 @@ class LiveSession {
   void requestScore();                                   // full score after the next step
   void setBeam(const BeamSpec& beam);                    // from the next step on
   void setBaseline(const render::TransferFunction& tf);  // re-derives every brick
+  // A tissue's absorption μ (per mm) and threshold (J/mL), validated here (InputError naming
+  // the field) and applied on the simulation thread between steps, before the next one; the
+  // bricks holding the class are re-derived and published. Recorded when recording.
+  void setTissueResponse(int tissueClass, double attenuationPerMm, double thresholdJPerMl);
   [[nodiscard]] BeamSpec beam() const;
 
   // Stops after the step in progress and joins; the state below stays valid.
@@ -121,12 +133,14 @@ class LiveSession {
   LiveStatus status_;
   std::array<render::Image, 3> slices_;
   std::uint64_t slicesVersion_ = 0;
+  std::uint64_t editsApplied_ = 0;  // sim thread only, copied into status_
   bool stop_ = false;
   bool paused_ = false;
   bool finished_ = false;
   bool scoreRequested_ = false;
   std::optional<BeamSpec> newBeam_;
   std::optional<std::vector<std::uint8_t>> newBaseLut_;
+  std::vector<devices::TissueEdit> newTissue_;  // queued, in order
   std::thread thread_;
 };
 

@@ -89,6 +89,7 @@ struct Viewer::Ui {
   std::string transferError;
   BeamSpec beam;
   std::string beamError;
+  std::string tissueError;
   std::array<GLuint, 3> sliceTex{};
   std::array<glm::ivec2, 3> sliceSize{};
   std::uint64_t slicesSeen = 0;
@@ -143,10 +144,13 @@ Viewer::Viewer(const app::Scenario& scenario, ViewerOptions options)
     ui_->edit = tf;
 
     std::unique_ptr<devices::ToolDevice> dev;
+    LiveOptions lo;
     if (opt_.device) {
       dev = std::move(opt_.device);
     } else if (opt_.replay) {
-      dev = std::make_unique<devices::ReplayDevice>(devices::readRecording(*opt_.replay));
+      devices::Recording rec = devices::readRecording(*opt_.replay);
+      lo.tissueEdits = rec.tissueEdits;  // the replay repeats the recorded tissue edits
+      dev = std::make_unique<devices::ReplayDevice>(std::move(rec));
     } else if (opt_.keyboardTool) {
       keyboard_ = std::make_shared<KeyboardTool>();
       // Start where the scenario's own device starts, energy off.
@@ -161,12 +165,14 @@ Viewer::Viewer(const app::Scenario& scenario, ViewerOptions options)
       }
       dev = std::make_unique<KeyboardDevice>(keyboard_);
     } else {
+      lo.tissueEdits = app::recordedTissueEdits(scenario_);
       dev = app::makeDevice(scenario_);
     }
     if (opt_.recordTo) {
-      dev = std::make_unique<devices::RecordingDevice>(std::move(dev), *opt_.recordTo);
+      auto rec = std::make_unique<devices::RecordingDevice>(std::move(dev), *opt_.recordTo);
+      lo.recorder = rec.get();  // owned by the session with the device it wraps
+      dev = std::move(rec);
     }
-    LiveOptions lo;
     lo.threads = opt_.threads;
     lo.durationS = opt_.durationS;
     lo.speed = opt_.speed;
@@ -493,9 +499,32 @@ void Viewer::drawUi() {
     ImGui::Checkbox("charring", &settings_.charring);
   }
   if (ImGui::CollapsingHeader("Tissues (absorption, threshold)")) {
-    for (const Tissue& t : case_.rules.table.tissues) {
-      ImGui::Text("%-12s mu %.4f /mm  threshold %.0f J/mL%s", t.name.c_str(), t.attenuationPerMm, t.thresholdJPerMl,
-                  t.heatSink ? "  heat sink" : "");
+    // Live: an edit applies on the simulation thread before its next step (and is recorded
+    // with --record); energy already absorbed stays, ablated voxels follow the threshold.
+    ImGui::TextDisabled("mu: absorption per mm; threshold: J/mL (from the next step)");
+    for (std::size_t c = 0; c < st.tissues.size(); ++c) {
+      const Tissue& t = st.tissues[c];
+      double mu = t.attenuationPerMm, thr = t.thresholdJPerMl;
+      ImGui::PushID(int(300 + c));
+      ImGui::Text("%s%s", t.name.c_str(), t.heatSink ? "  (heat sink)" : "");
+      constexpr double kZero = 0.0, kMuMax = 10.0, kThrMax = 1e5;
+      ImGui::PushItemWidth(120.0F);
+      bool changed = ImGui::DragScalar("mu /mm", ImGuiDataType_Double, &mu, 0.001F, &kZero, &kMuMax, "%.4f");
+      ImGui::SameLine();
+      changed |= ImGui::DragScalar("J/mL", ImGuiDataType_Double, &thr, 1.0F, &kZero, &kThrMax, "%.0f");
+      ImGui::PopItemWidth();
+      ImGui::PopID();
+      if (changed) {
+        try {
+          session_->setTissueResponse(int(c), mu, thr);
+          ui_->tissueError.clear();
+        } catch (const InputError& e) {
+          ui_->tissueError = e.what();
+        }
+      }
+    }
+    if (!ui_->tissueError.empty()) {
+      ImGui::TextColored(ImVec4(1, 0.4F, 0.3F, 1), "%s", ui_->tissueError.c_str());
     }
   }
   if (ImGui::CollapsingHeader("Beam")) {

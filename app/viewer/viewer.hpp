@@ -2,8 +2,8 @@
 // `ablate view`: a GLFW window (OpenGL 4.3 core) showing a practice case live. The simulation
 // runs on its own thread (LiveSession) at the scenario's fixed time step; every frame takes the
 // bricks it changed, uploads them (GpuRaycaster), ray casts the volume on the GPU, draws the
-// tool, the three slice views and Dear ImGui panels (transfer functions, beam, score, device,
-// recording). Input: the scenario's device (scripted, recording or live HID) or, with
+// tool, the three slice views and Dear ImGui panels (transfer functions, tissues, beam, score,
+// device, recording). Input: the scenario's device (scripted, recording or live HID) or, with
 // `keyboardTool`, mouse and keyboard (bindings in app/viewer/README.md).
 //
 // Ownership: the Viewer owns the window, the case, the session and every GL object; it is

@@ -284,3 +284,105 @@ TEST(Viewer, KeyboardToolMovesTheTipAndSpaceDeliversEnergy) {
   waitSteps(1);
   EXPECT_EQ(v.session().status().emittedJ, off.emittedJ);  // nothing delivered once released
 }
+
+TEST(Viewer, TissueThresholdEditAppliesBetweenStepsIsRecordedAndReplays) {
+  const app::Scenario s = scenario("liver-rf.json");
+  const fs::path file = tempDir("tissue-edit") / "tool.jsonl";
+  app::RunOptions ro;
+  ro.writeOutputs = false;
+  ro.durationS = 90.0;
+  const app::RunResult plain = app::runScenario(s, std::move(ro));  // without the edit
+
+  viewer::ViewerOptions o;
+  o.viewPx = 128;
+  o.speed = 0.0;
+  o.durationS = 90.0;
+  o.visible = false;
+  o.recordTo = file;
+  viewer::Viewer v(s, std::move(o));
+  v.session().setPaused(true);
+  const int liver = v.scenarioCase().rules.table.find("liver");
+  ASSERT_GT(liver, 0);
+  const Tissue before = v.scenarioCase().rules.table.tissues[std::size_t(liver)];
+  // Bad values are refused at once, naming the field; nothing is queued.
+  try {
+    v.session().setTissueResponse(liver, -1.0, before.thresholdJPerMl);
+    ADD_FAILURE() << "negative absorption accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.where(), "tissues[" + std::to_string(liver) + "].attenuationPerMm");
+  }
+  const double lowered = 0.5 * before.thresholdJPerMl;
+  v.session().setTissueResponse(liver, before.attenuationPerMm, lowered);
+  EXPECT_EQ(v.session().status().tissues[std::size_t(liver)].thresholdJPerMl, lowered);  // shown at once
+  while (v.session().status().tissueEditsApplied < 1) {  // applied while paused
+    ASSERT_TRUE(v.frame());
+  }
+  const std::int64_t editedAt = v.session().status().steps;
+  ASSERT_LT(editedAt, 10);  // most of the 15 steps run with the edit
+  v.session().setPaused(false);
+  while (!v.session().status().finished) {
+    ASSERT_TRUE(v.frame());
+  }
+  v.session().waitFinished();
+  v.session().stop();
+  ASSERT_TRUE(v.frame());  // takes the last bricks
+  const viewer::LiveStatus st = v.session().status();
+  ASSERT_TRUE(st.score.has_value());
+  EXPECT_EQ(v.session().state().tissues().tissues[std::size_t(liver)].thresholdJPerMl, lowered);
+  // Healthy liver ablates at half its threshold: more than the same session without the edit.
+  EXPECT_GT(st.score->at("healthyAblatedMl").get<double>(),
+            1.2 * plain.report["score"]["healthyAblatedMl"].get<double>());
+  EXPECT_NE(st.stateHash, plain.report["stateHash"].get<std::string>());
+  EXPECT_NEAR(v.session().state().total().imbalanceJ(), 0.0, 1e-9 * st.emittedJ);
+  expectClose(v.readVolumeView(), cpuImage(v));  // the frame shows the edited state
+
+  // The recording holds the edit at the start of the step it preceded; `ablate run` on the
+  // recording replays the edited session bit for bit.
+  const devices::Recording rec = devices::readRecording(file);
+  ASSERT_EQ(rec.tissueEdits.size(), 1U);
+  EXPECT_EQ(rec.tissueEdits[0].tissueClass, liver);
+  EXPECT_EQ(rec.tissueEdits[0].thresholdJPerMl, lowered);
+  EXPECT_EQ(rec.tissueEdits[0].timeS, double(editedAt) * s.dtS);
+  app::Scenario replay = s;
+  replay.device.type = "recording";
+  replay.device.path = file;
+  app::RunOptions ro2;
+  ro2.writeOutputs = false;
+  ro2.durationS = 90.0;
+  const app::RunResult again = app::runScenario(replay, std::move(ro2));
+  EXPECT_EQ(again.report["stateHash"].get<std::string>(), st.stateHash);
+  EXPECT_EQ(again.report["score"], *st.score);
+}
+
+TEST(Viewer, TissueEditAfterTheRunReDerivesTheFrame) {
+  app::Scenario s = scenario("layered-sphere.json");
+  viewer::ViewerOptions o;
+  o.viewPx = 160;
+  o.speed = 0.0;
+  o.durationS = 10.0;
+  o.visible = false;
+  viewer::Viewer v(s, std::move(o));
+  v.session().waitFinished();
+  ASSERT_TRUE(v.frame());
+  const render::Image before = v.readVolumeView();
+  const viewer::LiveStatus st0 = v.session().status();
+  const double ablated0 = st0.tumourAblatedMl + st0.healthyAblatedMl;
+  // Every tissue's threshold to a tenth: energy stays, more of it now counts as ablated.
+  for (std::size_t c = 0; c < st0.tissues.size(); ++c) {
+    v.session().setTissueResponse(int(c), st0.tissues[c].attenuationPerMm,
+                                  0.1 * st0.tissues[c].thresholdJPerMl);
+  }
+  while (v.session().status().tissueEditsApplied < st0.tissues.size()) {
+    ASSERT_TRUE(v.frame());
+  }
+  const viewer::LiveStatus st1 = v.session().status();
+  EXPECT_EQ(st1.emittedJ, st0.emittedJ);  // no step ran
+  EXPECT_GT(st1.tumourAblatedMl + st1.healthyAblatedMl, 1.1 * ablated0);
+  v.session().stop();
+  EXPECT_NEAR(st1.tumourAblatedMl + st1.healthyAblatedMl,
+              double(v.session().state().ablatedCount()) * v.scenarioCase().ct.grid().voxelVolumeMl(), 1e-9);
+  ASSERT_TRUE(v.frame());
+  const render::Image after = v.readVolumeView();
+  EXPECT_GT(compare(before, after, 0.05).fractionOver, 0.005);  // the ablated zone grew
+  expectClose(after, cpuImage(v));
+}
