@@ -1,6 +1,8 @@
 // Renderer tests: the paper's figures as assertions, cameras against analytic silhouettes,
 // incremental and multi-threaded frames against full single-threaded ones.
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <vector>
 
@@ -341,6 +343,56 @@ TEST(RenderIncremental, MatchesFullRenderAfterLocalStep) {
   inc.setTransferFunction(TransferFunction::semiTransparent());
   inc.renderIncremental(moved, s, o);
   EXPECT_FALSE(inc.lastStats().incremental);
+}
+
+// roundHalfAway is std::lround for the products deriveVoxel rounds (0..255): integers, halves
+// and their neighbours one ulp away, and a dense deterministic sweep.
+TEST(RenderDerived, RoundHalfAwayRoundsLikeLround) {
+  std::vector<double> xs;
+  for (int k = -600; k <= 600; ++k) {
+    const double x = 0.5 * double(k);
+    xs.push_back(x);
+    xs.push_back(std::nextafter(x, -1e9));
+    xs.push_back(std::nextafter(x, 1e9));
+  }
+  for (int k = 0; k <= 1000000; ++k) {
+    xs.push_back(300.0 * double(k) / 1000000.0 - 20.0);
+  }
+  xs.push_back(0.49999999999999994);
+  xs.push_back(-0.49999999999999994);
+  xs.push_back(4503599627370495.5);  // the largest half below 2^52
+  for (double x : xs) {
+    ASSERT_EQ(render::roundHalfAway(x), std::lround(x)) << std::hexfloat << x;
+  }
+}
+
+// deriveVoxel against its formula, with AblationState::fill and std::lround, on a partly
+// burnt block (air, fill between 0 and 1, ablated voxels) for several baseline bytes.
+TEST(RenderDerived, DeriveVoxelMatchesItsFormula) {
+  Scene sc = softBlock(33);
+  BeamSpec beam;
+  beam.shape = ParallelBeam{ApertureShape::Disk, 6.0};
+  burn(*sc.state, beam, toolAbove(30.0), 400.0, 3);
+  const AblationState& st = *sc.state;
+  std::size_t partial = 0, ablated = 0;
+  for (std::size_t v = 0; v < st.tissueClass().size(); ++v) {
+    const double f = st.fill(v);
+    partial += f > 0.0 && f < 1.0 ? 1 : 0;
+    ablated += st.ablated(v) ? 1 : 0;
+    for (int base : {0, 1, 77, 128, 254, 255}) {
+      const render::DerivedVoxel d = render::deriveVoxel(st, v, std::uint8_t(base));
+      const auto density = std::uint8_t(std::lround(double(base) * (1.0 - f)));
+      const std::uint8_t fill =
+          st.ablated(v) ? 255
+                        : (st.thresholdJ(v) > 0.0
+                               ? std::uint8_t(1 + std::min(253L, std::lround(f * 253.0)))
+                               : 0);
+      ASSERT_EQ(d.density, density) << "voxel " << v << " base " << base;
+      ASSERT_EQ(d.fill, fill) << "voxel " << v << " base " << base;
+    }
+  }
+  EXPECT_GT(partial, 100U);
+  EXPECT_GT(ablated, 0U);
 }
 
 TEST(RenderOverlays, TumourTintAndToolAreDrawn) {

@@ -167,17 +167,29 @@ struct DerivedVoxel {
   std::uint8_t density = 0;  // baseline · (1 − fill), 0..255
   std::uint8_t fill = 0;     // 0: cannot take up energy (air); 1..254: fill 0..1; 255: ablated
 };
-// The energy-derived bytes of voxel `v` with baseline byte `base` (OpacitySource::Energy).
+// std::lround for |x| < 2^52, inline and without the libm call: the truncation and the
+// remainder x − trunc(x) are exact there (Sterbenz), so halves round away from zero as lround
+// rounds them, bit for bit.
+[[nodiscard]] constexpr long roundHalfAway(double x) {
+  const auto r = static_cast<long>(x);
+  const double rem = x - static_cast<double>(r);
+  return r + (rem >= 0.5 ? 1 : 0) - (rem <= -0.5 ? 1 : 0);
+}
+// The energy-derived bytes of voxel `v` with baseline byte `base` (OpacitySource::Energy):
+//   fill f = AblationState::fill(v),  density = lround(base · (1 − f)),
+//   fill byte = 255 if ablated, 0 if the threshold is 0, else 1 + min(253, lround(f · 253)).
+// Written out here (AblationState::fill is not inline) because renderers call it for every
+// voxel of every changed brick; tests check it against that formula.
 [[nodiscard]] inline DerivedVoxel deriveVoxel(const AblationState& state, std::size_t v,
                                               std::uint8_t base) {
-  const bool abl = state.ablated(v);
-  const double f = state.fill(v);
+  const double t = state.thresholdJ(v);
+  const bool hasThreshold = t > 0.0;
+  const double f = hasThreshold ? std::min(1.0, state.energyJ(v) / t) : 1.0;
   DerivedVoxel d;
-  d.density = std::uint8_t(std::lround(double(base) * (1.0 - f)));
-  d.fill =
-      abl ? 255
-          : (state.thresholdJ(v) > 0.0 ? std::uint8_t(1 + std::min(253L, std::lround(f * 253.0)))
-                                       : 0);
+  d.density = std::uint8_t(roundHalfAway(double(base) * (1.0 - f)));
+  d.fill = state.ablated(v)
+               ? 255
+               : (hasThreshold ? std::uint8_t(1 + std::min(253L, roundHalfAway(f * 253.0))) : 0);
   return d;
 }
 
