@@ -1,9 +1,11 @@
 // The lock-step ray caster. See render.hpp for the model; the comments here say why.
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 
 #include <glm/geometric.hpp>
 #include <glm/mat3x3.hpp>
@@ -15,11 +17,41 @@ namespace ablate::render {
 namespace {
 
 constexpr int kBrick = 1 << AblationState::kBrickLog2;
+constexpr int kBrickVoxels = kBrick * kBrick * kBrick;
 constexpr int kOpacityScale = 8;  // opacity LUT entries per density byte step
 constexpr int kOpacityLut = 255 * kOpacityScale + 2;
 constexpr int kColorLo = -1024;
 constexpr int kColorLut = 4096;
 constexpr int kSpecLut = 1024;
+
+// The bits of an energy: equal bits, equal derived bytes (whatever the value compares as).
+template <class T>
+auto bitsOf(T v) {
+  using U = std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>;
+  static_assert(sizeof(T) == sizeof(U));
+  return std::bit_cast<U>(v);
+}
+
+// Whether n values (at most a brick's row) have the same bits; a full row as 64-bit words.
+template <class T>
+bool sameBits(const T* a, const T* b, int n) {
+  if (n != kBrick) {
+    bool same = true;
+    for (int i = 0; i < n; ++i) {
+      same = same && bitsOf(a[i]) == bitsOf(b[i]);
+    }
+    return same;
+  }
+  constexpr std::size_t kWords = std::size_t(kBrick) * sizeof(T) / sizeof(std::uint64_t);
+  std::uint64_t diff = 0;
+  for (std::size_t i = 0; i < kWords; ++i) {
+    std::uint64_t x = 0, y = 0;
+    std::memcpy(&x, reinterpret_cast<const unsigned char*>(a) + i * sizeof(x), sizeof(x));
+    std::memcpy(&y, reinterpret_cast<const unsigned char*>(b) + i * sizeof(y), sizeof(y));
+    diff |= x ^ y;
+  }
+  return diff == 0;
+}
 
 // A camera reduced to what ray generation needs.
 struct View {
@@ -124,6 +156,7 @@ VolumeRenderer::VolumeRenderer(const HuVolume& ct, const AblationState& state, T
   const glm::ivec3 nb = state.brickCounts();
   brickMax_.assign(std::size_t(nb.x) * std::size_t(nb.y) * std::size_t(nb.z), 0);
   brickAblated_.assign(brickMax_.size(), 0);
+  snapshotSlot_.assign(brickMax_.size(), kNoSnapshot);
 }
 
 void VolumeRenderer::setTransferFunction(TransferFunction tf) {
@@ -138,7 +171,9 @@ void VolumeRenderer::setTransferFunction(TransferFunction tf) {
 }
 
 std::size_t VolumeRenderer::derivedBytes() const {
-  return density_.size() + fill_.size() + brickMax_.size() + brickAblated_.size() + baseLut_.size();
+  return density_.size() + fill_.size() + brickMax_.size() + brickAblated_.size() +
+         baseLut_.size() + snapshotSlot_.size() * sizeof(std::uint32_t) +
+         snapshotF_.size() * sizeof(float) + snapshotD_.size() * sizeof(double);
 }
 
 std::vector<std::uint8_t> baselineLut(const TransferFunction& tf) {
@@ -149,33 +184,83 @@ std::vector<std::uint8_t> baselineLut(const TransferFunction& tf) {
   return lut;
 }
 
-bool VolumeRenderer::updateBrick(int bx, int by, int bz) {
-  bool changed = false;
+VolumeRenderer::ChangedBox VolumeRenderer::updateBrick(std::uint32_t b, bool incremental,
+                                                       std::uint64_t& voxelsDerived) {
+  const glm::ivec3 nb = state_.brickCounts();
+  const glm::ivec3 c(int(b % std::uint32_t(nb.x)),
+                     int((b / std::uint32_t(nb.x)) % std::uint32_t(nb.y)),
+                     int(b / (std::uint32_t(nb.x) * std::uint32_t(nb.y))));
+  const glm::ivec3 lo = c * kBrick;
+  const glm::ivec3 hi = glm::min(n_, lo + kBrick);  // exclusive
+  const std::uint32_t slot = snapshotSlot_[b];
+  const bool has = slot != kNoSnapshot;
+  const std::size_t at = has ? std::size_t(slot) * std::size_t(kBrickVoxels) : 0;
+  if (state_.precision() == EnergyPrecision::Float) {
+    return updateBrickVoxels(lo, hi, state_.energyFloat().data(),
+                             has ? snapshotF_.data() + at : nullptr, incremental && has,
+                             voxelsDerived);
+  }
+  return updateBrickVoxels(lo, hi, state_.energyDouble().data(),
+                           has ? snapshotD_.data() + at : nullptr, incremental && has,
+                           voxelsDerived);
+}
+
+template <class T>
+VolumeRenderer::ChangedBox VolumeRenderer::updateBrickVoxels(glm::ivec3 lo, glm::ivec3 hi,
+                                                             const T* energy, T* snapshot,
+                                                             bool onlyChanged,
+                                                             std::uint64_t& voxelsDerived) {
+  ChangedBox box;
   const std::size_t px = std::size_t(p_.x);
   const std::size_t pxy = px * std::size_t(p_.y);
-  const int x1 = std::min(n_.x, (bx + 1) * kBrick);
-  const int y1 = std::min(n_.y, (by + 1) * kBrick);
-  const int z1 = std::min(n_.z, (bz + 1) * kBrick);
+  const int w = hi.x - lo.x;
   const bool binary = derivedSource_ == OpacitySource::BinaryPeel;
   const Grid& g = state_.grid();
-  for (int k = bz * kBrick; k < z1; ++k) {
-    for (int j = by * kBrick; j < y1; ++j) {
-      for (int i = bx * kBrick; i < x1; ++i) {
-        const std::size_t v = g.linear(i, j, k);
-        const std::size_t q =
-            std::size_t(i + 1) + px * std::size_t(j + 1) + pxy * std::size_t(k + 1);
+  const std::int16_t* hu = ct_.data();
+  const std::uint8_t* lut = baseLut_.data();
+  std::uint8_t* den = density_.data();
+  std::uint8_t* fil = fill_.data();
+  std::uint64_t derived = 0;
+  for (int k = lo.z; k < hi.z; ++k) {
+    for (int j = lo.y; j < hi.y; ++j) {
+      // One row of the brick: voxels v0.., padded bytes q0.., snapshot s.. (contiguous in x).
+      const std::size_t v0 = g.linear(lo.x, j, k);
+      const std::size_t q0 =
+          std::size_t(lo.x + 1) + px * std::size_t(j + 1) + pxy * std::size_t(k + 1);
+      T* s = snapshot == nullptr
+                 ? nullptr
+                 : snapshot + std::size_t(kBrick) * (std::size_t(j - lo.y) +
+                                                     std::size_t(kBrick) * std::size_t(k - lo.z));
+      // Energies are compared bit for bit: equal bits, equal bytes.
+      if (onlyChanged && sameBits(s, energy + v0, w)) {
+        continue;
+      }
+      for (int i = 0; i < w; ++i) {
+        const std::size_t v = v0 + std::size_t(i);
+        if (s != nullptr) {
+          if (onlyChanged && bitsOf(s[i]) == bitsOf(energy[v])) {
+            continue;
+          }
+          s[i] = energy[v];
+        }
+        ++derived;
+        const std::size_t q = q0 + std::size_t(i);
         // HU + 32768 as an unsigned 16-bit index (flipping the sign bit of the int16).
-        const std::uint8_t base = baseLut_[std::uint16_t(std::uint16_t(ct_[v]) ^ 0x8000U)];
+        const std::uint8_t base = lut[std::uint16_t(std::uint16_t(hu[v]) ^ 0x8000U)];
         const DerivedVoxel dv = deriveVoxel(state_, v, base);
         const std::uint8_t d = binary ? (dv.fill == 255 ? 0 : base) : dv.density;
-        const std::uint8_t fl = dv.fill;
-        changed = changed || d != density_[q] || fl != fill_[q];
-        density_[q] = d;
-        fill_[q] = fl;
+        if (((d ^ den[q]) | (dv.fill ^ fil[q])) != 0) {
+          den[q] = d;
+          fil[q] = dv.fill;
+          const glm::ivec3 p(lo.x + i, j, k);
+          box.lo = glm::min(box.lo, p);
+          box.hi = glm::max(box.hi, p);
+        }
       }
     }
   }
-  return changed;
+  voxelsDerived += derived;
+  return box;
 }
 
 void VolumeRenderer::updateBrickMax(int bx, int by, int bz) {
@@ -183,6 +268,7 @@ void VolumeRenderer::updateBrickMax(int bx, int by, int bz) {
   const std::size_t pxy = px * std::size_t(p_.y);
   // The brick walk may place a sample up to a voxel outside its brick, and trilinear reads one
   // voxel further: the maximum covers voxels [8b − 1, 8b + 9] on each axis.
+  const int x0 = std::max(0, bx * kBrick - 1);
   const int x1 = std::min(n_.x, (bx + 1) * kBrick + 2);
   const int y1 = std::min(n_.y, (by + 1) * kBrick + 2);
   const int z1 = std::min(n_.z, (bz + 1) * kBrick + 2);
@@ -190,13 +276,13 @@ void VolumeRenderer::updateBrickMax(int bx, int by, int bz) {
   std::uint8_t abl = 0;
   for (int k = std::max(0, bz * kBrick - 1); k < z1; ++k) {
     for (int j = std::max(0, by * kBrick - 1); j < y1; ++j) {
-      for (int i = std::max(0, bx * kBrick - 1); i < x1; ++i) {
-        const std::size_t q =
-            std::size_t(i + 1) + px * std::size_t(j + 1) + pxy * std::size_t(k + 1);
-        mx = std::max(mx, density_[q]);
-        if (fill_[q] == 255) {
-          abl = 1;
-        }
+      const std::size_t q0 =
+          std::size_t(x0 + 1) + px * std::size_t(j + 1) + pxy * std::size_t(k + 1);
+      const std::uint8_t* d = density_.data() + q0;
+      const std::uint8_t* f = fill_.data() + q0;
+      for (int i = 0; i < x1 - x0; ++i) {
+        mx = std::max(mx, d[i]);
+        abl = std::max(abl, std::uint8_t(f[i] == 255 ? 1 : 0));
       }
     }
   }
@@ -207,7 +293,7 @@ void VolumeRenderer::updateBrickMax(int bx, int by, int bz) {
   brickAblated_[b] = abl;
 }
 
-void VolumeRenderer::syncDerived(bool all, int threads, std::vector<std::uint32_t>* changedBricks) {
+void VolumeRenderer::syncDerived(bool all, int threads, std::vector<ChangedBox>* changedBoxes) {
   const glm::ivec3 nb = state_.brickCounts();
   const std::vector<std::uint32_t>& bv = state_.brickVersion();
   if (!derivedValid_) {
@@ -220,62 +306,93 @@ void VolumeRenderer::syncDerived(bool all, int threads, std::vector<std::uint32_
       changed.push_back(b);
     }
   }
+  if (!all) {
+    // Bricks changed after the first frame get an energy snapshot, filled by the full
+    // derivation below; from their next change on only voxels whose energy differs are
+    // re-derived. Slots are assigned before the parallel loop, which must not grow the pools.
+    for (std::uint32_t b : changed) {
+      if (snapshotSlot_[b] == kNoSnapshot) {
+        snapshotSlot_[b] = snapshotCount_++;
+      }
+    }
+    const std::size_t need = std::size_t(snapshotCount_) * std::size_t(kBrickVoxels);
+    if (state_.precision() == EnergyPrecision::Float) {
+      snapshotF_.resize(need);
+    } else {
+      snapshotD_.resize(need);
+    }
+  }
   const auto decode = [&](std::uint32_t b) {
     return glm::ivec3(int(b % std::uint32_t(nb.x)),
                       int((b / std::uint32_t(nb.x)) % std::uint32_t(nb.y)),
                       int(b / (std::uint32_t(nb.x) * std::uint32_t(nb.y))));
   };
+  // A brick is incremental when its snapshot held its energy before this sync: the slot
+  // existed at the last sync. New slots were given out above, so remember the old ones.
+  std::vector<std::uint8_t> incremental(changed.size(), 0);
+  if (!all) {
+    for (std::size_t c = 0; c < changed.size(); ++c) {
+      incremental[c] = snapshotSlot_[changed[c]] < snapshotFilled_ ? 1 : 0;
+    }
+  }
   // Bricks are disjoint, so filling them in parallel gives the same bytes as in sequence.
   // Only bricks whose bytes changed count: energy far below a byte's step changes nothing seen.
-  std::vector<std::uint8_t> byteChanged(changed.size(), 0);
-#pragma omp parallel for schedule(dynamic, 4) num_threads(threads) if (changed.size() > 64)
+  std::vector<ChangedBox> boxes(changed.size());
+  std::uint64_t voxels = 0;
+#pragma omp parallel for schedule(dynamic, 8) num_threads(threads) if (changed.size() > 64) \
+    reduction(+ : voxels)
   for (std::ptrdiff_t c = 0; c < std::ptrdiff_t(changed.size()); ++c) {
-    const glm::ivec3 b = decode(changed[std::size_t(c)]);
-    byteChanged[std::size_t(c)] = updateBrick(b.x, b.y, b.z) ? 1 : 0;
+    boxes[std::size_t(c)] =
+        updateBrick(changed[std::size_t(c)], incremental[std::size_t(c)] != 0, voxels);
   }
+  snapshotFilled_ = snapshotCount_;
   stats_.bricksUpdated = changed.size();
-  if (!all) {
-    std::size_t kept = 0;
-    for (std::size_t c = 0; c < changed.size(); ++c) {
-      if (byteChanged[c] != 0) {
-        changed[kept++] = changed[c];
-      }
-    }
-    changed.resize(kept);
-  }
-  // A brick's maximum reaches into its neighbours, so a change refreshes them too.
-  std::vector<std::uint8_t> mark(brickMax_.size(), 0);
+  stats_.voxelsDerived = voxels;
+  // A brick's maximum covers its voxels and a halo one voxel below, two above: refresh the
+  // bricks whose range holds a changed voxel (all of them after a full derivation).
   std::vector<std::uint32_t> maxList;
-  for (std::uint32_t b : changed) {
-    const glm::ivec3 c = decode(b);
-    for (int dz = -1; dz <= 1; ++dz) {
-      for (int dy = -1; dy <= 1; ++dy) {
-        for (int dx = -1; dx <= 1; ++dx) {
-          const glm::ivec3 d = c + glm::ivec3(dx, dy, dz);
-          if (d.x < 0 || d.y < 0 || d.z < 0 || d.x >= nb.x || d.y >= nb.y || d.z >= nb.z) {
-            continue;
-          }
-          const std::uint32_t q =
-              std::uint32_t(d.x) +
-              std::uint32_t(nb.x) * (std::uint32_t(d.y) + std::uint32_t(nb.y) * std::uint32_t(d.z));
-          if (mark[q] == 0) {
-            mark[q] = 1;
-            maxList.push_back(q);
+  std::vector<ChangedBox> kept;
+  if (all) {
+    maxList = changed;
+  } else {
+    std::vector<std::uint8_t> mark(brickMax_.size(), 0);
+    for (std::size_t c = 0; c < changed.size(); ++c) {
+      const ChangedBox& box = boxes[c];
+      if (box.empty()) {
+        continue;
+      }
+      kept.push_back(box);
+      // Brick b's range [8b − 1, 8b + 9] holds voxel i when (i − 2) / 8 < b + 1 and
+      // b <= (i + 1) / 8 (arithmetic shifts round towards −∞).
+      const glm::ivec3 b0 = glm::max(glm::ivec3(0), (box.lo - 2) >> AblationState::kBrickLog2);
+      const glm::ivec3 b1 = glm::min(nb - 1, (box.hi + 1) >> AblationState::kBrickLog2);
+      for (int z = b0.z; z <= b1.z; ++z) {
+        for (int y = b0.y; y <= b1.y; ++y) {
+          for (int x = b0.x; x <= b1.x; ++x) {
+            const std::uint32_t q =
+                std::uint32_t(x) +
+                std::uint32_t(nb.x) * (std::uint32_t(y) + std::uint32_t(nb.y) * std::uint32_t(z));
+            if (mark[q] == 0) {
+              mark[q] = 1;
+              maxList.push_back(q);
+            }
           }
         }
       }
     }
   }
-#pragma omp parallel for schedule(dynamic, 8) num_threads(threads) if (maxList.size() > 64)
+  // A few microseconds a brick: after a local step (a few hundred bricks) a thread team's
+  // start and join cost more than they save.
+#pragma omp parallel for schedule(dynamic, 8) num_threads(threads) if (maxList.size() > 2048)
   for (std::ptrdiff_t c = 0; c < std::ptrdiff_t(maxList.size()); ++c) {
     const glm::ivec3 b = decode(maxList[std::size_t(c)]);
     updateBrickMax(b.x, b.y, b.z);
   }
   derivedValid_ = true;
-  stats_.bricksChanged = changed.size();
+  stats_.bricksChanged = all ? changed.size() : kept.size();
   seenVersion_ = state_.version();
-  if (changedBricks != nullptr) {
-    *changedBricks = std::move(changed);
+  if (changedBoxes != nullptr) {
+    *changedBoxes = std::move(kept);
   }
 }
 
@@ -291,7 +408,15 @@ const Image& VolumeRenderer::render(const Camera& camera, const RenderSettings& 
   syncDerived(false, settings.threads, nullptr);
   const int tw = (settings.widthPx + settings.tilePx - 1) / settings.tilePx;
   const int th = (settings.heightPx + settings.tilePx - 1) / settings.tilePx;
-  std::vector<std::uint8_t> tiles(std::size_t(tw) * std::size_t(th), 1);
+  std::vector<PixelRect> tiles(std::size_t(tw) * std::size_t(th));
+  for (int ty = 0; ty < th; ++ty) {
+    for (int tx = 0; tx < tw; ++tx) {
+      tiles[std::size_t(ty) * std::size_t(tw) + std::size_t(tx)] = {
+          tx * settings.tilePx, ty * settings.tilePx,
+          std::min(settings.widthPx, (tx + 1) * settings.tilePx),
+          std::min(settings.heightPx, (ty + 1) * settings.tilePx)};
+    }
+  }
   // Every pixel is written by a full frame: resize only, no clearing.
   raw_.width = settings.widthPx;
   raw_.height = settings.heightPx;
@@ -300,13 +425,15 @@ const Image& VolumeRenderer::render(const Camera& camera, const RenderSettings& 
   normals_.resize(np);
   depth_.resize(np);
   ablatedMask_.resize(np);
-  renderTiles(camera, settings, overlays, tiles);
+  lastSample_.resize(np);
+  dirty_.assign(np, 0);
+  renderTiles(camera, settings, overlays, tiles, nullptr);
   lastCamera_ = camera;
   lastSettings_ = settings;
   lastTumourClass_ = overlays.tumourClass;
   lastTint_ = overlays.tumourTint;
   lastTintStrength_ = overlays.tumourTintStrength;
-  composeOutput(camera, settings, overlays);
+  composeOutput(camera, settings, overlays, nullptr);
   return out_;
 }
 
@@ -321,61 +448,113 @@ const Image& VolumeRenderer::renderIncremental(const Camera& camera, const Rende
     return out_;
   }
   stats_ = {};
-  std::vector<std::uint32_t> changed;
+  std::vector<ChangedBox> changed;
   syncDerived(false, settings.threads, &changed);
   const int tp = settings.tilePx;
   const int tw = (settings.widthPx + tp - 1) / tp;
   const int th = (settings.heightPx + tp - 1) / tp;
-  std::vector<std::uint8_t> tiles(std::size_t(tw) * std::size_t(th), 0);
-  const View view(camera, settings.widthPx, settings.heightPx);
+  std::vector<PixelRect> tiles(std::size_t(tw) * std::size_t(th));
+  const int w = settings.widthPx;
+  const int h = settings.heightPx;
+  const double dt = prepare(settings).stepMm;  // the sample spacing renderTiles uses
+  const View view(camera, w, h);
   const Grid& g = state_.grid();
-  const glm::ivec3 nb = state_.brickCounts();
-  for (std::uint32_t b : changed) {
-    const glm::ivec3 c(int(b % std::uint32_t(nb.x)),
-                       int((b / std::uint32_t(nb.x)) % std::uint32_t(nb.y)),
-                       int(b / (std::uint32_t(nb.x) * std::uint32_t(nb.y))));
-    // Samples up to two voxels away read a changed voxel (trilinear + central differences).
-    const glm::dvec3 lo = glm::dvec3(c * kBrick) - 3.0;
-    const glm::dvec3 hi = glm::dvec3(c * kBrick) + double(kBrick) + 3.0;
+  bool all = false;
+  for (const ChangedBox& box : changed) {
+    // Samples up to two voxels away read a changed voxel (trilinear + central differences);
+    // the box of the brick's changed voxels grown by 3 below and 4 above covers them with a
+    // voxel to spare. A ray through pixel centre (x, y) meets the box only inside the hull of
+    // its projected corners (one pixel more on each side), and not before ray parameter tMin.
+    const glm::dvec3 lo = glm::dvec3(box.lo) - 3.0;
+    const glm::dvec3 hi = glm::dvec3(box.hi) + 4.0;
+    std::array<glm::dvec3, 8> cw{};
     double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
-    bool behind = false;
-    for (int corner = 0; corner < 8; ++corner) {
+    for (int corner = 0; corner < 8 && !all; ++corner) {
       const glm::dvec3 idx((corner & 1) != 0 ? hi.x : lo.x, (corner & 2) != 0 ? hi.y : lo.y,
                            (corner & 4) != 0 ? hi.z : lo.z);
+      cw[std::size_t(corner)] = g.indexToWorld(idx);
       double px = 0.0, py = 0.0, dist = 0.0;
-      if (!view.project(g.indexToWorld(idx), px, py, dist)) {
-        behind = true;
-        break;
-      }
+      all = !view.project(cw[std::size_t(corner)], px, py, dist);
       x0 = std::min(x0, px);
       x1 = std::max(x1, px);
       y0 = std::min(y0, py);
       y1 = std::max(y1, py);
     }
-    if (behind) {
-      std::fill(tiles.begin(), tiles.end(), std::uint8_t{1});
-      break;
+    if (all) {
+      break;  // a corner behind the eye: every pixel
     }
-    const int tx0 = std::max(0, int(std::floor((x0 - 1.0) / tp)));
-    const int tx1 = std::min(tw - 1, int(std::floor((x1 + 1.0) / tp)));
-    const int ty0 = std::max(0, int(std::floor((y0 - 1.0) / tp)));
-    const int ty1 = std::min(th - 1, int(std::floor((y1 + 1.0) / tp)));
-    for (int ty = ty0; ty <= ty1; ++ty) {
-      for (int tx = tx0; tx <= tx1; ++tx) {
-        tiles[std::size_t(ty) * std::size_t(tw) + std::size_t(tx)] = 1;
+    // Orthographic rays start on the eye's plane, so t is the depth along the view direction
+    // (least at a corner); perspective rays start at the eye, so t is the distance from it,
+    // at least the centre's less the box's radius.
+    double tMin = 0.0;
+    if (view.ortho) {
+      tMin = std::numeric_limits<double>::max();
+      for (const glm::dvec3& c : cw) {
+        tMin = std::min(tMin, glm::dot(c - view.eye, view.forward));
+      }
+    } else {
+      glm::dvec3 centre(0.0);
+      for (const glm::dvec3& c : cw) {
+        centre += c / 8.0;
+      }
+      double radius = 0.0;
+      for (const glm::dvec3& c : cw) {
+        radius = std::max(radius, glm::length(c - centre));
+      }
+      tMin = glm::length(centre - view.eye) - radius;
+    }
+    tMin -= 1e-6 * (1.0 + std::abs(tMin));
+    // Clamped before the conversion: a corner close to the eye's plane projects far out.
+    const auto pix = [](double v) { return int(std::floor(std::clamp(v, -1e6, 1e6))); };
+    const int xa = std::max(0, pix(x0 - 1.0)), xb = std::min(w - 1, pix(x1 + 1.0));
+    const int ya = std::max(0, pix(y0 - 1.0)), yb = std::min(h - 1, pix(y1 + 1.0));
+    for (int y = ya; y <= yb; ++y) {
+      for (int x = xa; x <= xb; ++x) {
+        const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+        // A ray whose last sample (where it turned opaque, or its last in the volume) comes
+        // before tMin read no changed voxel: its pixel stays. So do rays missing the volume.
+        if (dirty_[i] != 0 || lastSample_[i] < 0 || double(lastSample_[i]) * dt < tMin) {
+          continue;
+        }
+        dirty_[i] = 1;
+        PixelRect& r = tiles[std::size_t(y / tp) * std::size_t(tw) + std::size_t(x / tp)];
+        r = r.empty() ? PixelRect{x, y, x + 1, y + 1}
+                      : PixelRect{std::min(r.x0, x), std::min(r.y0, y), std::max(r.x1, x + 1),
+                                  std::max(r.y1, y + 1)};
+      }
+    }
+  }
+  if (all) {
+    for (int ty = 0; ty < th; ++ty) {
+      for (int tx = 0; tx < tw; ++tx) {
+        tiles[std::size_t(ty) * std::size_t(tw) + std::size_t(tx)] = {
+            tx * tp, ty * tp, std::min(w, (tx + 1) * tp), std::min(h, (ty + 1) * tp)};
       }
     }
   }
   stats_.incremental = true;
-  renderTiles(camera, settings, overlays, tiles);
-  composeOutput(camera, settings, overlays);
+  renderTiles(camera, settings, overlays, tiles, all ? nullptr : &dirty_);
+  composeOutput(camera, settings, overlays, &tiles);
+  for (const PixelRect& r : tiles) {  // dirty_ is all zero between frames
+    for (int y = r.y0; y < r.y1; ++y) {
+      std::fill_n(
+          dirty_.begin() + std::ptrdiff_t(std::size_t(y) * std::size_t(w) + std::size_t(r.x0)),
+          r.x1 - r.x0, std::uint8_t{0});
+    }
+  }
   return out_;
 }
 
-void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, const Overlays& o,
-                                 const std::vector<std::uint8_t>& tileMask) {
+const VolumeRenderer::Prepared& VolumeRenderer::prepare(const RenderSettings& s) {
+  // The tables depend on the transfer function and the settings only (the grid and tissues
+  // are the renderer's): kept while those stay the same.
+  if (prepared_ && preparedTf_ && *preparedTf_ == tf_ && preparedSettings_ &&
+      *preparedSettings_ == s) {
+    return *prepared_;
+  }
   const Grid& g = state_.grid();
-  Prepared pr;
+  auto pp = std::make_shared<Prepared>();
+  Prepared& pr = *pp;
   pr.w2i = g.worldToIndexMatrix();
   pr.origin = g.originMm;
   pr.gradToWorld = glm::mat3(glm::transpose(pr.w2i));
@@ -407,14 +586,23 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
   for (std::size_t c = 0; c < tissues.size() && c < 256; ++c) {
     pr.mixWeight[c] = float(std::exp(-tissues[c].attenuationPerMm * s.gradientMixLengthMm));
   }
+  prepared_ = std::move(pp);
+  preparedTf_ = tf_;
+  preparedSettings_ = s;
+  return *prepared_;
+}
 
+void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, const Overlays& o,
+                                 const std::vector<PixelRect>& tileRects,
+                                 const std::vector<std::uint8_t>* pixelMask) {
+  const Prepared& pr = prepare(s);
   const View view(camera, s.widthPx, s.heightPx);
   const int tp = s.tilePx;
   const int tw = (s.widthPx + tp - 1) / tp;
   const int th = (s.heightPx + tp - 1) / tp;
   std::vector<int> todo;
   for (int t = 0; t < tw * th; ++t) {
-    if (tileMask[std::size_t(t)] != 0) {
+    if (!tileRects[std::size_t(t)].empty()) {
       todo.push_back(t);
     }
   }
@@ -434,17 +622,22 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
   const bool outline = o.ablationOutline;
   const int tumour = o.tumourClass;
   std::uint64_t samplesTotal = 0;
+  std::uint64_t pixelsTotal = 0;
 
-#pragma omp parallel for schedule(dynamic, 1) num_threads(s.threads) reduction(+ : samplesTotal)
+#pragma omp parallel for schedule(dynamic, 1) num_threads(s.threads) \
+    reduction(+ : samplesTotal, pixelsTotal)
   for (std::ptrdiff_t ti = 0; ti < std::ptrdiff_t(todo.size()); ++ti) {
-    const int t = todo[std::size_t(ti)];
-    const int x0 = (t % tw) * tp;
-    const int y0 = (t / tw) * tp;
-    const int x1 = std::min(s.widthPx, x0 + tp);
-    const int y1 = std::min(s.heightPx, y0 + tp);
+    const PixelRect& rect = tileRects[std::size_t(todo[std::size_t(ti)])];
+    const int x0 = rect.x0, y0 = rect.y0, x1 = rect.x1, y1 = rect.y1;
     std::uint64_t samples = 0;
+    std::uint64_t rendered = 0;
     for (int y = y0; y < y1; ++y) {
       for (int x = x0; x < x1; ++x) {
+        const std::size_t pi = std::size_t(y) * std::size_t(s.widthPx) + std::size_t(x);
+        if (pixelMask != nullptr && (*pixelMask)[pi] == 0) {
+          continue;
+        }
+        ++rendered;
         glm::dvec3 ow, dw;
         view.ray(x, y, ow, dw);
         const glm::dvec3 oi = pr.w2i * (ow - pr.origin);
@@ -469,6 +662,7 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
         glm::vec3 C(0.0F);
         float A = 0.0F;
         bool crossedAblated = false;
+        std::int64_t lastK = -1;  // the last sample the result depends on; -1: none
         float depth = -1.0F;
         glm::vec3 normal(0.0F);
         if (t1 > t0) {
@@ -584,6 +778,7 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
                 break;
               }
             }
+            lastK = std::min(k, kEnd);
           } else {
             // Brick walk (Amanatides–Woo) over the 8³ bricks: samples in bricks with no
             // opacity are skipped. A brick's maximum covers a one-voxel halo, so a sample
@@ -632,42 +827,81 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
               }
               tMax[axis] += tDelta[axis];
             }
+            lastK = stop ? k : kEnd;
           }
         }
-        const std::size_t pi = std::size_t(y) * std::size_t(s.widthPx) + std::size_t(x);
         raw_.pixels[pi] = glm::vec4(C + (1.0F - A) * s.background, A);
+        lastSample_[pi] = std::int32_t(
+            std::clamp<std::int64_t>(lastK, -1, std::numeric_limits<std::int32_t>::max()));
         depth_[pi] = depth;
         normals_[pi] = normal;
         ablatedMask_[pi] = crossedAblated ? 1 : 0;
       }
     }
     samplesTotal += samples;
+    pixelsTotal += rendered;
   }
   stats_.samples = samplesTotal;
+  stats_.pixelsRendered = std::size_t(pixelsTotal);
 }
 
-void VolumeRenderer::composeOutput(const Camera& camera, const RenderSettings& s,
-                                   const Overlays& o) {
-  out_ = raw_;
+void VolumeRenderer::composeOutput(const Camera& camera, const RenderSettings& s, const Overlays& o,
+                                   const std::vector<PixelRect>* tileRects) {
   const int w = s.widthPx;
   const int h = s.heightPx;
-  if (o.ablationOutline) {
-    for (int y = 0; y < h; ++y) {
-      for (int x = 0; x < w; ++x) {
-        const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
-        if (ablatedMask_[i] == 0) {
-          continue;
+  // A pixel before the tool: the volume image, or the outline colour on the edge of the
+  // screen region whose rays crossed ablated voxels.
+  const auto base = [&](int x, int y) {
+    const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+    if (o.ablationOutline && ablatedMask_[i] != 0) {
+      const bool edge = x == 0 || y == 0 || x == w - 1 || y == h - 1 || ablatedMask_[i - 1] == 0 ||
+                        ablatedMask_[i + 1] == 0 || ablatedMask_[i - std::size_t(w)] == 0 ||
+                        ablatedMask_[i + std::size_t(w)] == 0;
+      if (edge) {
+        return glm::vec4(o.outlineColor, 1.0F);
+      }
+    }
+    return raw_.pixels[i];
+  };
+  const bool incremental = tileRects != nullptr && composedValid_ && out_.width == w &&
+                           out_.height == h && composedOutline_ == o.ablationOutline &&
+                           composedOutlineColor_ == o.outlineColor;
+  if (incremental) {
+    // Only re-rendered pixels changed in raw_ and the mask; the outline of a pixel reads its
+    // four neighbours, so a pixel around each rectangle is composed again too. Then the last
+    // frame's tool pixels go back to what lies under them before the tool is drawn anew.
+    for (const PixelRect& r : *tileRects) {
+      if (r.empty()) {
+        continue;
+      }
+      const int xa = std::max(0, r.x0 - 1), xb = std::min(w, r.x1 + 1);
+      const int ya = std::max(0, r.y0 - 1), yb = std::min(h, r.y1 + 1);
+      for (int y = ya; y < yb; ++y) {
+        for (int x = xa; x < xb; ++x) {
+          out_.pixels[std::size_t(y) * std::size_t(w) + std::size_t(x)] = base(x, y);
         }
-        const bool edge = x == 0 || y == 0 || x == w - 1 || y == h - 1 ||
-                          ablatedMask_[i - 1] == 0 || ablatedMask_[i + 1] == 0 ||
-                          ablatedMask_[i - std::size_t(w)] == 0 ||
-                          ablatedMask_[i + std::size_t(w)] == 0;
-        if (edge) {
-          out_.pixels[i] = glm::vec4(o.outlineColor, 1.0F);
+      }
+    }
+    for (std::uint32_t i : toolPixels_) {
+      out_.pixels[i] = base(int(i % std::uint32_t(w)), int(i / std::uint32_t(w)));
+    }
+  } else {
+    out_ = raw_;
+    if (o.ablationOutline) {
+      for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+          const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+          if (ablatedMask_[i] != 0) {
+            out_.pixels[i] = base(x, y);
+          }
         }
       }
     }
   }
+  composedValid_ = true;
+  composedOutline_ = o.ablationOutline;
+  composedOutlineColor_ = o.outlineColor;
+  toolPixels_.clear();
   if (o.tool) {
     const View view(camera, w, h);
     const glm::dvec3 tip = o.tool->tipMm;
@@ -693,6 +927,7 @@ void VolumeRenderer::composeOutput(const Camera& camera, const RenderSettings& s
           continue;
         }
         const std::size_t pi = std::size_t(iy) * std::size_t(w) + std::size_t(ix);
+        toolPixels_.push_back(std::uint32_t(pi));
         const bool hidden = depth_[pi] >= 0.0F && double(depth_[pi]) < dist;
         glm::vec4& px = out_.pixels[pi];
         const float k = hidden ? 0.35F : 1.0F;

@@ -345,6 +345,79 @@ TEST(RenderIncremental, MatchesFullRenderAfterLocalStep) {
   EXPECT_FALSE(inc.lastStats().incremental);
 }
 
+// Incremental frames stay equal to full ones (bit for bit, full frames single-threaded) with
+// both energy precisions, a tool overlay that moves between frames, and opacity sources
+// switched under an existing energy snapshot; after the first update only voxels whose
+// energy changed are re-derived.
+TEST(RenderIncremental, MatchesFullRenderWithMovingToolAndSourceSwitch) {
+  for (const EnergyPrecision precision : {EnergyPrecision::Float, EnergyPrecision::Double}) {
+    Scene sc = softBlock(49);
+    AblationState st(sc.state->tissueClass(), sc.state->tissues(), precision);
+    const Camera cam = Camera::lookAt({-30.0, -70.0, 80.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, 40.0);
+    RenderSettings s = smallSettings(160);
+    s.threads = 2;
+    s.tilePx = 8;
+    render::Overlays o;
+    o.ablationOutline = true;
+    VolumeRenderer inc(sc.ct, st, TransferFunction::opaqueSurface());
+    inc.render(cam, s, o);
+    BeamSpec beam;
+    beam.shape = ParallelBeam{ApertureShape::Disk, 4.0};
+    const ToolState tool = toolAbove(35.0, -4.0, 3.0);
+    for (int step = 0; step < 7; ++step) {
+      burn(st, beam, tool, 40.0);
+      s.opacitySource =
+          step >= 3 && step < 5 ? render::OpacitySource::BinaryPeel : render::OpacitySource::Energy;
+      o.tool = toolAbove(35.0 + 2.0 * step, -4.0 + double(step), 3.0);
+      const Image& a = inc.renderIncremental(cam, s, o);
+      const bool switched = step == 3 || step == 5;
+      EXPECT_EQ(inc.lastStats().incremental, !switched) << "step " << step;
+      if (step == 2 || step == 4 || step == 6) {
+        EXPECT_GT(inc.lastStats().voxelsDerived, 0U) << "step " << step;
+        EXPECT_LT(inc.lastStats().voxelsDerived * 2, inc.lastStats().bricksUpdated * 512U)
+            << "step " << step;
+      }
+      RenderSettings one = s;
+      one.threads = 1;
+      one.tilePx = 16;
+      VolumeRenderer full(sc.ct, st, TransferFunction::opaqueSurface());
+      const Image& b = full.render(cam, one, o);
+      ASSERT_EQ(a.pixels.size(), b.pixels.size());
+      EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(glm::vec4)),
+                0)
+          << "step " << step << (precision == EnergyPrecision::Double ? " double" : " float");
+    }
+    EXPECT_GT(st.ablatedCount(), 0U);
+  }
+}
+
+// Changes behind an opaque surface re-render no pixel: every ray in front of them stopped
+// before reaching them. The frame still equals a full one.
+TEST(RenderIncremental, ChangesHiddenBehindASurfaceReRenderNothing) {
+  Scene sc = softBlock(49);
+  // From the front (−y), below the block's top: rays stop on the front face (y = −20 mm).
+  const Camera cam = Camera::lookAt({0.0, -150.0, -30.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, 30.0);
+  RenderSettings s = smallSettings(128);
+  s.threads = 2;
+  VolumeRenderer inc(sc.ct, *sc.state, TransferFunction::opaqueSurface());
+  inc.render(cam, s);
+  BeamSpec beam;
+  beam.shape = ParallelBeam{ApertureShape::Disk, 3.0};
+  for (int step = 0; step < 3; ++step) {
+    burn(*sc.state, beam, toolAbove(40.0, 0.0, 4.0), 60.0);  // a column 16 mm behind the face
+    const Image& a = inc.renderIncremental(cam, s);
+    EXPECT_TRUE(inc.lastStats().incremental);
+    EXPECT_GT(inc.lastStats().bricksChanged, 0U);
+    EXPECT_EQ(inc.lastStats().pixelsRendered, 0U) << "step " << step;
+    VolumeRenderer full(sc.ct, *sc.state, TransferFunction::opaqueSurface());
+    const Image& b = full.render(cam, s);
+    ASSERT_EQ(a.pixels.size(), b.pixels.size());
+    EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(glm::vec4)), 0)
+        << "step " << step;
+  }
+  EXPECT_GT(sc.state->ablatedCount(), 0U);
+}
+
 // roundHalfAway is std::lround for the products deriveVoxel rounds (0..255): integers, halves
 // and their neighbours one ulp away, and a dense deterministic sweep.
 TEST(RenderDerived, RoundHalfAwayRoundsLikeLround) {
@@ -383,10 +456,10 @@ TEST(RenderDerived, DeriveVoxelMatchesItsFormula) {
       const render::DerivedVoxel d = render::deriveVoxel(st, v, std::uint8_t(base));
       const auto density = std::uint8_t(std::lround(double(base) * (1.0 - f)));
       const std::uint8_t fill =
-          st.ablated(v) ? 255
-                        : (st.thresholdJ(v) > 0.0
-                               ? std::uint8_t(1 + std::min(253L, std::lround(f * 253.0)))
-                               : 0);
+          st.ablated(v)
+              ? 255
+              : (st.thresholdJ(v) > 0.0 ? std::uint8_t(1 + std::min(253L, std::lround(f * 253.0)))
+                                        : 0);
       ASSERT_EQ(d.density, density) << "voxel " << v << " base " << base;
       ASSERT_EQ(d.fill, fill) << "voxel " << v << " base " << base;
     }

@@ -10,12 +10,14 @@
 // Ownership: VolumeRenderer keeps references to the HuVolume and the AblationState it was
 // built with (both must outlive it) and owns its derived per-voxel data (density and fill,
 // one byte each, padded by one voxel) which it refreshes only for bricks whose
-// brickVersion() changed since its last frame.
+// brickVersion() changed since its last frame, and there only for voxels whose energy changed
+// (it keeps a copy of the energy of the bricks that deposition has touched).
 //
 // Determinism: every pixel is computed by the same code from the same inputs whatever tile or
 // thread runs it, so images are bit-identical for any thread count, and an incremental frame
 // equals a full frame of the same state.
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -154,10 +156,12 @@ struct RenderSettings {
 struct FrameStats {
   bool incremental = false;
   std::size_t tilesTotal = 0;
-  std::size_t tilesRendered = 0;
+  std::size_t tilesRendered = 0;  // tiles with pixels re-rendered
+  std::size_t pixelsRendered = 0;
   std::uint64_t samples = 0;
-  std::size_t bricksUpdated = 0;  // bricks re-derived (changed energy)
-  std::size_t bricksChanged = 0;  // of those, bricks whose derived bytes changed
+  std::size_t bricksUpdated = 0;    // bricks re-derived (changed energy)
+  std::size_t bricksChanged = 0;    // of those, bricks whose derived bytes changed
+  std::uint64_t voxelsDerived = 0;  // voxels re-derived (in an update: those whose energy changed)
 };
 
 // The renderer's derived bytes, shared with the GPU viewer so both classify alike.
@@ -205,7 +209,9 @@ class VolumeRenderer {
   const Image& render(const Camera& camera, const RenderSettings& settings,
                       const Overlays& overlays = {});
   // With the camera, settings and transfer function of the previous frame, re-renders only the
-  // tiles whose rays can reach a brick changed since that frame; otherwise a full render.
+  // pixels whose rays can reach a voxel whose derived bytes changed since that frame (within
+  // the screen box of each changed brick's changed voxels, and not stopped by opacity in
+  // front of it in the last frame); otherwise a full render.
   const Image& renderIncremental(const Camera& camera, const RenderSettings& settings,
                                  const Overlays& overlays = {});
 
@@ -219,13 +225,38 @@ class VolumeRenderer {
   [[nodiscard]] std::size_t derivedBytes() const;
 
  private:
-  struct Prepared;  // per-frame lookup tables (renderer.cpp)
-  void syncDerived(bool all, int threads, std::vector<std::uint32_t>* changedBricks);
-  bool updateBrick(int bx, int by, int bz);  // true when a derived byte changed
+  struct Prepared;  // lookup tables of a transfer function and settings (renderer.cpp)
+  // Voxel index box [lo, hi] of a brick's voxels whose derived bytes changed; empty: lo > hi.
+  struct ChangedBox {
+    glm::ivec3 lo{1 << 30};
+    glm::ivec3 hi{-1};
+    [[nodiscard]] bool empty() const { return lo.x > hi.x; }
+  };
+  // Brings the derived bytes up to date; with `changedBoxes`, also lists the changed voxels
+  // of every brick whose bytes changed (all bricks are re-derived when `all`).
+  void syncDerived(bool all, int threads, std::vector<ChangedBox>* changedBoxes);
+  // Re-derives brick b: all its voxels, or (incremental, with an energy snapshot) only those
+  // whose energy differs from the snapshot. Returns the voxels whose bytes changed.
+  ChangedBox updateBrick(std::uint32_t b, bool incremental, std::uint64_t& voxelsDerived);
+  template <class T>
+  ChangedBox updateBrickVoxels(glm::ivec3 lo, glm::ivec3 hi, const T* energy, T* snapshot,
+                               bool onlyChanged, std::uint64_t& voxelsDerived);
   void updateBrickMax(int bx, int by, int bz);
+  // Pixels [x0, x1) × [y0, y1) of one screen tile to render; empty: none.
+  struct PixelRect {
+    int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+    [[nodiscard]] bool empty() const { return x0 >= x1 || y0 >= y1; }
+  };
+  const Prepared& prepare(const RenderSettings& s);
+  // Renders, per tile, the pixels of its rectangle (tiles are the unit of scheduling), only
+  // those set in `pixelMask` when given.
   void renderTiles(const Camera& camera, const RenderSettings& s, const Overlays& o,
-                   const std::vector<std::uint8_t>& tileMask);
-  void composeOutput(const Camera& camera, const RenderSettings& s, const Overlays& o);
+                   const std::vector<PixelRect>& tileRects,
+                   const std::vector<std::uint8_t>* pixelMask);
+  // Overlays over the volume image; with tile rectangles only where that frame can differ from
+  // the last one (the re-rendered pixels and one around them, the last frame's tool pixels).
+  void composeOutput(const Camera& camera, const RenderSettings& s, const Overlays& o,
+                     const std::vector<PixelRect>* tileRects);
 
   const HuVolume& ct_;
   const AblationState& state_;
@@ -240,17 +271,39 @@ class VolumeRenderer {
   OpacitySource derivedSource_ = OpacitySource::Energy;
   bool derivedValid_ = false;
   std::uint32_t seenVersion_ = 0;
+  // Per brick the energy its derived bytes were last computed from, for bricks that changed
+  // since the renderer's first frame (slot in the pools below, or kNoSnapshot): an
+  // incremental update re-derives only voxels whose energy differs. Holds 512 energies
+  // (float or double, as the state) per brick that deposition has touched.
+  static constexpr std::uint32_t kNoSnapshot = ~std::uint32_t{0};
+  std::vector<std::uint32_t> snapshotSlot_;
+  std::vector<float> snapshotF_;
+  std::vector<double> snapshotD_;
+  std::uint32_t snapshotCount_ = 0;   // slots given out
+  std::uint32_t snapshotFilled_ = 0;  // slots below this hold their brick's energy
+  std::shared_ptr<const Prepared> prepared_;
+  std::optional<TransferFunction> preparedTf_;
+  std::optional<RenderSettings> preparedSettings_;
 
   Image raw_;  // composited volume, before the screen-space overlays
   Image out_;
   std::vector<glm::vec3> normals_;
   std::vector<float> depth_;
   std::vector<std::uint8_t> ablatedMask_;  // per pixel: the ray crossed an ablated voxel
+  // Per pixel: the index k of the last sample (at k · step) the pixel depends on, where the ray
+  // turned opaque or its last one in the volume; -1 where it missed the volume.
+  std::vector<std::int32_t> lastSample_;
+  std::vector<std::uint8_t> dirty_;  // per pixel, during an incremental frame: re-render
   std::optional<Camera> lastCamera_;
   std::optional<RenderSettings> lastSettings_;
   int lastTumourClass_ = -1;
   glm::vec3 lastTint_{0.0F};
   float lastTintStrength_ = 0.0F;
+  // What out_ was composed with: an incremental compose needs the same outline overlay.
+  bool composedValid_ = false;
+  bool composedOutline_ = false;
+  glm::vec3 composedOutlineColor_{0.0F};
+  std::vector<std::uint32_t> toolPixels_;  // pixels the last frame's tool overlay wrote
   FrameStats stats_;
 };
 
