@@ -67,7 +67,8 @@ void afterLocalStep(benchmark::State& st, bool incremental) {
   tool.orientation = orientationFromDirection({0.0, 1.0, 0.0});
   DepositionSettings ds;
   ds.threads = int(st.range(0));
-  std::size_t tiles = 0, updated = 0, changed = 0;
+  std::size_t tiles = 0, pixels = 0, updated = 0, changed = 0;
+  std::uint64_t voxels = 0;
   for (auto _ : st)  // NOLINT(clang-analyzer-deadcode.DeadStores): benchmark idiom
   {
     st.PauseTiming();
@@ -79,6 +80,8 @@ void afterLocalStep(benchmark::State& st, bool incremental) {
       benchmark::DoNotOptimize(r.render(cam, s).pixels.data());
     }
     tiles += r.lastStats().tilesRendered;
+    pixels += r.lastStats().pixelsRendered;
+    voxels += r.lastStats().voxelsDerived;
     updated += r.lastStats().bricksUpdated;
     changed += r.lastStats().bricksChanged;
   }
@@ -87,6 +90,8 @@ void afterLocalStep(benchmark::State& st, bool incremental) {
   st.counters["frames_per_s"] =
       benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate);
   st.counters["tiles_per_frame"] = double(tiles) / double(st.iterations());
+  st.counters["pixels_per_frame"] = double(pixels) / double(st.iterations());
+  st.counters["voxels_derived"] = double(voxels) / double(st.iterations());
   st.counters["ablated_ml"] = double(sc.state->ablatedCount()) * sc.ct.grid().voxelVolumeMl();
 }
 void BM_Ct256_FullAfterLocalStep(benchmark::State& st) {
