@@ -33,7 +33,6 @@ layout(binding = 0) uniform sampler3D uDensity;  // R8, linear: the trilinear de
 layout(binding = 1) uniform usampler3D uFill;
 layout(binding = 2) uniform sampler3D uHu;  // R16_SNORM, linear
 layout(binding = 3) uniform usampler3D uClass;
-layout(binding = 4) uniform usampler3D uBrickMax;
 layout(binding = 5) uniform sampler1D uAlpha;
 layout(binding = 6) uniform sampler1D uColor;
 layout(binding = 7) uniform sampler1D uSpec;
@@ -65,6 +64,12 @@ uniform vec3 uBackground;
 uniform int uTumour;
 uniform vec3 uTint;
 uniform float uTintStrength;
+uniform int uCount;
+uniform ivec3 uNb;
+// Per 8³ brick: the Chebyshev distance, in bricks, to the nearest brick whose maximum density
+// (over the brick and a one-voxel halo) has opacity; 0 for such a brick itself.
+layout(std430, binding = 1) readonly buffer BrickDistance { uint uBrickDist[]; };
+layout(std430, binding = 0) buffer Counters { uint cSamples; uint cShaded; uint cSkips; };
 out vec4 fragColor;
 
 // Trilinear density (bytes) at an unpadded index position; the texture carries a zero ring.
@@ -102,6 +107,7 @@ void main() {
   }
   vec3 C = vec3(0.0);
   float A = 0.0;
+  uint nSamples = 0u, nShaded = 0u, nSkips = 0u;
   if (t1 > t0) {
     vec3 lightDir = -dw;
     int k = int(ceil(t0 / uDt));
@@ -111,17 +117,20 @@ void main() {
       vec3 pc = clamp(oi + tk * di, vec3(0.0), uBoxHi);
       ivec3 ii = ivec3(pc);
       if (uSkip != 0) {
-        // A brick (with its one-voxel halo) whose maximum density has no opacity: jump to
-        // where the ray leaves it. Skipped samples would all have had alpha 0.
+        // Every brick of the cube [b − (d−1), b + (d−1)] lacks opacity: jump to where the ray
+        // leaves the cube. Skipped samples would all have had alpha 0.
         ivec3 b = ii >> 3;
-        int bm = int(texelFetch(uBrickMax, b, 0).r);
-        if ((bm + 1) * 8 < uFirstPositive) {
+        int d = int(uBrickDist[b.x + uNb.x * (b.y + uNb.y * b.z)]);
+        if (d > 0) {
+          vec3 lo = vec3((b - (d - 1)) * 8);
+          vec3 hi = vec3((b + d) * 8);
           float tExit = 3.0e38;
           for (int a = 0; a < 3; ++a) {
-            if (di[a] > 1e-12) tExit = min(tExit, (float((b[a] + 1) * 8) - oi[a]) / di[a]);
-            else if (di[a] < -1e-12) tExit = min(tExit, (float(b[a] * 8) - oi[a]) / di[a]);
+            if (di[a] > 1e-12) tExit = min(tExit, (hi[a] - oi[a]) / di[a]);
+            else if (di[a] < -1e-12) tExit = min(tExit, (lo[a] - oi[a]) / di[a]);
           }
           k = max(k + 1, int(ceil(tExit / uDt)));
+          ++nSkips;
           continue;
         }
       }
@@ -138,7 +147,9 @@ void main() {
       ivec3 q = ii + 1;
       float dens = dLin(pc);
       float alpha = texelFetch(uAlpha, int(dens * 8.0), 0).r;
+      ++nSamples;
       if (alpha > 0.0) {
+        ++nShaded;
         ivec3 nI = ii + ivec3(greaterThanEqual(f, vec3(0.5)));
         float huS = huLin(pc);
         int ci = clamp(int(floor(huS + 0.5)) + 1024, 0, 4095);
@@ -189,6 +200,11 @@ void main() {
       }
       ++k;
     }
+  }
+  if (uCount != 0) {
+    atomicAdd(cSamples, nSamples);
+    atomicAdd(cShaded, nShaded);
+    atomicAdd(cSkips, nSkips);
   }
   fragColor = vec4(C + (1.0 - A) * uBackground, A);
 }
@@ -277,7 +293,12 @@ GpuRaycaster::GpuRaycaster(const HuVolume& ct, const ClassVolume& classes, const
   huTex_ = texture3D(GL_R16_SNORM, GL_RED, GL_SHORT, n_, ct.data(), GL_LINEAR);
   classTex_ = texture3D(GL_R8UI, GL_RED_INTEGER, GL_UNSIGNED_BYTE, n_, classes.data());
   brickMax_.assign(std::size_t(nb_.x) * std::size_t(nb_.y) * std::size_t(nb_.z), 0);
-  brickTex_ = texture3D(GL_R8UI, GL_RED_INTEGER, GL_UNSIGNED_BYTE, nb_, brickMax_.data());
+  brickDist_.assign(brickMax_.size(), 0);
+  glGenBuffers(1, &brickDistBuf_);
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, brickDistBuf_);
+  glBufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(brickDist_.size() * sizeof(std::uint32_t)),
+               brickDist_.data(), GL_DYNAMIC_DRAW);
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
   alphaTex_ = texture1D(GL_R32F, GL_RED, kOpacityLut);
   colorLutTex_ = texture1D(GL_RGBA32F, GL_RGBA, kColorLut);
   specTex_ = texture1D(GL_R32F, GL_RED, kSpecLut + 1);
@@ -285,11 +306,15 @@ GpuRaycaster::GpuRaycaster(const HuVolume& ct, const ClassVolume& classes, const
 }
 
 GpuRaycaster::~GpuRaycaster() {
-  const GLuint tex[] = {densityTex_, fillTex_, huTex_, classTex_, brickTex_,
+  const GLuint tex[] = {densityTex_, fillTex_, huTex_, classTex_,
                         alphaTex_, colorLutTex_, specTex_, mixTex_, colorTex_};
   glDeleteTextures(GLsizei(std::size(tex)), tex);
+  glDeleteBuffers(1, &brickDistBuf_);
   if (fbo_ != 0) {
     glDeleteFramebuffers(1, &fbo_);
+  }
+  if (counterBuf_ != 0) {
+    glDeleteBuffers(1, &counterBuf_);
   }
   glDeleteVertexArrays(1, &vao_);
   glDeleteProgram(program_);
@@ -359,9 +384,7 @@ void GpuRaycaster::uploadBricks(const std::vector<BrickBytes>& bricks) {
     }
     brickMax_[b] = mx;
   }
-  glBindTexture(GL_TEXTURE_3D, brickTex_);
-  glTexSubImage3D(GL_TEXTURE_3D, 0, 0, 0, 0, nb_.x, nb_.y, nb_.z, GL_RED_INTEGER, GL_UNSIGNED_BYTE,
-                  brickMax_.data());
+  distValid_ = false;
   bricksUploaded_ += bricks.size();
 }
 
@@ -394,6 +417,54 @@ void GpuRaycaster::buildLuts(double stepVoxels) {
   glTexSubImage1D(GL_TEXTURE_1D, 0, 0, kColorLut, GL_RGBA, GL_FLOAT, color.data());
   lutsValid_ = true;
   lutStep_ = stepVoxels;
+  distValid_ = false;  // firstPositive_ may have moved
+}
+
+void GpuRaycaster::updateBrickDistance() {
+  // Chessboard distance transform over the bricks (two raster passes over the 26-neighbourhood,
+  // exact for this metric): 0 where a brick's maximum density has opacity.
+  const auto at = [&](int x, int y, int z) {
+    return std::size_t(x) + std::size_t(nb_.x) * (std::size_t(y) + std::size_t(nb_.y) * std::size_t(z));
+  };
+  constexpr std::uint32_t kFar = 255;
+  for (std::size_t b = 0; b < brickMax_.size(); ++b) {
+    brickDist_[b] = (int(brickMax_[b]) + 1) * kOpacityScale < firstPositive_ ? kFar : 0;
+  }
+  const auto pass = [&](int dir) {
+    const int z0 = dir > 0 ? 0 : nb_.z - 1, y0 = dir > 0 ? 0 : nb_.y - 1, x0 = dir > 0 ? 0 : nb_.x - 1;
+    for (int z = z0; z >= 0 && z < nb_.z; z += dir) {
+      for (int y = y0; y >= 0 && y < nb_.y; y += dir) {
+        for (int x = x0; x >= 0 && x < nb_.x; x += dir) {
+          std::uint32_t& d = brickDist_[at(x, y, z)];
+          if (d == 0) {
+            continue;
+          }
+          // The 13 neighbours already visited in this pass's raster order.
+          for (int dz = -1; dz <= 0; ++dz) {
+            for (int dy = -1; dy <= 1; ++dy) {
+              for (int dx = -1; dx <= 1; ++dx) {
+                if (dz == 0 && (dy > 0 || (dy == 0 && dx >= 0))) {
+                  continue;
+                }
+                const int nx = x + dir * dx, ny = y + dir * dy, nz = z + dir * dz;
+                if (nx < 0 || ny < 0 || nz < 0 || nx >= nb_.x || ny >= nb_.y || nz >= nb_.z) {
+                  continue;
+                }
+                d = std::min(d, brickDist_[at(nx, ny, nz)] + 1);
+              }
+            }
+          }
+        }
+      }
+    }
+  };
+  pass(1);
+  pass(-1);
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, brickDistBuf_);
+  glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, GLsizeiptr(brickDist_.size() * sizeof(std::uint32_t)),
+                  brickDist_.data());
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+  distValid_ = true;
 }
 
 void GpuRaycaster::render(const render::Camera& camera, const render::RenderSettings& s,
@@ -402,6 +473,9 @@ void GpuRaycaster::render(const render::Camera& camera, const render::RenderSett
   s.validate("render");
   if (!lutsValid_ || lutStep_ != s.stepVoxels) {
     buildLuts(s.stepVoxels);
+  }
+  if (!distValid_) {
+    updateBrickDistance();
   }
   if (specShininess_ != s.phong.shininess || specStrength_ != s.phong.specular) {
     std::vector<float> spec(kSpecLut + 1);
@@ -469,6 +543,8 @@ void GpuRaycaster::render(const render::Camera& camera, const render::RenderSett
   glUniformMatrix3fv(loc("uW2I"), 1, GL_FALSE, glm::value_ptr(w2iF));
   glUniformMatrix3fv(loc("uGradToWorld"), 1, GL_FALSE, glm::value_ptr(gradToWorld));
   glUniform3i(loc("uN"), n_.x, n_.y, n_.z);
+  glUniform3i(loc("uNb"), nb_.x, nb_.y, nb_.z);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, brickDistBuf_);
   const glm::dvec3 boxHi = glm::dvec3(n_ - 1) - 1e-4;
   glUniform3f(loc("uBoxHi"), float(boxHi.x), float(boxHi.y), float(boxHi.z));
   glUniform1f(loc("uDt"), float(s.stepVoxels * grid_.minSpacingMm()));
@@ -486,9 +562,19 @@ void GpuRaycaster::render(const render::Camera& camera, const render::RenderSett
   glUniform1i(loc("uTumour"), o.tumourClass);
   glUniform3f(loc("uTint"), o.tumourTint.x, o.tumourTint.y, o.tumourTint.z);
   glUniform1f(loc("uTintStrength"), o.tumourTintStrength);
+  glUniform1i(loc("uCount"), countSamples_ ? 1 : 0);
+  if (countSamples_) {
+    if (counterBuf_ == 0) {
+      glGenBuffers(1, &counterBuf_);
+    }
+    const std::uint32_t zero[3] = {0, 0, 0};
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, counterBuf_);
+    glBufferData(GL_SHADER_STORAGE_BUFFER, sizeof(zero), zero, GL_DYNAMIC_READ);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, counterBuf_);
+  }
   const std::pair<GLenum, GLuint> units[] = {
       {GL_TEXTURE_3D, densityTex_}, {GL_TEXTURE_3D, fillTex_},    {GL_TEXTURE_3D, huTex_},
-      {GL_TEXTURE_3D, classTex_},   {GL_TEXTURE_3D, brickTex_},   {GL_TEXTURE_1D, alphaTex_},
+      {GL_TEXTURE_3D, classTex_},   {GL_TEXTURE_3D, 0} /* unit 4: free */, {GL_TEXTURE_1D, alphaTex_},
       {GL_TEXTURE_1D, colorLutTex_}, {GL_TEXTURE_1D, specTex_},   {GL_TEXTURE_1D, mixTex_}};
   for (std::size_t u = 0; u < std::size(units); ++u) {
     glActiveTexture(GLenum(GL_TEXTURE0 + u));
@@ -500,6 +586,14 @@ void GpuRaycaster::render(const render::Camera& camera, const render::RenderSett
   glBindVertexArray(0);
   glUseProgram(0);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  if (countSamples_) {
+    std::uint32_t c[3] = {0, 0, 0};
+    glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, counterBuf_);
+    glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, sizeof(c), c);
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+    stats_ = {c[0], c[1], c[2]};
+  }
 }
 
 render::Image GpuRaycaster::readBack() const {

@@ -13,6 +13,13 @@
 
 namespace ablate::viewer {
 
+// What the shader did in one frame, summed over pixels (only while counting).
+struct GpuStats {
+  std::uint64_t samples = 0;  // density samples taken
+  std::uint64_t shaded = 0;   // of those, samples with opacity (classified, shaded)
+  std::uint64_t skips = 0;    // empty-space jumps
+};
+
 class GpuRaycaster {
  public:
   // Uploads V_O and the classes once; `ct`'s grid must be `state`'s. Throws std::runtime_error
@@ -37,9 +44,13 @@ class GpuRaycaster {
   // The last frame as an Image (row 0 at the top), read back from the framebuffer.
   [[nodiscard]] render::Image readBack() const;
   [[nodiscard]] std::uint64_t bricksUploaded() const { return bricksUploaded_; }
+  // Counts samples in the shader (atomic counters; slower, for benchmarks and tests).
+  void setCountSamples(bool on) { countSamples_ = on; }
+  [[nodiscard]] const GpuStats& lastStats() const { return stats_; }
 
  private:
   void buildLuts(double stepVoxels);
+  void updateBrickDistance();
 
   glm::ivec3 n_{0};
   glm::ivec3 nb_{0};
@@ -51,13 +62,18 @@ class GpuRaycaster {
   int firstPositive_ = 0;
   std::vector<std::uint8_t> density_;  // CPU mirror, padded (n + 2), for the brick maxima
   std::vector<std::uint8_t> brickMax_;
+  std::vector<std::uint32_t> brickDist_;  // see the shader's uBrickDist
+  bool distValid_ = false;
   std::uint64_t bricksUploaded_ = 0;
   int fbW_ = 0, fbH_ = 0;
 
   GLuint program_ = 0, vao_ = 0;
-  GLuint densityTex_ = 0, fillTex_ = 0, huTex_ = 0, classTex_ = 0, brickTex_ = 0;
+  GLuint densityTex_ = 0, fillTex_ = 0, huTex_ = 0, classTex_ = 0, brickDistBuf_ = 0;
   GLuint alphaTex_ = 0, colorLutTex_ = 0, specTex_ = 0, mixTex_ = 0;
   GLuint fbo_ = 0, colorTex_ = 0;
+  GLuint counterBuf_ = 0;
+  bool countSamples_ = false;
+  GpuStats stats_;
   float specShininess_ = -1.0F, specStrength_ = -1.0F;
   double mixLength_ = -1.0;
 };

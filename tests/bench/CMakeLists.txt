@@ -10,3 +10,12 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/engine/include/ablate/io.hpp)
 endif()
 target_compile_definitions(ablate_bench_render PRIVATE ABLATE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(ablate_bench_render PRIVATE ablate::engine ablate_defaults benchmark::benchmark)
+
+# The viewer's GPU ray caster (needs a display: xvfb-run -a ablate_bench_viewer).
+if(TARGET ablate_viewer)
+  find_package(glfw3 3.3 CONFIG REQUIRED)
+  find_package(OpenGL REQUIRED)
+  add_executable(ablate_bench_viewer bench_viewer.cpp)
+  target_compile_definitions(ablate_bench_viewer PRIVATE ABLATE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_link_libraries(ablate_bench_viewer PRIVATE ablate_viewer ablate_defaults glfw OpenGL::GL)
+endif()
