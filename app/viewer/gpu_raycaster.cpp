@@ -306,8 +306,8 @@ GpuRaycaster::GpuRaycaster(const HuVolume& ct, const ClassVolume& classes, const
 }
 
 GpuRaycaster::~GpuRaycaster() {
-  const GLuint tex[] = {densityTex_, fillTex_, huTex_, classTex_,
-                        alphaTex_, colorLutTex_, specTex_, mixTex_, colorTex_};
+  const GLuint tex[] = {densityTex_,  fillTex_, huTex_,  classTex_, alphaTex_,
+                        colorLutTex_, specTex_, mixTex_, colorTex_};
   glDeleteTextures(GLsizei(std::size(tex)), tex);
   glDeleteBuffers(1, &brickDistBuf_);
   if (fbo_ != 0) {
@@ -424,14 +424,16 @@ void GpuRaycaster::updateBrickDistance() {
   // Chessboard distance transform over the bricks (two raster passes over the 26-neighbourhood,
   // exact for this metric): 0 where a brick's maximum density has opacity.
   const auto at = [&](int x, int y, int z) {
-    return std::size_t(x) + std::size_t(nb_.x) * (std::size_t(y) + std::size_t(nb_.y) * std::size_t(z));
+    return std::size_t(x) +
+           std::size_t(nb_.x) * (std::size_t(y) + std::size_t(nb_.y) * std::size_t(z));
   };
   constexpr std::uint32_t kFar = 255;
   for (std::size_t b = 0; b < brickMax_.size(); ++b) {
     brickDist_[b] = (int(brickMax_[b]) + 1) * kOpacityScale < firstPositive_ ? kFar : 0;
   }
   const auto pass = [&](int dir) {
-    const int z0 = dir > 0 ? 0 : nb_.z - 1, y0 = dir > 0 ? 0 : nb_.y - 1, x0 = dir > 0 ? 0 : nb_.x - 1;
+    const int z0 = dir > 0 ? 0 : nb_.z - 1, y0 = dir > 0 ? 0 : nb_.y - 1,
+              x0 = dir > 0 ? 0 : nb_.x - 1;
     for (int z = z0; z >= 0 && z < nb_.z; z += dir) {
       for (int y = y0; y >= 0 && y < nb_.y; y += dir) {
         for (int x = x0; x >= 0 && x < nb_.x; x += dir) {
@@ -461,8 +463,8 @@ void GpuRaycaster::updateBrickDistance() {
   pass(1);
   pass(-1);
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, brickDistBuf_);
-  glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, GLsizeiptr(brickDist_.size() * sizeof(std::uint32_t)),
-                  brickDist_.data());
+  glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0,
+                  GLsizeiptr(brickDist_.size() * sizeof(std::uint32_t)), brickDist_.data());
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
   distValid_ = true;
 }
@@ -572,9 +574,10 @@ void GpuRaycaster::render(const render::Camera& camera, const render::RenderSett
     glBufferData(GL_SHADER_STORAGE_BUFFER, sizeof(zero), zero, GL_DYNAMIC_READ);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, counterBuf_);
   }
+  // Unit 4 is free (it held the per-brick maxima).
   const std::pair<GLenum, GLuint> units[] = {
       {GL_TEXTURE_3D, densityTex_}, {GL_TEXTURE_3D, fillTex_},    {GL_TEXTURE_3D, huTex_},
-      {GL_TEXTURE_3D, classTex_},   {GL_TEXTURE_3D, 0} /* unit 4: free */, {GL_TEXTURE_1D, alphaTex_},
+      {GL_TEXTURE_3D, classTex_},   {GL_TEXTURE_3D, 0},           {GL_TEXTURE_1D, alphaTex_},
       {GL_TEXTURE_1D, colorLutTex_}, {GL_TEXTURE_1D, specTex_},   {GL_TEXTURE_1D, mixTex_}};
   for (std::size_t u = 0; u < std::size(units); ++u) {
     glActiveTexture(GLenum(GL_TEXTURE0 + u));

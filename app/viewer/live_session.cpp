@@ -154,8 +154,9 @@ void LiveSession::setTissueResponse(int tissueClass, double attenuationPerMm,
       throw InputError("tissueClass", "no tissue class " + std::to_string(tissueClass));
     }
     // A newer value for a class replaces one still queued: only the latest reaches the step.
-    auto same = std::find_if(newTissue_.begin(), newTissue_.end(),
-                             [&](const devices::TissueEdit& e) { return e.tissueClass == tissueClass; });
+    auto same =
+        std::find_if(newTissue_.begin(), newTissue_.end(),
+                     [&](const devices::TissueEdit& e) { return e.tissueClass == tissueClass; });
     const devices::TissueEdit e{0.0, tissueClass, attenuationPerMm, thresholdJPerMl};
     if (same != newTissue_.end()) {
       *same = e;

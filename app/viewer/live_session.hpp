@@ -58,7 +58,8 @@ struct LiveStatus {
   std::string deviceName;
   // Absorption and threshold per tissue class in use, with edits still queued laid over them.
   std::vector<Tissue> tissues;
-  std::uint64_t tissueEditsApplied = 0;  // setTissueResponse edits applied so far (not replayed ones)
+  // setTissueResponse edits applied so far (replayed ones are not counted).
+  std::uint64_t tissueEditsApplied = 0;
 };
 
 struct LiveOptions {

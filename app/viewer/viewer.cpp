@@ -509,9 +509,11 @@ void Viewer::drawUi() {
       ImGui::Text("%s%s", t.name.c_str(), t.heatSink ? "  (heat sink)" : "");
       constexpr double kZero = 0.0, kMuMax = 10.0, kThrMax = 1e5;
       ImGui::PushItemWidth(120.0F);
-      bool changed = ImGui::DragScalar("mu /mm", ImGuiDataType_Double, &mu, 0.001F, &kZero, &kMuMax, "%.4f");
+      bool changed =
+          ImGui::DragScalar("mu /mm", ImGuiDataType_Double, &mu, 0.001F, &kZero, &kMuMax, "%.4f");
       ImGui::SameLine();
-      changed |= ImGui::DragScalar("J/mL", ImGuiDataType_Double, &thr, 1.0F, &kZero, &kThrMax, "%.0f");
+      changed |=
+          ImGui::DragScalar("J/mL", ImGuiDataType_Double, &thr, 1.0F, &kZero, &kThrMax, "%.0f");
       ImGui::PopItemWidth();
       ImGui::PopID();
       if (changed) {

@@ -134,7 +134,9 @@ Recorder::~Recorder() {
   }
 }
 
-void Recorder::write(const DeviceSample& sample) { writeLine(toJson(sample).dump() + "\n"); }
+void Recorder::write(const DeviceSample& sample) {
+  writeLine(toJson(sample).dump() + "\n");
+}
 
 void Recorder::write(const TissueEdit& edit) {
   const nlohmann::json j = {{"t", edit.timeS},

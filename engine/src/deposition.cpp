@@ -183,7 +183,8 @@ void AblationState::setTissueResponse(std::uint8_t tissueClass, double attenuati
   const std::uint8_t* cls = classes_.data();
   for (int z = 0; z < n.z; ++z) {
     for (int y = 0; y < n.y; ++y) {
-      const std::size_t row = std::size_t(n.x) * (std::size_t(y) + std::size_t(n.y) * std::size_t(z));
+      const std::size_t row =
+          std::size_t(n.x) * (std::size_t(y) + std::size_t(n.y) * std::size_t(z));
       const std::size_t brickRow =
           std::size_t(bricks_.x) *
           (std::size_t(y >> kBrickLog2) + std::size_t(bricks_.y) * std::size_t(z >> kBrickLog2));

@@ -101,7 +101,8 @@ int main(int argc, char** argv) {
     off("charring off", [](render::RenderSettings& r) { r.charring = false; });
     off("gradient mix off", [](render::RenderSettings& r) { r.gradientMix = false; });
     off("shading, charring off", [](render::RenderSettings& r) { r.shading = r.charring = false; });
-    off("empty-space skipping off", [](render::RenderSettings& r) { r.emptySpaceSkipping = false; });
+    off("empty-space skipping off",
+        [](render::RenderSettings& r) { r.emptySpaceSkipping = false; });
     for (Variant& v : vs) {  // warm-up (shader variants, LUTs) and the counters
       gpu.setCountSamples(true);
       gpu.render(cam, v.s, o);
@@ -115,7 +116,9 @@ int main(int argc, char** argv) {
         const auto t0 = std::chrono::steady_clock::now();
         gpu.render(cam, v.s, o);
         glFinish();
-        v.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        v.ms.push_back(
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                .count());
       }
     }
     const double ref = [&] {
@@ -129,8 +132,9 @@ int main(int argc, char** argv) {
     for (Variant& v : vs) {
       std::sort(v.ms.begin(), v.ms.end());
       const double med = v.ms[v.ms.size() / 2];
-      std::printf("%-26s %9.1f %7.2f %8.2f %12.2f %12.2f %12.2f\n", v.name, med, med / ref, 1000.0 / med,
-                  double(v.stats.samples) / px, double(v.stats.shaded) / px, double(v.stats.skips) / px);
+      std::printf("%-26s %9.1f %7.2f %8.2f %12.2f %12.2f %12.2f\n", v.name, med, med / ref,
+                  1000.0 / med, double(v.stats.samples) / px, double(v.stats.shaded) / px,
+                  double(v.stats.skips) / px);
     }
   }
   glfwDestroyWindow(w);

@@ -19,7 +19,9 @@ namespace {
 
 // One ray along +x through the centres of a chain of 10 mm voxels (1 mL each): a threshold of
 // T J/mL is T J per voxel and one step absorbs α = 1 − exp(−10 μ).
-double muForAlpha(double a) { return -std::log1p(-a) / 10.0; }
+double muForAlpha(double a) {
+  return -std::log1p(-a) / 10.0;
+}
 
 AblationState chain(int n, double alpha, double thresholdJ) {
   return homogeneousState({n, 1, 1}, 10.0, muForAlpha(alpha), thresholdJ, EnergyPrecision::Double);
@@ -186,8 +188,10 @@ TEST(TissueEdit, AThresholdEditMarksExactlyTheBricksHoldingTheClass) {
     for (int by = 0; by < nb.y; ++by) {
       for (int bx = 0; bx < nb.x; ++bx) {
         const std::size_t b =
-            std::size_t(bx) + std::size_t(nb.x) * (std::size_t(by) + std::size_t(nb.y) * std::size_t(bz));
-        EXPECT_EQ(st.brickVersion()[b], bz == 3 ? 1U : 0U) << bx << " " << by << " " << bz;  // z >= 24
+            std::size_t(bx) +
+            std::size_t(nb.x) * (std::size_t(by) + std::size_t(nb.y) * std::size_t(bz));
+        EXPECT_EQ(st.brickVersion()[b], bz == 3 ? 1U : 0U)
+            << bx << " " << by << " " << bz;  // z >= 24
       }
     }
   }

@@ -313,7 +313,8 @@ TEST(Viewer, TissueThresholdEditAppliesBetweenStepsIsRecordedAndReplays) {
   }
   const double lowered = 0.5 * before.thresholdJPerMl;
   v.session().setTissueResponse(liver, before.attenuationPerMm, lowered);
-  EXPECT_EQ(v.session().status().tissues[std::size_t(liver)].thresholdJPerMl, lowered);  // shown at once
+  EXPECT_EQ(v.session().status().tissues[std::size_t(liver)].thresholdJPerMl,
+            lowered);                                    // shown at once
   while (v.session().status().tissueEditsApplied < 1) {  // applied while paused
     ASSERT_TRUE(v.frame());
   }
@@ -379,8 +380,10 @@ TEST(Viewer, TissueEditAfterTheRunReDerivesTheFrame) {
   EXPECT_EQ(st1.emittedJ, st0.emittedJ);  // no step ran
   EXPECT_GT(st1.tumourAblatedMl + st1.healthyAblatedMl, 1.1 * ablated0);
   v.session().stop();
-  EXPECT_NEAR(st1.tumourAblatedMl + st1.healthyAblatedMl,
-              double(v.session().state().ablatedCount()) * v.scenarioCase().ct.grid().voxelVolumeMl(), 1e-9);
+  EXPECT_NEAR(
+      st1.tumourAblatedMl + st1.healthyAblatedMl,
+      double(v.session().state().ablatedCount()) * v.scenarioCase().ct.grid().voxelVolumeMl(),
+      1e-9);
   ASSERT_TRUE(v.frame());
   const render::Image after = v.readVolumeView();
   EXPECT_GT(compare(before, after, 0.05).fractionOver, 0.005);  // the ablated zone grew
