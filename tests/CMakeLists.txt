@@ -1,11 +1,12 @@
 find_package(GTest CONFIG REQUIRED)
 include(GoogleTest)
 
-# ablate_add_test(NAME SOURCES... [LIBS ...] [LABELS ...] [EMULATOR command...])
-# EMULATOR wraps discovery and every run (the viewer tests: xvfb-run -a ...).
+# ablate_add_test(NAME SOURCES... [LIBS ...] [LABELS ...] [EMULATOR command...] [LOCK resource])
+# EMULATOR wraps discovery and every run (the viewer tests: xvfb-run -a ...). LOCK: tests of
+# one resource never run at the same time (xvfb-run -a picks its display racily).
 # Tests that read ../shared/ carry the label `shared-data` and use tests/support/shared_data.hpp.
 function(ablate_add_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS;EMULATOR" ${ARGN})
+  cmake_parse_arguments(T "" "LOCK" "SOURCES;LIBS;LABELS;EMULATOR" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   target_link_libraries(${name} PRIVATE ${T_LIBS} ablate_defaults GTest::gtest GTest::gmock GTest::gtest_main)
@@ -17,9 +18,16 @@ function(ablate_add_test name)
   endif()
   # Labels are set after discovery: gtest_discover_tests' PROPERTIES splits a list value.
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 TEST_LIST ${name}_TESTS)
-  if(T_LABELS)
+  if(T_LABELS OR T_LOCK)
+    set(props "")
+    if(T_LABELS)
+      string(APPEND props " LABELS \"${T_LABELS}\"")
+    endif()
+    if(T_LOCK)
+      string(APPEND props " RESOURCE_LOCK ${T_LOCK}")
+    endif()
     set(script ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
-    file(WRITE ${script} "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${T_LABELS}\")\nendif()\n")
+    file(WRITE ${script} "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES${props})\nendif()\n")
     set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${script})
   endif()
 endfunction()

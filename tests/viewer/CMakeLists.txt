@@ -18,6 +18,7 @@ ablate_add_test(ablate_viewer_tests
   SOURCES viewer_test.cpp
   LIBS ablate_viewer glfw
   LABELS viewer
+  LOCK xvfb
   EMULATOR ${XVFB_RUN} -a env ${viewer_env})
 add_dependencies(ablate_viewer_tests ablate)
 target_compile_definitions(ablate_viewer_tests PRIVATE ABLATE_EXE="$<TARGET_FILE:ablate>")
