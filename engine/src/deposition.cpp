@@ -721,44 +721,6 @@ struct Marcher {
     return m.s.full > 0;
   }
 
-  // One interior full step (all eight neighbours exist) through the Splat8 kernel.
-  template <class Splat8>
-  [[gnu::always_inline]] inline double interiorStep(RayMarch& m, const glm::dvec3& p,
-                                                    const Splat8& splat8) {
-    constexpr int kLog = AblationState::kBrickLog2;
-    constexpr int kMask = (1 << kLog) - 1;
-    const int i0 = int(p.x), j0 = int(p.y), k0 = int(p.z);
-    const std::size_t base = std::size_t(i0) + std::size_t(j0) * sy + std::size_t(k0) * sz;
-    const std::size_t nbx = std::size_t(bricks.x), nbxy = nbx * std::size_t(bricks.y);
-    const std::size_t b0 = std::size_t(i0 >> kLog) + nbx * std::size_t(j0 >> kLog) +
-                           nbxy * std::size_t(k0 >> kLog);
-    if (b0 != m.brick) {
-      m.brick = b0;
-      m.uniformClass = brickClass[b0];
-    }
-    const double took = splat8(energy, cls, base, sy, sz, m.e, p.x - double(i0),
-                               p.y - double(j0), p.z - double(k0), m.uniformClass);
-    if (took > 0.0) {
-      // The cell reaches into the next brick along an axis where its lower corner is the
-      // brick's last voxel.
-      const unsigned dx = (i0 & kMask) == kMask ? 1U : 0U;
-      const unsigned dy = (j0 & kMask) == kMask ? 1U : 0U;
-      const unsigned dz = (k0 & kMask) == kMask ? 1U : 0U;
-      const std::uint64_t key = (std::uint64_t(b0) << 3) | dx | (dy << 1) | (dz << 2);
-      if (key != m.markedKey) {
-        m.markedKey = key;
-        for (unsigned z = 0; z <= dz; ++z) {
-          for (unsigned y = 0; y <= dy; ++y) {
-            for (unsigned x = 0; x <= dx; ++x) {
-              setVersion(b0 + x + nbx * y + nbxy * z);
-            }
-          }
-        }
-      }
-    }
-    return took;
-  }
-
   // Takes up `took` from the ray; true when that cut it off.
   static bool account(RayMarch& m, double took) {
     m.r.absorbedJ += took;
@@ -794,9 +756,11 @@ struct Marcher {
     auto checked = [&](std::int64_t end) {
       while (m.k < end) {
         const glm::dvec3 p = fullSample(m, m.k);
-        const double took =
-            interior(p) ? interiorStep(m, p, splat8) : splatTrilinear(p, m.e, full);
-        if (account(m, took)) {
+        if (interior(p)) {  // all eight neighbours exist: one step of the interior loop
+          if (!interiorRun(m, m.k + 1, splat8)) {
+            return false;
+          }
+        } else if (account(m, splatTrilinear(p, m.e, full))) {
           return false;
         }
       }
@@ -811,10 +775,12 @@ struct Marcher {
     checked(kEnd);
   }
 
-  // interiorStep and account over the interior samples [m.k, end), with the march's and the
-  // marcher's state in locals: the kernel's vector stores may alias anything, so fields read
-  // through `this` or `m` would be reloaded (and m.e stored and reloaded) at every step. The
-  // same operations in the same order as interiorStep + account. False when cut off.
+  // The interior samples [m.k, end) (all eight neighbours exist) through the Splat8 kernel,
+  // each taken up as account() does, with the march's and the marcher's state in locals: the
+  // kernel's vector stores may alias anything, so fields read through `this` or `m` would be
+  // reloaded (and m.e stored and reloaded) at every step. Marks the bricks it changed (a cell
+  // reaches into the next brick along an axis where its lower corner is the brick's last
+  // voxel). False when cut off.
   template <class Splat8>
   [[gnu::always_inline]] inline bool interiorRun(RayMarch& m, std::int64_t end,
                                                  const Splat8& splat8) {
