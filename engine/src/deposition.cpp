@@ -433,9 +433,8 @@ inline void trilinearAxis(double p, int n, int& i0, double& f) {
   f = p - double(i0);
 }
 
-// The dependency schedule of one deposition step: ray r may run once every earlier ray that
-// may touch one of its bricks is done (its predecessors). Ready rays are handed out lowest
-// index first, which keeps the order close to the sequential one (and its cache reuse).
+// Marches rays (or segments of them) through one deposition step's state; the schedule that
+// orders them is in depositImpl.
 template <class T>
 struct Marcher {
   const Grid& grid;
@@ -454,7 +453,7 @@ struct Marcher {
   SplatKernel kernel;
   double stepMm;
   double cutoffFraction;
-  // Per ray (a Marcher is copied for each ray): the brick box marked last.
+  // Per copy (one per ray, or per segment task with threads): the brick box marked last.
   mutable glm::ivec3 lastMarkedLo{-1};
   mutable glm::ivec3 lastMarkedHi{-1};
 
@@ -690,18 +689,18 @@ struct Marcher {
     }
   }
 
-  // Sets a march up for `ray`. Returns false when there are no full steps to march (no
-  // energy, missing the grid, or shorter than one step); finish() completes it either way.
-  bool start(RayMarch& m, const Ray& ray) const {
+  // Sets a march up for `ray` (with no full steps when it has no energy, misses the grid or
+  // is shorter than one step); finish() completes it either way.
+  void start(RayMarch& m, const Ray& ray) const {
     m = RayMarch{};
     m.e = ray.energyJ;
     if (!(m.e > 0.0)) {
       m.e = 0.0;
-      return false;
+      return;
     }
     m.c = clip(grid, grid.worldToIndexMatrix(), ray);
     if (!m.c.hit()) {
-      return false;
+      return;
     }
     m.s = stepsOf(m.c);
     m.stopBelow = cutoffFraction * ray.energyJ;
@@ -718,7 +717,6 @@ struct Marcher {
     if (m.kOut < m.kIn) {
       m.kIn = m.kOut = 0;
     }
-    return m.s.full > 0;
   }
 
   // Takes up `took` from the ray; true when that cut it off.
@@ -743,8 +741,8 @@ struct Marcher {
     if (m.cutOff) {
       return;
     }
+    auto full = [this](std::uint8_t cc) { return alphaFull[cc]; };
     if (kernel.type != SplatKernelType::Trilinear) {
-      auto full = [this](std::uint8_t cc) { return alphaFull[cc]; };
       while (m.k < kEnd) {
         if (account(m, splat(fullSample(m, m.k), m.e, full))) {
           return;
@@ -752,7 +750,6 @@ struct Marcher {
       }
       return;
     }
-    auto full = [this](std::uint8_t cc) { return alphaFull[cc]; };
     auto checked = [&](std::int64_t end) {
       while (m.k < end) {
         const glm::dvec3 p = fullSample(m, m.k);
@@ -884,7 +881,7 @@ struct Marcher {
   void segmentWith(RayMarch& m, const Ray& ray, bool first, std::int64_t kEnd, bool last,
                    const Splat8& splat8) {
     if (first) {
-      (void)start(m, ray);
+      start(m, ray);
     }
     stepsTo(m, kEnd, splat8);
     if (last) {
@@ -892,8 +889,8 @@ struct Marcher {
     }
   }
 
-  // Marches the full steps [m.k, kEnd) of `ray` (see segmentWith); call on a per-ray copy of
-  // the Marcher (it caches the last marked brick box).
+  // Marches the full steps [m.k, kEnd) of `ray` (see segmentWith); call on a copy of the
+  // Marcher per ray or task (it caches the last marked brick box).
   void segment(RayMarch& m, const Ray& ray, bool first, std::int64_t kEnd, bool last) {
 #if ABLATE_DEPOSIT_X86
     if constexpr (std::is_same_v<T, float>) {
