@@ -24,6 +24,38 @@ constexpr int kColorLo = -1024;
 constexpr int kColorLut = 4096;
 constexpr int kSpecLut = 1024;
 
+// Four lanes, in GCC/Clang vector extensions (SSE2 on x86-64, NEON on arm64, scalar code
+// elsewhere): one lane per line of voxels through a sample's cell.
+using F4 = float __attribute__((vector_size(16)));
+using I4 = std::int32_t __attribute__((vector_size(16)));
+
+float hsum(F4 v) {
+  return (v[0] + v[1]) + (v[2] + v[3]);
+}
+
+// Four unaligned 32-bit words, one per lane: the four bytes (or two int16) a line holds.
+template <class T>
+I4 words(const T* a, const T* b, const T* c, const T* d) {
+  I4 r;
+  std::memcpy(&r[0], a, 4);  // NOLINT(bugprone-sizeof-expression): four bytes per lane
+  std::memcpy(&r[1], b, 4);
+  std::memcpy(&r[2], c, 4);
+  std::memcpy(&r[3], d, 4);
+  return r;
+}
+
+// Byte t (in memory order) of each lane's word, as float.
+F4 byteLane(I4 w, int t) {
+  const int shift = std::endian::native == std::endian::little ? 8 * t : 8 * (3 - t);
+  return __builtin_convertvector((w >> shift) & 0xFF, F4);
+}
+
+// int16 t (0 or 1, in memory order) of each lane's word, as float.
+F4 shortLane(I4 w, int t) {
+  const bool low = (std::endian::native == std::endian::little) == (t == 0);
+  return __builtin_convertvector(low ? (w << 16) >> 16 : w >> 16, F4);
+}
+
 // The bits of an energy: equal bits, equal derived bytes (whatever the value compares as).
 template <class T>
 auto bitsOf(T v) {
@@ -677,14 +709,15 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
             ++samples;
             const auto fx = float(pc.x - ix), fy = float(pc.y - iy), fz = float(pc.z - iz);
             const std::ptrdiff_t q = (ix + 1) + px * (iy + 1) + pxy * (iz + 1);
-            const float w000 = (1 - fx) * (1 - fy) * (1 - fz), w100 = fx * (1 - fy) * (1 - fz);
-            const float w010 = (1 - fx) * fy * (1 - fz), w110 = fx * fy * (1 - fz);
-            const float w001 = (1 - fx) * (1 - fy) * fz, w101 = fx * (1 - fy) * fz;
-            const float w011 = (1 - fx) * fy * fz, w111 = fx * fy * fz;
+            // Lanes are the four x-lines of the cell, (y, z) = (0,0) (1,0) (0,1) (1,1); each
+            // line's word holds its voxels at x − 1, x, x + 1, x + 2. Interpolating along x
+            // first and then over the lanes with wYZ is trilinear interpolation.
             const std::uint8_t* d0 = den + q;
-            const float dens = w000 * d0[0] + w100 * d0[1] + w010 * d0[px] + w110 * d0[px + 1] +
-                               w001 * d0[pxy] + w101 * d0[pxy + 1] + w011 * d0[pxy + px] +
-                               w111 * d0[pxy + px + 1];
+            const F4 wYZ = {(1 - fy) * (1 - fz), fy * (1 - fz), (1 - fy) * fz, fy * fz};
+            const I4 core = words(d0 - 1, d0 - 1 + px, d0 - 1 + pxy, d0 - 1 + px + pxy);
+            const F4 c0 = byteLane(core, 1), c1 = byteLane(core, 2);
+            const F4 lineW = (1 - fx) * c0 + fx * c1;  // the value on each x-line
+            const float dens = hsum(lineW * wYZ);
             const int nxI = ix + (fx >= 0.5F ? 1 : 0), nyI = iy + (fy >= 0.5F ? 1 : 0),
                       nzI = iz + (fz >= 0.5F ? 1 : 0);
             if (outline && fil[(nxI + 1) + px * (nyI + 1) + pxy * (nzI + 1)] == 255) {
@@ -696,9 +729,8 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
             }
             // Colour: V_O interpolated in the same cell, then classified.
             const std::int16_t* h0 = hu + (ix + nx * iy + nxy * iz);
-            const float huS = w000 * h0[0] + w100 * h0[1] + w010 * h0[nx] + w110 * h0[nx + 1] +
-                              w001 * h0[nxy] + w101 * h0[nxy + 1] + w011 * h0[nxy + nx] +
-                              w111 * h0[nxy + nx + 1];
+            const I4 hw = words(h0, h0 + nx, h0 + nxy, h0 + nx + nxy);
+            const float huS = hsum(((1 - fx) * shortLane(hw, 0) + fx * shortLane(hw, 1)) * wYZ);
             const int ci = std::clamp(int(std::floor(huS + 0.5F)) - kColorLo, 0, kColorLut - 1);
             glm::vec3 col = pr.color[std::size_t(ci)];
             const std::uint8_t cNear = cls[nxI + nx * nyI + nxy * nzI];
@@ -711,7 +743,9 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
               const std::uint8_t* f0 = fil + q;
               const std::array<std::ptrdiff_t, 8> off = {0,   1,       px,       px + 1,
                                                          pxy, pxy + 1, pxy + px, pxy + px + 1};
-              const std::array<float, 8> w = {w000, w100, w010, w110, w001, w101, w011, w111};
+              const std::array<float, 8> w = {
+                  (1 - fx) * wYZ[0], fx * wYZ[0], (1 - fx) * wYZ[1], fx * wYZ[1],
+                  (1 - fx) * wYZ[2], fx * wYZ[2], (1 - fx) * wYZ[3], fx * wYZ[3]};
               float fsum = 0.0F, wsum = 0.0F;
               for (int c = 0; c < 8; ++c) {
                 const std::uint8_t b8 = f0[off[std::size_t(c)]];
@@ -730,21 +764,25 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
             }
             if (s.shading) {
               // Central differences per corner, weighted like the value: the gradient of the
-              // trilinearly interpolated central-difference field.
-              const auto grad = [&](const std::uint8_t* v0) {
-                const std::array<std::ptrdiff_t, 8> off = {0,   1,       px,       px + 1,
-                                                           pxy, pxy + 1, pxy + px, pxy + px + 1};
-                const std::array<float, 8> w = {w000, w100, w010, w110, w001, w101, w011, w111};
-                glm::vec3 gsum(0.0F);
-                for (int c = 0; c < 8; ++c) {
-                  const std::uint8_t* v = v0 + off[std::size_t(c)];
-                  gsum += w[std::size_t(c)] * glm::vec3(float(v[1]) - float(v[-1]),
-                                                        float(v[px]) - float(v[-px]),
-                                                        float(v[pxy]) - float(v[-pxy]));
-                }
-                return gsum;
-              };
-              glm::vec3 gi = grad(d0);
+              // trilinearly interpolated central-difference field. Per x-line, the
+              // interpolated x-difference is (1 − fx)(v[x+1] − v[x−1]) + fx(v[x+2] − v[x]);
+              // the y- and z-differences come from the values of the x-lines beside the
+              // cell's (lanes y = −1, 2 and z = −1, 2), in the same lane order as wYZ.
+              const I4 ys = words(d0 - 1 - px, d0 - 1 + 2 * px, d0 - 1 - px + pxy,
+                                  d0 - 1 + 2 * px + pxy);  // (−1,0) (2,0) (−1,1) (2,1)
+              const I4 zs = words(d0 - 1 - pxy, d0 - 1 + px - pxy, d0 - 1 + 2 * pxy,
+                                  d0 - 1 + px + 2 * pxy);  // (0,−1) (1,−1) (0,2) (1,2)
+              const F4 lineDx =
+                  (1 - fx) * (c1 - byteLane(core, 0)) + fx * (byteLane(core, 3) - c0);
+              const F4 ysW = (1 - fx) * byteLane(ys, 1) + fx * byteLane(ys, 2);
+              const F4 zsW = (1 - fx) * byteLane(zs, 1) + fx * byteLane(zs, 2);
+              const F4 sign = {1.0F, -1.0F, 1.0F, -1.0F};
+              // Lane (j, k) of wYZ pairs with y-line j ± 1 and z-line k ± 1 of the core.
+              const F4 swapY = __builtin_shufflevector(lineW, lineW, 1, 0, 3, 2);
+              const F4 swapZ = __builtin_shufflevector(lineW, lineW, 2, 3, 0, 1);
+              const F4 lineDy = (swapY - ysW) * sign;
+              const F4 lineDz = (swapZ - zsW) * __builtin_shufflevector(sign, sign, 0, 0, 1, 1);
+              glm::vec3 gi(hsum(lineDx * wYZ), hsum(lineDy * wYZ), hsum(lineDz * wYZ));
               if (s.gradientMix) {
                 const float wo = pr.mixWeight[cNear];
                 if (wo > 0.0F) {
