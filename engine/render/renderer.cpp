@@ -33,6 +33,16 @@ float hsum(F4 v) {
   return (v[0] + v[1]) + (v[2] + v[3]);
 }
 
+// The sums of three vectors' lanes, in lanes 0..2, each added as hsum adds.
+F4 hsum3(F4 a, F4 b, F4 c) {
+  const F4 ab =
+      __builtin_shufflevector(a, b, 0, 4, 2, 6) + __builtin_shufflevector(a, b, 1, 5, 3, 7);
+  const F4 cc =
+      __builtin_shufflevector(c, c, 0, 2, 0, 2) + __builtin_shufflevector(c, c, 1, 3, 1, 3);
+  // ab = (a0+a1, b0+b1, a2+a3, b2+b3), cc = (c0+c1, c2+c3, ..)
+  return __builtin_shufflevector(ab, cc, 0, 1, 4, 4) + __builtin_shufflevector(ab, cc, 2, 3, 5, 5);
+}
+
 // Four unaligned 32-bit words, one per lane: the four bytes (or two int16) a line holds.
 template <class T>
 I4 words(const T* a, const T* b, const T* c, const T* d) {
@@ -731,7 +741,10 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
             const std::int16_t* h0 = hu + (ix + nx * iy + nxy * iz);
             const I4 hw = words(h0, h0 + nx, h0 + nxy, h0 + nx + nxy);
             const float huS = hsum(((1 - fx) * shortLane(hw, 0) + fx * shortLane(hw, 1)) * wYZ);
-            const int ci = std::clamp(int(std::floor(huS + 0.5F)) - kColorLo, 0, kColorLut - 1);
+            // Rounded to the nearest HU: truncation of a positive value is its floor (huS is
+            // an interpolation of int16 values, so the offset keeps it positive).
+            const int ci =
+                std::clamp(int(huS + (0.5F + 32768.0F)) - (32768 + kColorLo), 0, kColorLut - 1);
             glm::vec3 col = pr.color[std::size_t(ci)];
             const std::uint8_t cNear = cls[nxI + nx * nyI + nxy * nzI];
             if (tumour >= 0 && cNear == tumour) {
@@ -772,8 +785,7 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
                                   d0 - 1 + 2 * px + pxy);  // (−1,0) (2,0) (−1,1) (2,1)
               const I4 zs = words(d0 - 1 - pxy, d0 - 1 + px - pxy, d0 - 1 + 2 * pxy,
                                   d0 - 1 + px + 2 * pxy);  // (0,−1) (1,−1) (0,2) (1,2)
-              const F4 lineDx =
-                  (1 - fx) * (c1 - byteLane(core, 0)) + fx * (byteLane(core, 3) - c0);
+              const F4 lineDx = (1 - fx) * (c1 - byteLane(core, 0)) + fx * (byteLane(core, 3) - c0);
               const F4 ysW = (1 - fx) * byteLane(ys, 1) + fx * byteLane(ys, 2);
               const F4 zsW = (1 - fx) * byteLane(zs, 1) + fx * byteLane(zs, 2);
               const F4 sign = {1.0F, -1.0F, 1.0F, -1.0F};
@@ -782,7 +794,8 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
               const F4 swapZ = __builtin_shufflevector(lineW, lineW, 2, 3, 0, 1);
               const F4 lineDy = (swapY - ysW) * sign;
               const F4 lineDz = (swapZ - zsW) * __builtin_shufflevector(sign, sign, 0, 0, 1, 1);
-              glm::vec3 gi(hsum(lineDx * wYZ), hsum(lineDy * wYZ), hsum(lineDz * wYZ));
+              const F4 gs = hsum3(lineDx * wYZ, lineDy * wYZ, lineDz * wYZ);
+              glm::vec3 gi(gs[0], gs[1], gs[2]);
               if (s.gradientMix) {
                 const float wo = pr.mixWeight[cNear];
                 if (wo > 0.0F) {
@@ -792,12 +805,12 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
               const glm::vec3 gw = pr.gradToWorld * gi;
               const float glen = glm::length(gw);
               if (glen > 1e-3F) {
-                const glm::vec3 nrm = -gw / glen;  // density rises inwards: normal points out
-                const float ndl = std::abs(glm::dot(nrm, lightDir));
+                const float inv = 1.0F / glen;
+                const float ndl = std::min(std::abs(glm::dot(gw, lightDir)) * inv, 1.0F);
                 const float spec = pr.spec[std::size_t(int(ndl * float(kSpecLut)))];
                 col = col * (s.phong.ambient + s.phong.diffuse * ndl) + glm::vec3(spec);
                 if (depth < 0.0F && A + (1.0F - A) * alpha >= 0.5F) {
-                  normal = nrm;
+                  normal = -gw * inv;  // density rises inwards: the normal points out
                 }
               }
             }
