@@ -33,10 +33,6 @@ layout(binding = 0) uniform sampler3D uDensity;  // R8, linear: the trilinear de
 layout(binding = 1) uniform usampler3D uFill;
 layout(binding = 2) uniform sampler3D uHu;  // R16_SNORM, linear
 layout(binding = 3) uniform usampler3D uClass;
-layout(binding = 5) uniform sampler1D uAlpha;
-layout(binding = 6) uniform sampler1D uColor;
-layout(binding = 7) uniform sampler1D uSpec;
-layout(binding = 8) uniform sampler1D uMix;
 uniform vec3 uEyeIdx;
 uniform vec3 uForward;
 uniform vec3 uRight;
@@ -70,6 +66,12 @@ uniform ivec3 uNb;
 // (over the brick and a one-voxel halo) has opacity; 0 for such a brick itself.
 layout(std430, binding = 1) readonly buffer BrickDistance { uint uBrickDist[]; };
 layout(std430, binding = 0) buffer Counters { uint cSamples; uint cShaded; uint cSkips; };
+// The lookup tables of renderer.cpp's Prepared, in storage buffers: a texelFetch costs Mesa's
+// software rasteriser several times a buffer load (≈ 30 % of a frame for the opacity alone).
+layout(std430, binding = 2) readonly buffer AlphaLut { float uAlpha[]; };
+layout(std430, binding = 3) readonly buffer ColorLut { vec4 uColor[]; };
+layout(std430, binding = 4) readonly buffer SpecLut { float uSpec[]; };
+layout(std430, binding = 5) readonly buffer MixLut { float uMix[]; };
 out vec4 fragColor;
 
 // Trilinear density (bytes) at an unpadded index position; the texture carries a zero ring.
@@ -112,92 +114,97 @@ void main() {
     vec3 lightDir = -dw;
     int k = int(ceil(t0 / uDt));
     int kEnd = int(floor(t1 / uDt));
+    // Two loops: the inner one only finds the next sample with opacity (skipping empty
+    // bricks), the outer one shades it. A software rasteriser runs every branch of a loop
+    // body for all lanes (masked), so shading inside the search loop would cost every sample.
     while (k <= kEnd) {
-      float tk = float(k) * uDt;
-      vec3 pc = clamp(oi + tk * di, vec3(0.0), uBoxHi);
-      ivec3 ii = ivec3(pc);
-      if (uSkip != 0) {
-        // Every brick of the cube [b − (d−1), b + (d−1)] lacks opacity: jump to where the ray
-        // leaves the cube. Skipped samples would all have had alpha 0.
-        ivec3 b = ii >> 3;
-        int d = int(uBrickDist[b.x + uNb.x * (b.y + uNb.y * b.z)]);
-        if (d > 0) {
-          vec3 lo = vec3((b - (d - 1)) * 8);
-          vec3 hi = vec3((b + d) * 8);
-          float tExit = 3.0e38;
-          for (int a = 0; a < 3; ++a) {
-            if (di[a] > 1e-12) tExit = min(tExit, (hi[a] - oi[a]) / di[a]);
-            else if (di[a] < -1e-12) tExit = min(tExit, (lo[a] - oi[a]) / di[a]);
-          }
-          k = max(k + 1, int(ceil(tExit / uDt)));
-          ++nSkips;
-          continue;
-        }
-      }
-      vec3 f = pc - vec3(ii);
-      float w[8];
-      w[0] = (1.0 - f.x) * (1.0 - f.y) * (1.0 - f.z);
-      w[1] = f.x * (1.0 - f.y) * (1.0 - f.z);
-      w[2] = (1.0 - f.x) * f.y * (1.0 - f.z);
-      w[3] = f.x * f.y * (1.0 - f.z);
-      w[4] = (1.0 - f.x) * (1.0 - f.y) * f.z;
-      w[5] = f.x * (1.0 - f.y) * f.z;
-      w[6] = (1.0 - f.x) * f.y * f.z;
-      w[7] = f.x * f.y * f.z;
-      ivec3 q = ii + 1;
-      float dens = dLin(pc);
-      float alpha = texelFetch(uAlpha, int(dens * 8.0), 0).r;
-      ++nSamples;
-      if (alpha > 0.0) {
-        ++nShaded;
-        ivec3 nI = ii + ivec3(greaterThanEqual(f, vec3(0.5)));
-        float huS = huLin(pc);
-        int ci = clamp(int(floor(huS + 0.5)) + 1024, 0, 4095);
-        vec3 col = texelFetch(uColor, ci, 0).rgb;
-        int cNear = int(texelFetch(uClass, nI, 0).r);
-        if (uTumour >= 0 && cNear == uTumour) col += (uTint - col) * uTintStrength;
-        if (uCharring != 0) {
-          float fsum = 0.0;
-          float wsum = 0.0;
-          for (int c = 0; c < 8; ++c) {
-            uint b8 = texelFetch(uFill, q + ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1), 0).r;
-            if (b8 == 0u) continue;
-            fsum += w[c] * float(b8 == 255u ? 253u : b8 - 1u);
-            wsum += w[c];
-          }
-          if (wsum > 0.0) {
-            float fl = fsum / (wsum * 253.0);
-            float cc = clamp((fl - uCharStart) / (1.0 - uCharStart), 0.0, 1.0);
-            col *= 1.0 - uCharDark * cc;
-          }
-        }
-        if (uShading != 0) {
-          // Σ_c w_c (v[c+e] − v[c−e]) of renderer.cpp is the trilinear field at p ± e.
-          vec3 gi = vec3(dLin(pc + vec3(1, 0, 0)) - dLin(pc - vec3(1, 0, 0)),
-                         dLin(pc + vec3(0, 1, 0)) - dLin(pc - vec3(0, 1, 0)),
-                         dLin(pc + vec3(0, 0, 1)) - dLin(pc - vec3(0, 0, 1)));
-          if (uGradientMix != 0) {
-            float wo = texelFetch(uMix, cNear, 0).r;
-            if (wo > 0.0) {
-              vec3 gh = vec3(huLin(pc + vec3(1, 0, 0)) - huLin(pc - vec3(1, 0, 0)),
-                             huLin(pc + vec3(0, 1, 0)) - huLin(pc - vec3(0, 1, 0)),
-                             huLin(pc + vec3(0, 0, 1)) - huLin(pc - vec3(0, 0, 1)));
-              gi = (1.0 - wo) * gi + wo * (gh * (255.0 / 1000.0));
+      vec3 pc;
+      ivec3 ii;
+      float alpha = 0.0;
+      while (k <= kEnd) {
+        float tk = float(k) * uDt;
+        pc = clamp(oi + tk * di, vec3(0.0), uBoxHi);
+        ii = ivec3(pc);
+        if (uSkip != 0) {
+          // Every brick of the cube [b − (d−1), b + (d−1)] lacks opacity: jump to where the
+          // ray leaves the cube. Skipped samples would all have had alpha 0.
+          ivec3 b = ii >> 3;
+          int d = int(uBrickDist[b.x + uNb.x * (b.y + uNb.y * b.z)]);
+          if (d > 0) {
+            vec3 lo = vec3((b - (d - 1)) * 8);
+            vec3 hi = vec3((b + d) * 8);
+            vec3 tHi = (hi - oi) / di;
+            vec3 tLo = (lo - oi) / di;
+            float tExit = 3.0e38;
+            for (int a = 0; a < 3; ++a) {
+              if (di[a] > 1e-12) tExit = min(tExit, tHi[a]);
+              else if (di[a] < -1e-12) tExit = min(tExit, tLo[a]);
             }
-          }
-          vec3 gw = uGradToWorld * gi;
-          float glen = length(gw);
-          if (glen > 1e-3) {
-            vec3 nrm = -gw / glen;
-            float ndl = abs(dot(nrm, lightDir));
-            float sp = texelFetch(uSpec, int(ndl * 1024.0), 0).r;
-            col = col * (uAmbient + uDiffuse * ndl) + vec3(sp);
+            k = max(k + 1, int(ceil(tExit / uDt)));
+            ++nSkips;
+            continue;
           }
         }
-        C += (1.0 - A) * alpha * col;
-        A += (1.0 - A) * alpha;
-        if (A >= uEarly) break;
+        alpha = uAlpha[int(dLin(pc) * 8.0)];
+        ++nSamples;
+        if (alpha > 0.0) break;
+        ++k;
       }
+      if (k > kEnd) break;
+      vec3 f = pc - vec3(ii);
+      ++nShaded;
+      ivec3 nI = ii + ivec3(greaterThanEqual(f, vec3(0.5)));
+      float huS = huLin(pc);
+      int ci = clamp(int(floor(huS + 0.5)) + 1024, 0, 4095);
+      vec3 col = uColor[ci].rgb;
+      int cNear = int(texelFetch(uClass, nI, 0).r);
+      if (uTumour >= 0 && cNear == uTumour) col += (uTint - col) * uTintStrength;
+      if (uCharring != 0) {
+        float fsum = 0.0;
+        float wsum = 0.0;
+        ivec3 q = ii + 1;
+        for (int c = 0; c < 8; ++c) {
+          ivec3 e = ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
+          uint b8 = texelFetch(uFill, q + e, 0).r;
+          if (b8 == 0u) continue;
+          // The corner's trilinear weight, as renderer.cpp's w[c].
+          vec3 we = mix(1.0 - f, f, vec3(e));
+          float wc = we.x * we.y * we.z;
+          fsum += wc * float(b8 == 255u ? 253u : b8 - 1u);
+          wsum += wc;
+        }
+        if (wsum > 0.0) {
+          float fl = fsum / (wsum * 253.0);
+          float cc = clamp((fl - uCharStart) / (1.0 - uCharStart), 0.0, 1.0);
+          col *= 1.0 - uCharDark * cc;
+        }
+      }
+      if (uShading != 0) {
+        // Σ_c w_c (v[c+e] − v[c−e]) of renderer.cpp is the trilinear field at p ± e.
+        vec3 gi = vec3(dLin(pc + vec3(1, 0, 0)) - dLin(pc - vec3(1, 0, 0)),
+                       dLin(pc + vec3(0, 1, 0)) - dLin(pc - vec3(0, 1, 0)),
+                       dLin(pc + vec3(0, 0, 1)) - dLin(pc - vec3(0, 0, 1)));
+        if (uGradientMix != 0) {
+          float wo = uMix[cNear];
+          if (wo > 0.0) {
+            vec3 gh = vec3(huLin(pc + vec3(1, 0, 0)) - huLin(pc - vec3(1, 0, 0)),
+                           huLin(pc + vec3(0, 1, 0)) - huLin(pc - vec3(0, 1, 0)),
+                           huLin(pc + vec3(0, 0, 1)) - huLin(pc - vec3(0, 0, 1)));
+            gi = (1.0 - wo) * gi + wo * (gh * (255.0 / 1000.0));
+          }
+        }
+        vec3 gw = uGradToWorld * gi;
+        float glen = length(gw);
+        if (glen > 1e-3) {
+          vec3 nrm = -gw / glen;
+          float ndl = abs(dot(nrm, lightDir));
+          float sp = uSpec[min(int(ndl * 1024.0), 1024)];
+          col = col * (uAmbient + uDiffuse * ndl) + vec3(sp);
+        }
+      }
+      C += (1.0 - A) * alpha * col;
+      A += (1.0 - A) * alpha;
+      if (A >= uEarly) break;
       ++k;
     }
   }
@@ -241,15 +248,23 @@ GLuint texture3D(GLenum internal, GLenum format, GLenum type, glm::ivec3 size, c
   return t;
 }
 
-GLuint texture1D(GLenum internal, GLenum format, int size) {
-  GLuint t = 0;
-  glGenTextures(1, &t);
-  glBindTexture(GL_TEXTURE_1D, t);
-  glTexParameteri(GL_TEXTURE_1D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-  glTexParameteri(GL_TEXTURE_1D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-  glTexParameteri(GL_TEXTURE_1D, GL_TEXTURE_MAX_LEVEL, 0);
-  glTexImage1D(GL_TEXTURE_1D, 0, GLint(internal), size, 0, format, GL_FLOAT, nullptr);
-  return t;
+// A storage buffer of n values of T (a lookup table), filled later by lutUpload.
+template <class T>
+GLuint lutBuffer(int n) {
+  GLuint b = 0;
+  glGenBuffers(1, &b);
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, b);
+  glBufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(std::size_t(n) * sizeof(T)), nullptr,
+               GL_DYNAMIC_DRAW);
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+  return b;
+}
+
+template <class T>
+void lutUpload(GLuint b, const std::vector<T>& v) {
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, b);
+  glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, GLsizeiptr(v.size() * sizeof(T)), v.data());
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
 }
 
 }  // namespace
@@ -299,17 +314,17 @@ GpuRaycaster::GpuRaycaster(const HuVolume& ct, const ClassVolume& classes, const
   glBufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(brickDist_.size() * sizeof(std::uint32_t)),
                brickDist_.data(), GL_DYNAMIC_DRAW);
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
-  alphaTex_ = texture1D(GL_R32F, GL_RED, kOpacityLut);
-  colorLutTex_ = texture1D(GL_RGBA32F, GL_RGBA, kColorLut);
-  specTex_ = texture1D(GL_R32F, GL_RED, kSpecLut + 1);
-  mixTex_ = texture1D(GL_R32F, GL_RED, 256);
+  alphaBuf_ = lutBuffer<float>(kOpacityLut);
+  colorLutBuf_ = lutBuffer<glm::vec4>(kColorLut);
+  specBuf_ = lutBuffer<float>(kSpecLut + 1);
+  mixBuf_ = lutBuffer<float>(256);
 }
 
 GpuRaycaster::~GpuRaycaster() {
-  const GLuint tex[] = {densityTex_,  fillTex_, huTex_,  classTex_, alphaTex_,
-                        colorLutTex_, specTex_, mixTex_, colorTex_};
+  const GLuint tex[] = {densityTex_, fillTex_, huTex_, classTex_, colorTex_};
   glDeleteTextures(GLsizei(std::size(tex)), tex);
-  glDeleteBuffers(1, &brickDistBuf_);
+  const GLuint buf[] = {brickDistBuf_, alphaBuf_, colorLutBuf_, specBuf_, mixBuf_};
+  glDeleteBuffers(GLsizei(std::size(buf)), buf);
   if (fbo_ != 0) {
     glDeleteFramebuffers(1, &fbo_);
   }
@@ -407,14 +422,12 @@ void GpuRaycaster::buildLuts(double stepVoxels) {
       break;
     }
   }
-  glBindTexture(GL_TEXTURE_1D, alphaTex_);
-  glTexSubImage1D(GL_TEXTURE_1D, 0, 0, kOpacityLut, GL_RED, GL_FLOAT, alpha.data());
+  lutUpload(alphaBuf_, alpha);
   std::vector<glm::vec4> color(kColorLut);
   for (int i = 0; i < kColorLut; ++i) {
     color[std::size_t(i)] = glm::vec4(tf_.color(double(kColorLo + i)), 1.0F);
   }
-  glBindTexture(GL_TEXTURE_1D, colorLutTex_);
-  glTexSubImage1D(GL_TEXTURE_1D, 0, 0, kColorLut, GL_RGBA, GL_FLOAT, color.data());
+  lutUpload(colorLutBuf_, color);
   lutsValid_ = true;
   lutStep_ = stepVoxels;
   distValid_ = false;  // firstPositive_ may have moved
@@ -484,8 +497,7 @@ void GpuRaycaster::render(const render::Camera& camera, const render::RenderSett
     for (int i = 0; i <= kSpecLut; ++i) {
       spec[std::size_t(i)] = s.phong.specular * std::pow(float(i) / float(kSpecLut), s.phong.shininess);
     }
-    glBindTexture(GL_TEXTURE_1D, specTex_);
-    glTexSubImage1D(GL_TEXTURE_1D, 0, 0, kSpecLut + 1, GL_RED, GL_FLOAT, spec.data());
+    lutUpload(specBuf_, spec);
     specShininess_ = s.phong.shininess;
     specStrength_ = s.phong.specular;
   }
@@ -494,8 +506,7 @@ void GpuRaycaster::render(const render::Camera& camera, const render::RenderSett
     for (std::size_t c = 0; c < 256; ++c) {
       mix[c] = float(std::exp(-double(mixAtten_[c]) * s.gradientMixLengthMm));
     }
-    glBindTexture(GL_TEXTURE_1D, mixTex_);
-    glTexSubImage1D(GL_TEXTURE_1D, 0, 0, 256, GL_RED, GL_FLOAT, mix.data());
+    lutUpload(mixBuf_, mix);
     mixLength_ = s.gradientMixLengthMm;
   }
   if (fbo_ == 0 || fbW_ != s.widthPx || fbH_ != s.heightPx) {
@@ -547,6 +558,10 @@ void GpuRaycaster::render(const render::Camera& camera, const render::RenderSett
   glUniform3i(loc("uN"), n_.x, n_.y, n_.z);
   glUniform3i(loc("uNb"), nb_.x, nb_.y, nb_.z);
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, brickDistBuf_);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, alphaBuf_);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 3, colorLutBuf_);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, specBuf_);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 5, mixBuf_);
   const glm::dvec3 boxHi = glm::dvec3(n_ - 1) - 1e-4;
   glUniform3f(loc("uBoxHi"), float(boxHi.x), float(boxHi.y), float(boxHi.z));
   glUniform1f(loc("uDt"), float(s.stepVoxels * grid_.minSpacingMm()));
@@ -574,14 +589,10 @@ void GpuRaycaster::render(const render::Camera& camera, const render::RenderSett
     glBufferData(GL_SHADER_STORAGE_BUFFER, sizeof(zero), zero, GL_DYNAMIC_READ);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, counterBuf_);
   }
-  // Unit 4 is free (it held the per-brick maxima).
-  const std::pair<GLenum, GLuint> units[] = {
-      {GL_TEXTURE_3D, densityTex_}, {GL_TEXTURE_3D, fillTex_},    {GL_TEXTURE_3D, huTex_},
-      {GL_TEXTURE_3D, classTex_},   {GL_TEXTURE_3D, 0},           {GL_TEXTURE_1D, alphaTex_},
-      {GL_TEXTURE_1D, colorLutTex_}, {GL_TEXTURE_1D, specTex_},   {GL_TEXTURE_1D, mixTex_}};
+  const GLuint units[] = {densityTex_, fillTex_, huTex_, classTex_};
   for (std::size_t u = 0; u < std::size(units); ++u) {
     glActiveTexture(GLenum(GL_TEXTURE0 + u));
-    glBindTexture(units[u].first, units[u].second);
+    glBindTexture(GL_TEXTURE_3D, units[u]);
   }
   glActiveTexture(GL_TEXTURE0);
   glBindVertexArray(vao_);

@@ -69,7 +69,7 @@ class GpuRaycaster {
 
   GLuint program_ = 0, vao_ = 0;
   GLuint densityTex_ = 0, fillTex_ = 0, huTex_ = 0, classTex_ = 0, brickDistBuf_ = 0;
-  GLuint alphaTex_ = 0, colorLutTex_ = 0, specTex_ = 0, mixTex_ = 0;
+  GLuint alphaBuf_ = 0, colorLutBuf_ = 0, specBuf_ = 0, mixBuf_ = 0;  // lookup tables (SSBOs)
   GLuint fbo_ = 0, colorTex_ = 0;
   GLuint counterBuf_ = 0;
   bool countSamples_ = false;
