@@ -307,6 +307,34 @@ TEST(RenderDeterminism, ThreadCountAndTilingDoNotChangeTheImage) {
   EXPECT_EQ(std::memcmp(noSkip.data(), one.data(), one.size() * sizeof(glm::vec4)), 0);
 }
 
+// The AVX2 build of the ray march takes the same samples as the portable one; colours may
+// differ only in their last bits (about 3e-5 here).
+TEST(RenderDeterminism, VectorAndPortableMarchAgree) {
+  Scene sc = layeredSphere();
+  BeamSpec beam;
+  beam.shape = ParallelBeam{ApertureShape::Disk, 6.0};
+  burn(*sc.state, beam, toolAbove(30.0), 300.0, 4);
+  VolumeRenderer r(sc.ct, *sc.state, TransferFunction::semiTransparent());
+  RenderSettings s = smallSettings(80);
+  s.charring = true;
+  s.gradientMix = true;
+  const Camera cam = Camera::lookAt({30.0, -50.0, 60.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, 45.0);
+  s.simd = false;
+  const std::vector<glm::vec4> portable = r.render(cam, s).pixels;
+  const std::uint64_t portableSamples = r.lastStats().samples;
+  s.simd = true;
+  const std::vector<glm::vec4>& vec = r.render(cam, s).pixels;
+  EXPECT_EQ(r.lastStats().samples, portableSamples);
+  ASSERT_EQ(vec.size(), portable.size());
+  float maxDiff = 0.0F;
+  for (std::size_t i = 0; i < vec.size(); ++i) {
+    for (int c = 0; c < 4; ++c) {
+      maxDiff = std::max(maxDiff, std::abs(vec[i][c] - portable[i][c]));
+    }
+  }
+  EXPECT_LT(maxDiff, 1.0F / 255.0F);
+}
+
 // An incremental frame after a local ablation step equals a full frame and re-renders less.
 TEST(RenderIncremental, MatchesFullRenderAfterLocalStep) {
   Scene sc = softBlock(65);

@@ -148,6 +148,9 @@ struct RenderSettings {
   Phong phong;
   int threads = 1;  // >= 1; results do not depend on it
   int tilePx = 16;  // square screen tiles scheduled over threads
+  // AVX2/FMA code where the CPU has it; images may differ from the portable code's in the
+  // last bits of a colour, never in which samples are taken.
+  bool simd = true;
   void validate(const std::string& where = "render") const;  // throws InputError
   friend bool operator==(const RenderSettings&, const RenderSettings&) = default;
 };
