@@ -46,12 +46,12 @@ F4 hsum3(F4 a, F4 b, F4 c) {
 // Four unaligned 32-bit words, one per lane: the four bytes (or two int16) a line holds.
 template <class T>
 I4 words(const T* a, const T* b, const T* c, const T* d) {
-  I4 r;
-  std::memcpy(&r[0], a, 4);  // NOLINT(bugprone-sizeof-expression): four bytes per lane
-  std::memcpy(&r[1], b, 4);
-  std::memcpy(&r[2], c, 4);
-  std::memcpy(&r[3], d, 4);
-  return r;
+  std::array<std::int32_t, 4> w{};
+  std::memcpy(&w[0], a, 4);
+  std::memcpy(&w[1], b, 4);
+  std::memcpy(&w[2], c, 4);
+  std::memcpy(&w[3], d, 4);
+  return I4{w[0], w[1], w[2], w[3]};
 }
 
 // Byte t (in memory order) of each lane's word, as float.
