@@ -373,6 +373,31 @@ TEST(RenderIncremental, MatchesFullRenderAfterLocalStep) {
   EXPECT_FALSE(inc.lastStats().incremental);
 }
 
+// A changed box with a corner behind a perspective eye cannot be projected: the incremental
+// frame then re-renders every tile, and still equals a full frame. The eye sits inside the
+// block, below the burn, looking away from it.
+TEST(RenderIncremental, BoxBehindTheEyeReRendersEverything) {
+  Scene sc = softBlock(65);
+  const Camera cam = Camera::lookAt({5.0, -5.0, 10.0}, {5.0, -5.0, -20.0}, {0.0, 1.0, 0.0}, 60.0);
+  RenderSettings s = smallSettings(96);
+  VolumeRenderer inc(sc.ct, *sc.state, TransferFunction::semiTransparent());
+  inc.render(cam, s);
+  BeamSpec beam;
+  beam.shape = ParallelBeam{ApertureShape::Disk, 3.0};
+  for (int step = 0; step < 2; ++step) {
+    burn(*sc.state, beam, toolAbove(40.0, 5.0, -5.0), 60.0);
+    const Image& a = inc.renderIncremental(cam, s);
+    EXPECT_TRUE(inc.lastStats().incremental);
+    EXPECT_EQ(inc.lastStats().tilesRendered, inc.lastStats().tilesTotal) << "step " << step;
+    VolumeRenderer full(sc.ct, *sc.state, TransferFunction::semiTransparent());
+    const Image& b = full.render(cam, s);
+    ASSERT_EQ(a.pixels.size(), b.pixels.size());
+    EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(glm::vec4)), 0)
+        << "step " << step;
+  }
+  EXPECT_GT(sc.state->ablatedCount(), 0U);
+}
+
 // Incremental frames stay equal to full ones (bit for bit, full frames single-threaded) with
 // both energy precisions, a tool overlay that moves between frames, and opacity sources
 // switched under an existing energy snapshot; after the first update only voxels whose
