@@ -75,9 +75,10 @@ layout(std430, binding = 5) readonly buffer MixLut { float uMix[]; };
 out vec4 fragColor;
 
 // Trilinear density (bytes) at an unpadded index position; the texture carries a zero ring.
-float dLin(vec3 p) { return texture(uDensity, (p + 1.5) / vec3(uN + 2)).r * 255.0; }
+// Explicit level 0: implicit-LOD fetches are undefined in the ray loop's non-uniform control flow.
+float dLin(vec3 p) { return textureLod(uDensity, (p + 1.5) / vec3(uN + 2), 0.0).r * 255.0; }
 // Trilinear HU; clamp-to-edge repeats the border like renderer.cpp's clamped neighbours.
-float huLin(vec3 p) { return texture(uHu, (p + 0.5) / vec3(uN)).r * 32767.0; }
+float huLin(vec3 p) { return textureLod(uHu, (p + 0.5) / vec3(uN), 0.0).r * 32767.0; }
 
 void main() {
   float x = gl_FragCoord.x - 0.5;
