@@ -806,12 +806,14 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
               const F4 lineDx = (1 - fx) * (c1 - byteLane(core, 0)) + fx * (byteLane(core, 3) - c0);
               const F4 ysW = (1 - fx) * byteLane(ys, 1) + fx * byteLane(ys, 2);
               const F4 zsW = (1 - fx) * byteLane(zs, 1) + fx * byteLane(zs, 2);
-              const F4 sign = {1.0F, -1.0F, 1.0F, -1.0F};
-              // Lane (j, k) of wYZ pairs with y-line j ± 1 and z-line k ± 1 of the core.
+              // Lane (j, k) of wYZ pairs with y-line j ± 1 and z-line k ± 1 of the core; the
+              // sign turns "core − outer" into "outer − core" where the outer line lies above.
+              const F4 signY = {1.0F, -1.0F, 1.0F, -1.0F};
+              const F4 signZ = {1.0F, 1.0F, -1.0F, -1.0F};
               const F4 swapY = __builtin_shufflevector(lineW, lineW, 1, 0, 3, 2);
               const F4 swapZ = __builtin_shufflevector(lineW, lineW, 2, 3, 0, 1);
-              const F4 lineDy = (swapY - ysW) * sign;
-              const F4 lineDz = (swapZ - zsW) * __builtin_shufflevector(sign, sign, 0, 0, 1, 1);
+              const F4 lineDy = (swapY - ysW) * signY;
+              const F4 lineDz = (swapZ - zsW) * signZ;
               const F4 gs = hsum3(lineDx * wYZ, lineDy * wYZ, lineDz * wYZ);
               glm::vec3 gi(gs[0], gs[1], gs[2]);
               if (s.gradientMix) {
