@@ -66,6 +66,20 @@ F4 shortLane(I4 w, int t) {
   return __builtin_convertvector(low ? (w << 16) >> 16 : w >> 16, F4);
 }
 
+// The gradient (lanes x, y, z) of the trilinearly interpolated central-difference field, from
+// the x-lines of a cell in wYZ's lane order, (y, z) = (0,0) (1,0) (0,1) (1,1): each core line's
+// value and interpolated x-difference, and the values of the lines beside the cell, ys at
+// (−1,0) (2,0) (−1,1) (2,1) and zs at (0,−1) (1,−1) (0,2) (1,2).
+F4 lineGradient(F4 lineW, F4 lineDx, F4 ysW, F4 zsW, F4 wYZ) {
+  // Lane (j, k) of wYZ pairs with y-line j ± 1 and z-line k ± 1 of the core; the sign turns
+  // "core − outer" into "outer − core" where the outer line lies above.
+  const F4 signY = {1.0F, -1.0F, 1.0F, -1.0F};
+  const F4 signZ = {1.0F, 1.0F, -1.0F, -1.0F};
+  const F4 swapY = __builtin_shufflevector(lineW, lineW, 1, 0, 3, 2);
+  const F4 swapZ = __builtin_shufflevector(lineW, lineW, 2, 3, 0, 1);
+  return hsum3(lineDx * wYZ, (swapY - ysW) * signY * wYZ, (swapZ - zsW) * signZ * wYZ);
+}
+
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 bool hasAvx2Fma() {
   static const bool yes = __builtin_cpu_supports("avx2") != 0 && __builtin_cpu_supports("fma") != 0;
@@ -806,20 +820,32 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
               const F4 lineDx = (1 - fx) * (c1 - byteLane(core, 0)) + fx * (byteLane(core, 3) - c0);
               const F4 ysW = (1 - fx) * byteLane(ys, 1) + fx * byteLane(ys, 2);
               const F4 zsW = (1 - fx) * byteLane(zs, 1) + fx * byteLane(zs, 2);
-              // Lane (j, k) of wYZ pairs with y-line j ± 1 and z-line k ± 1 of the core; the
-              // sign turns "core − outer" into "outer − core" where the outer line lies above.
-              const F4 signY = {1.0F, -1.0F, 1.0F, -1.0F};
-              const F4 signZ = {1.0F, 1.0F, -1.0F, -1.0F};
-              const F4 swapY = __builtin_shufflevector(lineW, lineW, 1, 0, 3, 2);
-              const F4 swapZ = __builtin_shufflevector(lineW, lineW, 2, 3, 0, 1);
-              const F4 lineDy = (swapY - ysW) * signY;
-              const F4 lineDz = (swapZ - zsW) * signZ;
-              const F4 gs = hsum3(lineDx * wYZ, lineDy * wYZ, lineDz * wYZ);
+              const F4 gs = lineGradient(lineW, lineDx, ysW, zsW, wYZ);
               glm::vec3 gi(gs[0], gs[1], gs[2]);
               if (s.gradientMix) {
                 const float wo = pr.mixWeight[cNear];
                 if (wo > 0.0F) {
-                  gi = (1.0F - wo) * gi + wo * huGradient(hu, n_, ix, iy, iz, fx, fy, fz);
+                  glm::vec3 gh;
+                  if (ix >= 1 && iy >= 1 && iz >= 1 && ix + 2 < n_.x && iy + 2 < n_.y &&
+                      iz + 2 < n_.z) {
+                    // V_O is not padded: its x-lines as pairs of int16 (x − 1, x) and
+                    // (x + 1, x + 2) beside the pair (x, x + 1) the colour read.
+                    const I4 hl = words(h0 - 1, h0 - 1 + nx, h0 - 1 + nxy, h0 - 1 + nx + nxy);
+                    const I4 hr = words(h0 + 1, h0 + 1 + nx, h0 + 1 + nxy, h0 + 1 + nx + nxy);
+                    const I4 hy = words(h0 - nx, h0 + 2 * nx, h0 - nx + nxy, h0 + 2 * nx + nxy);
+                    const I4 hz = words(h0 - nxy, h0 + nx - nxy, h0 + 2 * nxy, h0 + nx + 2 * nxy);
+                    const F4 hx0 = shortLane(hw, 0), hx1 = shortLane(hw, 1);
+                    const F4 hDx =
+                        (1 - fx) * (hx1 - shortLane(hl, 0)) + fx * (shortLane(hr, 1) - hx0);
+                    const F4 hg =
+                        lineGradient((1 - fx) * hx0 + fx * hx1, hDx,
+                                     (1 - fx) * shortLane(hy, 0) + fx * shortLane(hy, 1),
+                                     (1 - fx) * shortLane(hz, 0) + fx * shortLane(hz, 1), wYZ);
+                    gh = glm::vec3(hg[0], hg[1], hg[2]) * (255.0F / 1000.0F);
+                  } else {  // at the border, with clamped neighbours
+                    gh = huGradient(hu, n_, ix, iy, iz, fx, fy, fz);
+                  }
+                  gi = (1.0F - wo) * gi + wo * gh;
                 }
               }
               const glm::vec3 gw = pr.gradToWorld * gi;

@@ -34,7 +34,8 @@ BenchScene* headCt() {
   return s.get();
 }
 
-void headLoop(benchmark::State& st, const render::TransferFunction& tf) {
+void headLoop(benchmark::State& st, const render::TransferFunction& tf,
+              bool scenarioDefaults = false) {
   BenchScene* sc = headCt();
   if (sc == nullptr) {
     st.SkipWithError("data/Cranium.inv3 not found (cmake/setup-debian.sh fetches it)");
@@ -42,7 +43,10 @@ void headLoop(benchmark::State& st, const render::TransferFunction& tf) {
   }
   render::VolumeRenderer r(sc->ct, *sc->state, tf);
   const render::Camera cam = benchCamera(sc->ct.grid());
-  const render::RenderSettings s = benchSettings(int(st.range(0)));
+  render::RenderSettings s = benchSettings(int(st.range(0)));
+  // What a scenario renders unless it says otherwise (app/scenario.hpp): gradient mix and
+  // charring on.
+  s.gradientMix = s.charring = scenarioDefaults;
   r.render(cam, s);
   for (auto _ : st) benchmark::DoNotOptimize(r.render(cam, s).pixels.data());
   st.counters["frames_per_s"] =
@@ -55,11 +59,19 @@ void BM_HeadCt_Cranium_SemiTransparent(benchmark::State& st) {
   headLoop(st, render::TransferFunction::semiTransparent());
 }
 
+void BM_HeadCt_Cranium_SemiTransparent_ScenarioDefaults(benchmark::State& st) {
+  headLoop(st, render::TransferFunction::semiTransparent(), true);
+}
+
 }  // namespace
 
 BENCHMARK(BM_HeadCt_Cranium_Opaque)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_HeadCt_Cranium_SemiTransparent)
     ->Arg(1)
+    ->Arg(2)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_HeadCt_Cranium_SemiTransparent_ScenarioDefaults)
     ->Arg(2)
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
