@@ -39,6 +39,24 @@ void burn(AblationState& st, const BeamSpec& beam, const ToolState& tool, double
   }
 }
 
+// Whether `inc` (an incremental frame) equals, bit for bit, a full frame of the same state
+// rendered by a fresh renderer.
+::testing::AssertionResult matchesFullRender(const Image& inc, const HuVolume& ct,
+                                             const AblationState& st, const TransferFunction& tf,
+                                             const Camera& cam, const RenderSettings& s,
+                                             const render::Overlays& o = {}) {
+  VolumeRenderer full(ct, st, tf);
+  const Image& b = full.render(cam, s, o);
+  if (inc.pixels.size() != b.pixels.size()) {
+    return ::testing::AssertionFailure()
+           << inc.pixels.size() << " pixels against a full frame's " << b.pixels.size();
+  }
+  if (std::memcmp(inc.pixels.data(), b.pixels.data(), b.pixels.size() * sizeof(glm::vec4)) != 0) {
+    return ::testing::AssertionFailure() << "differs from a full frame";
+  }
+  return ::testing::AssertionSuccess();
+}
+
 // Index of the layer colour nearest to the pixel's colour (chromaticity), -1 if transparent.
 int layerOf(const glm::vec4& px) {
   if (px.a < 0.5F) {
@@ -354,10 +372,8 @@ TEST(RenderIncremental, MatchesFullRenderAfterLocalStep) {
     EXPECT_TRUE(inc.lastStats().incremental);
     EXPECT_LT(inc.lastStats().tilesRendered * 3, inc.lastStats().tilesTotal);
     EXPECT_GT(inc.lastStats().tilesRendered, 0U);
-    VolumeRenderer full(sc.ct, *sc.state, TransferFunction::opaqueSurface());
-    const Image& b = full.render(cam, s, o);
-    ASSERT_EQ(a.pixels.size(), b.pixels.size());
-    EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(glm::vec4)), 0)
+    EXPECT_TRUE(
+        matchesFullRender(a, sc.ct, *sc.state, TransferFunction::opaqueSurface(), cam, s, o))
         << "step " << step;
   }
   EXPECT_GT(sc.state->ablatedCount(), 0U);
@@ -389,10 +405,7 @@ TEST(RenderIncremental, BoxBehindTheEyeReRendersEverything) {
     const Image& a = inc.renderIncremental(cam, s);
     EXPECT_TRUE(inc.lastStats().incremental);
     EXPECT_EQ(inc.lastStats().tilesRendered, inc.lastStats().tilesTotal) << "step " << step;
-    VolumeRenderer full(sc.ct, *sc.state, TransferFunction::semiTransparent());
-    const Image& b = full.render(cam, s);
-    ASSERT_EQ(a.pixels.size(), b.pixels.size());
-    EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(glm::vec4)), 0)
+    EXPECT_TRUE(matchesFullRender(a, sc.ct, *sc.state, TransferFunction::semiTransparent(), cam, s))
         << "step " << step;
   }
   EXPECT_GT(sc.state->ablatedCount(), 0U);
@@ -433,11 +446,7 @@ TEST(RenderIncremental, MatchesFullRenderWithMovingToolAndSourceSwitch) {
       RenderSettings one = s;
       one.threads = 1;
       one.tilePx = 16;
-      VolumeRenderer full(sc.ct, st, TransferFunction::opaqueSurface());
-      const Image& b = full.render(cam, one, o);
-      ASSERT_EQ(a.pixels.size(), b.pixels.size());
-      EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(glm::vec4)),
-                0)
+      EXPECT_TRUE(matchesFullRender(a, sc.ct, st, TransferFunction::opaqueSurface(), cam, one, o))
           << "step " << step << (precision == EnergyPrecision::Double ? " double" : " float");
     }
     EXPECT_GT(st.ablatedCount(), 0U);
@@ -462,10 +471,7 @@ TEST(RenderIncremental, ChangesHiddenBehindASurfaceReRenderNothing) {
     EXPECT_TRUE(inc.lastStats().incremental);
     EXPECT_GT(inc.lastStats().bricksChanged, 0U);
     EXPECT_EQ(inc.lastStats().pixelsRendered, 0U) << "step " << step;
-    VolumeRenderer full(sc.ct, *sc.state, TransferFunction::opaqueSurface());
-    const Image& b = full.render(cam, s);
-    ASSERT_EQ(a.pixels.size(), b.pixels.size());
-    EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(glm::vec4)), 0)
+    EXPECT_TRUE(matchesFullRender(a, sc.ct, *sc.state, TransferFunction::opaqueSurface(), cam, s))
         << "step " << step;
   }
   EXPECT_GT(sc.state->ablatedCount(), 0U);
