@@ -22,6 +22,7 @@
 #define ABLATE_DEPOSIT_X86 0
 #endif
 
+#include <omp.h>
 #include <glm/glm.hpp>
 
 #include "ablate/error.hpp"
@@ -50,6 +51,10 @@ void DepositionSettings::validate(const std::string& where) const {
   }
   if (threads < 1) {
     throw InputError(where + ".threads", "must be >= 1, got " + std::to_string(threads));
+  }
+  if (!(minTasksPerWave >= 0.0) || !std::isfinite(minTasksPerWave)) {
+    throw InputError(where + ".minTasksPerWave",
+                     "must be finite and >= 0, got " + std::to_string(minTasksPerWave));
   }
   if (segmentSteps < 1) {
     throw InputError(where + ".segmentSteps", "must be >= 1, got " + std::to_string(segmentSteps));
@@ -983,6 +988,141 @@ struct Marcher {
   }
 };
 
+// Rays' geometry as the schedule sees it: footprints depend on where a ray goes and on
+// whether it carries energy, not on how much.
+bool sameGeometry(const Ray& a, const Ray& b) {
+  return a.originMm == b.originMm && a.direction == b.direction &&
+         (a.energyJ > 0.0) == (b.energyJ > 0.0);
+}
+
+}  // namespace
+
+// The threaded deposition's task graph for one set of rays (see deposition.hpp): tasks are
+// the rays' segments, numbered in ray order, then segment order; each task's predecessors
+// are its ray's previous segment and, for every brick its footprint may touch, the last
+// earlier task whose footprint may touch it. It depends only on the rays' geometry, the grid
+// and the step settings, so a tool that stays put reuses it from step to step.
+struct detail::DepositionSchedule {
+  static constexpr std::size_t kRayBlock = 64;  // rays per block of one owner thread
+  std::vector<Ray> rays;                        // the geometry it was built for
+  double stepMm = 0.0;
+  SplatKernel kernel;
+  std::int64_t segSteps = 0;
+  std::size_t nTasks = 0;
+  std::vector<std::size_t> taskBase;   // ray r's tasks: [taskBase[r], taskBase[r + 1])
+  std::vector<std::uint32_t> taskRay;  // per task
+  std::vector<std::size_t>
+      predStart;  // task t's predecessors: preds[predStart[t] .. predStart[t + 1])
+  std::vector<std::uint32_t> preds;
+  std::vector<std::uint32_t> order;  // tasks by wave (a task's wave: 1 + its predecessors' latest)
+  double minTasksPerWave = 0.0;      // the setting it was built with
+  bool serial = false;               // too little parallelism: run sequentially
+
+  [[nodiscard]] bool fits(std::span<const Ray> r, double step, const DepositionSettings& s) const {
+    const SplatKernel& k = s.kernel;
+    if (r.size() != rays.size() || step != stepMm || s.segmentSteps != segSteps ||
+        s.minTasksPerWave != minTasksPerWave || k.type != kernel.type ||
+        (k.type == SplatKernelType::Gaussian && k.radiusVoxels != kernel.radiusVoxels)) {
+      return false;
+    }
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      if (!sameGeometry(r[i], rays[i])) {
+        return false;
+      }
+    }
+    return true;
+  }
+};
+
+namespace {
+
+using Schedule = detail::DepositionSchedule;
+
+template <class T>
+Schedule buildSchedule(const Marcher<T>& m, std::span<const Ray> rays, double stepMm,
+                       const DepositionSettings& s, std::size_t nBricks) {
+  constexpr std::uint32_t kNone = ~std::uint32_t{0};
+  const std::size_t nRays = rays.size();
+  Schedule sc;
+  sc.rays.assign(rays.begin(), rays.end());
+  sc.stepMm = stepMm;
+  sc.kernel = s.kernel;
+  sc.segSteps = s.segmentSteps;
+  sc.minTasksPerWave = s.minTasksPerWave;
+  // Footprints (parallel), then the graph in task order.
+  std::vector<std::vector<std::uint32_t>> fp(nRays);
+  std::vector<std::vector<std::uint32_t>> fpOffsets(nRays);
+#pragma omp parallel num_threads(s.threads)
+  {
+    std::vector<std::uint32_t> seen(nBricks, kNone);
+    std::uint32_t stamp = 0;
+#pragma omp for schedule(dynamic, 16)
+    for (std::size_t i = 0; i < nRays; ++i) {
+      (void)m.footprints(rays[i], sc.segSteps, fp[i], fpOffsets[i], seen, stamp);
+    }
+  }
+  sc.taskBase.assign(nRays + 1, 0);
+  for (std::size_t i = 0; i < nRays; ++i) {
+    sc.taskBase[i + 1] = sc.taskBase[i] + (fpOffsets[i].size() - 1);
+  }
+  const std::size_t nTasks = sc.taskBase[nRays];
+  sc.nTasks = nTasks;
+  sc.taskRay.resize(nTasks);
+  sc.predStart.assign(nTasks + 1, 0);
+  std::vector<std::uint32_t> lastTask(nBricks, kNone);
+  std::vector<std::uint32_t> lastWave(nBricks, 0);
+  std::vector<std::uint32_t> wave(nTasks, 0);
+  std::vector<std::uint32_t> predSeen(nTasks, kNone);  // predSeen[p] == t: p listed for task t
+  std::uint32_t nWaves = 0;
+  for (std::size_t i = 0; i < nRays; ++i) {
+    for (std::size_t sg = 0; sg + 1 < fpOffsets[i].size(); ++sg) {
+      const auto t = std::uint32_t(sc.taskBase[i] + sg);
+      sc.taskRay[t] = std::uint32_t(i);
+      std::uint32_t w = 0;
+      if (sg > 0) {
+        w = wave[t - 1];
+        predSeen[t - 1] = t;
+        sc.preds.push_back(t - 1);
+      }
+      const auto bricksOf =
+          std::span(fp[i]).subspan(fpOffsets[i][sg], fpOffsets[i][sg + 1] - fpOffsets[i][sg]);
+      for (std::uint32_t b : bricksOf) {
+        w = std::max(w, lastWave[b]);
+        const std::uint32_t p = lastTask[b];
+        if (p != kNone && predSeen[p] != t) {
+          predSeen[p] = t;
+          sc.preds.push_back(p);
+        }
+      }
+      sc.predStart[t + 1] = sc.preds.size();
+      ++w;
+      for (std::uint32_t b : bricksOf) {
+        lastWave[b] = w;
+        lastTask[b] = t;
+      }
+      wave[t] = w;
+      nWaves = std::max(nWaves, w);
+    }
+  }
+  // A wave is one link of the longest chain of tasks, so tasks per wave bounds the speed-up
+  // (see DepositionSettings::minTasksPerWave).
+  sc.serial = double(nWaves) * s.minTasksPerWave > double(nTasks) || std::size_t(nWaves) == nTasks;
+  if (!sc.serial) {
+    std::vector<std::size_t> start(std::size_t(nWaves) + 2, 0);
+    for (std::size_t t = 0; t < nTasks; ++t) {
+      ++start[wave[t] + 1];
+    }
+    for (std::size_t w = 1; w < start.size(); ++w) {
+      start[w] += start[w - 1];
+    }
+    sc.order.resize(nTasks);
+    for (std::size_t t = 0; t < nTasks; ++t) {
+      sc.order[start[wave[t]]++] = std::uint32_t(t);
+    }
+  }
+  return sc;
+}
+
 }  // namespace
 
 Ledger AblationState::deposit(std::span<const Ray> rays, const DepositionSettings& settings) {
@@ -1058,130 +1198,110 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
   if (s.threads == 1 || nRays < kMinRaysPerThread * std::size_t(s.threads)) {
     sequential();
   } else {
-    // Tasks: the segments of every ray, numbered in ray order, then segment order. Footprints
-    // (parallel). Then, in task order, each task's predecessors: its ray's previous segment,
-    // and for every brick it may touch, the last earlier task that may touch it. A task runs
-    // only once they are done; since each of them waited for its own predecessors, every
-    // earlier task sharing a brick is done, which is all the sequential order requires.
-    constexpr std::uint32_t kNone = ~std::uint32_t{0};
     const auto segSteps = std::int64_t(s.segmentSteps);
-    std::vector<std::vector<std::uint32_t>> fp(nRays);
-    std::vector<std::vector<std::uint32_t>> fpOffsets(nRays);
-#pragma omp parallel num_threads(s.threads)
-    {
-      std::vector<std::uint32_t> seen(brickVersion_.size(), kNone);
-      std::uint32_t stamp = 0;
-#pragma omp for schedule(dynamic, 16)
-      for (std::size_t i = 0; i < nRays; ++i) {
-        (void)m.footprints(rays[i], segSteps, fp[i], fpOffsets[i], seen, stamp);
-      }
+    if (!schedule_ || !schedule_->fits(rays, stepMm, s)) {
+      schedule_ =
+          std::make_shared<const Schedule>(buildSchedule(m, rays, stepMm, s, brickVersion_.size()));
+      ++scheduleBuilds_;
     }
-    std::vector<std::size_t> taskBase(nRays + 1, 0);
-    for (std::size_t i = 0; i < nRays; ++i) {
-      taskBase[i + 1] = taskBase[i] + (fpOffsets[i].size() - 1);
-    }
-    const std::size_t nTasks = taskBase[nRays];
-    std::vector<std::uint32_t> taskRay(nTasks);
-    std::vector<std::uint32_t> lastTask(brickVersion_.size(), kNone);
-    std::vector<std::uint32_t> lastWave(brickVersion_.size(), 0);
-    std::vector<std::uint32_t> wave(nTasks, 0);
-    std::vector<std::size_t> predStart(nTasks + 1, 0);
-    std::vector<std::uint32_t> preds;
-    std::vector<std::uint32_t> predSeen(nTasks, kNone);  // predSeen[p] == t: p listed for task t
-    std::uint32_t nWaves = 0;
-    for (std::size_t i = 0; i < nRays; ++i) {
-      for (std::size_t sg = 0; sg + 1 < fpOffsets[i].size(); ++sg) {
-        const auto t = std::uint32_t(taskBase[i] + sg);
-        taskRay[t] = std::uint32_t(i);
-        std::uint32_t w = 0;
-        if (sg > 0) {
-          w = wave[t - 1];
-          predSeen[t - 1] = t;
-          preds.push_back(t - 1);
-        }
-        const auto bricksOf = std::span(fp[i]).subspan(fpOffsets[i][sg],
-                                                       fpOffsets[i][sg + 1] - fpOffsets[i][sg]);
-        for (std::uint32_t b : bricksOf) {
-          w = std::max(w, lastWave[b]);
-          const std::uint32_t p = lastTask[b];
-          if (p != kNone && predSeen[p] != t) {
-            predSeen[p] = t;
-            preds.push_back(p);
-          }
-        }
-        predStart[t + 1] = preds.size();
-        ++w;
-        for (std::uint32_t b : bricksOf) {
-          lastWave[b] = w;
-          lastTask[b] = t;
-        }
-        wave[t] = w;
-        nWaves = std::max(nWaves, w);
-      }
-    }
-    if (std::size_t(nWaves) * 2 > nTasks) {
-      // Nearly every task waits for the one before: serial.
-      sequential();
+    const Schedule& sc = *schedule_;
+    if (sc.serial) {
+      sequential();  // nearly every task waits for the one before
     } else {
-      // Claim tasks wave by wave (task order inside a wave): a task's predecessors lie in
-      // earlier waves, so they are claimed (by running threads) before it.
-      std::vector<std::size_t> start(std::size_t(nWaves) + 2, 0);
-      for (std::size_t t = 0; t < nTasks; ++t) {
-        ++start[wave[t] + 1];
-      }
-      for (std::size_t w = 1; w < start.size(); ++w) {
-        start[w] += start[w - 1];
-      }
-      std::vector<std::uint32_t> order(nTasks);
-      {
-        std::vector<std::size_t> fill(start.begin(), start.end() - 1);
-        for (std::size_t t = 0; t < nTasks; ++t) {
-          order[fill[wave[t]]++] = std::uint32_t(t);
-        }
-      }
-      // Inside a wave the order is free (its tasks are disjoint): interleave the two halves so
-      // that tasks claimed at the same time lie far apart and share no cache lines.
-      std::vector<std::uint32_t> mixed;
-      for (std::uint32_t w = 1; w <= nWaves; ++w) {
-        const std::size_t b = start[w], e = start[w + 1], half = (e - b + 1) / 2;
-        mixed.clear();
-        for (std::size_t k = 0; k < half; ++k) {
-          mixed.push_back(order[b + k]);
-          if (b + half + k < e) {
-            mixed.push_back(order[b + half + k]);
-          }
-        }
-        std::copy(mixed.begin(), mixed.end(), order.begin() + std::ptrdiff_t(b));
-      }
+      // Each thread owns the tasks of rays [kRayBlock·b, kRayBlock·(b + 1)) for the blocks
+      // b ≡ thread (mod threads), so that it marches neighbouring rays one after another and
+      // keeps their voxels in its cache, and takes them in the schedule's wave order; it may
+      // run any of its next kLookAhead tasks whose predecessors are done, and when none is
+      // ready it takes a ready one from another thread's window. Each task is claimed once
+      // (an atomic exchange) and runs only after its predecessors, so the bits are the
+      // sequential ones. Progress: the earliest unfinished task has its predecessors done and
+      // heads its owner's window.
       using March = typename Marcher<T>::RayMarch;
       std::vector<March> marches(nRays);
-      std::unique_ptr<std::atomic<bool>[]> done(new std::atomic<bool>[nTasks]);
-      for (std::size_t t = 0; t < nTasks; ++t) {
+      std::unique_ptr<std::atomic<bool>[]> done(new std::atomic<bool>[sc.nTasks]);
+      std::unique_ptr<std::atomic<bool>[]> claimed(new std::atomic<bool>[sc.nTasks]);
+      for (std::size_t t = 0; t < sc.nTasks; ++t) {
         done[t].store(false, std::memory_order_relaxed);
+        claimed[t].store(false, std::memory_order_relaxed);
       }
-      std::atomic<std::size_t> next{0};
+      const auto nThreads = std::size_t(s.threads);
+      std::vector<std::vector<std::uint32_t>> lists(nThreads);
+      for (auto& v : lists) {
+        v.reserve(sc.nTasks / nThreads + 1);
+      }
+      for (const std::uint32_t t : sc.order) {
+        lists[(sc.taskRay[t] / Schedule::kRayBlock) % nThreads].push_back(t);
+      }
+      std::unique_ptr<std::atomic<std::size_t>[]> heads(new std::atomic<std::size_t>[nThreads]);
+      for (std::size_t i = 0; i < nThreads; ++i) {
+        heads[i].store(0, std::memory_order_relaxed);
+      }
+      auto ready = [&](std::uint32_t t) {
+        for (std::size_t q = sc.predStart[t]; q < sc.predStart[t + 1]; ++q) {
+          if (!done[sc.preds[q]].load(std::memory_order_acquire)) {
+            return false;
+          }
+        }
+        return true;
+      };
+      auto run = [&](std::uint32_t t) {
+        const std::uint32_t r = sc.taskRay[t];
+        const std::size_t sg = t - sc.taskBase[r];
+        const bool last = t + 1 == sc.taskBase[r + 1];
+        const std::int64_t kEnd =
+            last ? std::numeric_limits<std::int64_t>::max() : std::int64_t(sg + 1) * segSteps;
+        Marcher<T>(m).segment(marches[r], rays[r], sg == 0, kEnd, last);
+        if (last) {
+          results[r] = marches[r].r;
+        }
+        done[t].store(true, std::memory_order_release);
+      };
+      // The first ready, unclaimed task in list `w`'s window, claimed; or false.
+      constexpr std::size_t kLookAhead = 64;
+      auto take = [&](std::size_t w) {
+        const std::vector<std::uint32_t>& v = lists[w];
+        std::size_t i = heads[w].load(std::memory_order_relaxed);
+        const std::size_t end = std::min(v.size(), i + kLookAhead);
+        for (; i < end; ++i) {
+          const std::uint32_t t = v[i];
+          if (!claimed[t].load(std::memory_order_relaxed) && ready(t) &&
+              !claimed[t].exchange(true, std::memory_order_acq_rel)) {
+            run(t);
+            return true;
+          }
+        }
+        return false;
+      };
 #pragma omp parallel num_threads(s.threads)
       {
-        for (std::size_t k = next.fetch_add(1); k < nTasks; k = next.fetch_add(1)) {
-          const std::uint32_t t = order[k];
-          for (std::size_t q = predStart[t]; q < predStart[t + 1]; ++q) {
-            // Claimed earlier by a running thread: progress is guaranteed, so wait for it.
-            for (int spin = 0; !done[preds[q]].load(std::memory_order_acquire); ++spin) {
-              if (spin > 64) {
-                std::this_thread::yield();
-              }
-            }
+        const auto tid = std::size_t(omp_get_thread_num());
+        const std::vector<std::uint32_t>& mine = lists[tid];
+        for (int idle = 0;;) {
+          // Move this thread's head past its tasks that have run (only the owner moves it).
+          std::size_t h = heads[tid].load(std::memory_order_relaxed);
+          while (h < mine.size() && done[mine[h]].load(std::memory_order_acquire)) {
+            ++h;
           }
-          const std::uint32_t r = taskRay[t];
-          const std::size_t sg = t - taskBase[r];
-          const bool last = t + 1 == taskBase[r + 1];
-          const std::int64_t kEnd =
-              last ? std::numeric_limits<std::int64_t>::max() : std::int64_t(sg + 1) * segSteps;
-          Marcher<T>(m).segment(marches[r], rays[r], sg == 0, kEnd, last);
-          if (last) {
-            results[r] = marches[r].r;
+          heads[tid].store(h, std::memory_order_relaxed);
+          bool any = take(tid);
+          for (std::size_t o = 1; !any && o < nThreads; ++o) {
+            any = take((tid + o) % nThreads);
           }
-          done[t].store(true, std::memory_order_release);
+          if (any) {
+            idle = 0;
+            continue;
+          }
+          bool left = h < mine.size();
+          for (std::size_t o = 1; !left && o < nThreads; ++o) {
+            const std::size_t w = (tid + o) % nThreads;
+            left = heads[w].load(std::memory_order_relaxed) < lists[w].size();
+          }
+          if (!left) {
+            break;
+          }
+          if (++idle > 64) {
+            std::this_thread::yield();
+          }
         }
       }
     }

@@ -1,5 +1,7 @@
 // ablate_bench_engine: deposition throughput. Benchmarks are named
 // BM_Deposit/<beam>/<volume>/threads:<n> and report ray_steps_per_s (splatted samples per
+// second); BM_DepositMoving/<beam>/256x256x256/threads:<n> moves the tool between steps, so
+// that the threaded deposition rebuilds its task graph every step (schedule_builds counts it).
 #include <sys/resource.h>
 
 #include <cstdio>
@@ -69,7 +71,10 @@ std::vector<BeamCase> beams() {
   return v;
 }
 
-void runDeposit(benchmark::State& state, const BeamCase& beam, glm::ivec3 n, int threads) {
+// moving: the tool shifts by 0.5 mm between steps (a hand-held stylus), so the threaded
+// deposition builds its task graph every step instead of keeping it.
+void runDeposit(benchmark::State& state, const BeamCase& beam, glm::ivec3 n, int threads,
+                bool moving) {
   auto st = volumeOf(n);
   const glm::dvec3 c = glm::dvec3(n - 1) * 0.5;
   ToolState pose;
@@ -77,14 +82,21 @@ void runDeposit(benchmark::State& state, const BeamCase& beam, glm::ivec3 n, int
   // Off the voxel lattice so every splat really spreads over eight voxels.
   pose.tipMm = beam.inside ? c + glm::dvec3(0.37, 0.21, 0.0) : glm::dvec3(c.x + 0.37, c.y + 0.21, -1.0);
   const auto rays = castRays(beam.spec, pose, 1.0);
+  ToolState shifted = pose;
+  shifted.tipMm.x += 0.5;
+  const auto raysShifted = castRays(beam.spec, shifted, 1.0);
   DepositionSettings ds;
   ds.threads = threads;
   std::uint64_t steps = 0;
+  const std::uint64_t builds0 = st->scheduleBuilds();
+  bool odd = false;
   for (auto _ : state) {
-    const Ledger l = st->deposit(rays, ds);
+    const Ledger l = st->deposit(moving && odd ? raysShifted : rays, ds);
+    odd = !odd;
     steps += l.raySteps;
     benchmark::DoNotOptimize(l.absorbedJ);
   }
+  state.counters["schedule_builds"] = double(st->scheduleBuilds() - builds0);
   state.counters["ray_steps_per_s"] = benchmark::Counter(double(steps), benchmark::Counter::kIsRate);
   state.counters["rays"] = double(rays.size());
   state.counters["peak_rss_MB"] = peakRssMb();
@@ -100,10 +112,25 @@ int main(int argc, char** argv) {
     for (const BeamCase& b : beams()) {
       for (int threads : {1, 2}) {
         const std::string name = "BM_Deposit/" + b.name + "/" + vname + "/threads:" + std::to_string(threads);
-        benchmark::RegisterBenchmark(name.c_str(), [b, n = n, threads](benchmark::State& s) {
-          runDeposit(s, b, n, threads);
-        })->Unit(benchmark::kMillisecond)->UseRealTime();
+        benchmark::RegisterBenchmark(
+            name.c_str(),
+            [b, n = n, threads](benchmark::State& s) { runDeposit(s, b, n, threads, false); })
+            ->Unit(benchmark::kMillisecond)
+            ->UseRealTime();
       }
+    }
+  }
+  // The same beams through 256³ with the tool moving between steps.
+  for (const BeamCase& b : beams()) {
+    for (int threads : {1, 2}) {
+      const std::string name =
+          "BM_DepositMoving/" + b.name + "/256x256x256/threads:" + std::to_string(threads);
+      benchmark::RegisterBenchmark(name.c_str(),
+                                   [b, threads](benchmark::State& s) {
+                                     runDeposit(s, b, {256, 256, 256}, threads, true);
+                                   })
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
     }
   }
   benchmark::Initialize(&argc, argv);

@@ -386,6 +386,7 @@ TEST(Determinism, StateIsBitIdenticalForOneTwoAndFourThreads) {
         AblationState st = homogeneousState({24, 24, 24}, 1.0, 0.15, 5.0);
         DepositionSettings ds;
         ds.threads = threads;
+        ds.minTasksPerWave = 0.0;  // the threaded schedule even where one thread would be faster
         ds.kernel.type = k;
         const bool needle = std::holds_alternative<NeedleBeam>(beam.shape);
         const ToolState pose = needle ? poseAt({11.5, 11.5, 14.0}, {0, 0, 1})
@@ -429,6 +430,7 @@ TEST(Determinism, SegmentScheduleGivesTheSequentialBitsForConvergingBeams) {
         DepositionSettings ds;
         ds.threads = threads;
         ds.segmentSteps = segSteps;
+        ds.minTasksPerWave = 0.0;
         ds.kernel.type = k;
         const bool needle = std::holds_alternative<NeedleBeam>(beam.shape);
         const ToolState pose = needle ? poseAt({19.5, 19.5, 30.0}, {0, 0, 1})
@@ -451,6 +453,50 @@ TEST(Determinism, SegmentScheduleGivesTheSequentialBitsForConvergingBeams) {
       }
     }
   }
+}
+
+TEST(Determinism, ThreadedScheduleFollowsTheRays) {
+  // The threaded deposition keeps its task graph while the rays' geometry stays the same and
+  // builds a new one when it changes. A sequence that holds the tool still (twice), changes
+  // only the power (graph kept), moves it, turns one ray's energy off (its footprint goes)
+  // and comes back must give, after every step, the bits of the same sequence on one thread.
+  BeamSpec b;
+  b.shape = ConeBeam{4.0, 15.0};
+  b.raySpacingMm = 0.3;
+  const auto at = poseAt({11.5, 11.5, -2.0}, {0.1, 0.05, 1});
+  const auto moved = poseAt({13.0, 10.5, -2.0}, {-0.05, 0.1, 1});
+  std::vector<std::vector<Ray>> steps;
+  steps.push_back(castRays(b, at, 2.0));
+  steps.push_back(castRays(b, at, 2.0));
+  steps.push_back(castRays(b, at, 5.0));
+  steps.push_back(castRays(b, moved, 2.0));
+  std::vector<Ray> dark = castRays(b, moved, 2.0);
+  dark[dark.size() / 2].energyJ = 0.0;
+  steps.push_back(dark);
+  steps.push_back(castRays(b, at, 2.0));
+  ASSERT_GE(steps[0].size(), 512U);
+  AblationState one = homogeneousState({24, 24, 40}, 1.0, 0.08, 0.5);
+  AblationState two = one;
+  AblationState four = one;
+  DepositionSettings s1, s2, s4;
+  s2.threads = 2;
+  s2.minTasksPerWave = 0.0;
+  s4.threads = 4;
+  s4.segmentSteps = 5;
+  s4.minTasksPerWave = 0.0;
+  const std::uint64_t builds[] = {1, 1, 1, 2, 3, 4};  // kept while still, new after each change
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    const Ledger l1 = one.deposit(steps[i], s1);
+    const Ledger l2 = two.deposit(steps[i], s2);
+    const Ledger l4 = four.deposit(steps[i], s4);
+    EXPECT_EQ(two.stateHash(), one.stateHash()) << "step " << i;
+    EXPECT_EQ(four.stateHash(), one.stateHash()) << "step " << i;
+    EXPECT_EQ(l2.absorbedJ, l1.absorbedJ) << "step " << i;
+    EXPECT_EQ(l4.escapedJ, l1.escapedJ) << "step " << i;
+    EXPECT_EQ(two.scheduleBuilds(), builds[i]) << "step " << i;
+  }
+  EXPECT_EQ(one.scheduleBuilds(), 0U);  // one thread needs no graph
+  EXPECT_GT(one.ablatedCount(), 0U);    // the caps were reached: the order mattered
 }
 
 TEST(Determinism, VectorAndScalarKernelsGiveTheSameBits) {
@@ -545,6 +591,14 @@ TEST(Validation, BadParametersAreRejectedNotClamped) {
   ds = {};
   ds.stepMm = -1.0;
   EXPECT_THROW(st.deposit(std::span(&r, 1), ds), InputError);
+  ds = {};
+  ds.minTasksPerWave = -1.0;
+  try {
+    st.deposit(std::span(&r, 1), ds);
+    ADD_FAILURE() << "minTasksPerWave -1 accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(e.where().find("minTasksPerWave"), std::string::npos) << e.what();
+  }
   ds = {};
   ds.segmentSteps = 0;
   try {

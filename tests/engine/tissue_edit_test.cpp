@@ -205,6 +205,7 @@ TEST(TissueEdit, StateHashAfterAnEditIsDeterministicForAnyThreadCount) {
     AblationState st = twoTissues();
     DepositionSettings ds;
     ds.threads = threads;
+    ds.minTasksPerWave = 0.0;  // the threaded schedule, kept across the edit (geometry only)
     const auto rays = cone();
     for (int s = 0; s < 6; ++s) {
       if (edit && s == 2) {

@@ -24,6 +24,7 @@
 // apex) serialise only their first segments and pipeline the rest. Ledger sums are reduced
 // in ray order.
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -31,6 +32,10 @@
 #include "ablate/tissue.hpp"
 
 namespace ablate {
+
+namespace detail {
+struct DepositionSchedule;  // the threaded deposition's task graph (deposition.cpp)
+}
 
 enum class SplatKernelType { Trilinear, Gaussian };
 struct SplatKernel {
@@ -48,6 +53,11 @@ struct DepositionSettings {
   int threads = 1;               // >= 1; results do not depend on it
   bool simd = true;              // AVX2 kernel where the CPU has it; results do not depend on it
   int segmentSteps = 32;         // >= 1; steps per scheduled task with threads; results do not depend on it
+  // Threads: a step whose task graph has fewer tasks per wave than this (on average; the
+  // bound on its speed-up) runs on one thread. 5 from measurements on a 2-core machine: a
+  // focused beam at 4.5 took 1.1–1.5× as long with two threads as with one, cones and
+  // needles at 6–7 were as fast or faster. Results do not depend on it.
+  double minTasksPerWave = 5.0;
   void validate(const std::string& where = "deposition") const;
 };
 
@@ -125,6 +135,11 @@ class AblationState {
   [[nodiscard]] std::uint32_t version() const { return version_; }
   [[nodiscard]] const std::vector<std::uint32_t>& brickVersion() const { return brickVersion_; }
 
+  // How many task graphs the threaded deposition has built: one per change of the rays'
+  // geometry (origins, directions, which rays carry energy) or of the step settings; a tool
+  // that stays put reuses its graph, whatever its power.
+  [[nodiscard]] std::uint64_t scheduleBuilds() const { return scheduleBuilds_; }
+
   // Bytes of per-voxel state this object holds (tissue class + energy + brick versions).
   [[nodiscard]] std::size_t stateBytes() const;
 
@@ -145,6 +160,8 @@ class AblationState {
   std::vector<std::uint32_t> brickVersion_;
   std::vector<std::int16_t> brickClass_;  // per brick: its one tissue class (see deposition.cpp), or -1
   Ledger total_;
+  std::shared_ptr<const detail::DepositionSchedule> schedule_;  // the last one built (threads)
+  std::uint64_t scheduleBuilds_ = 0;
 };
 
 }  // namespace ablate
