@@ -23,6 +23,13 @@
 // count and any segment length. Rays that all start in one place (a needle's tip, a cone's
 // apex) serialise only their first segments and pipeline the rest. Ledger sums are reduced
 // in ray order.
+//
+// The task graph depends only on the rays' geometry (and the grid and step settings): it is
+// kept from step to step while the tool stays put, whatever its power, and rebuilt when it
+// moves (scheduleBuilds()). Each thread owns blocks of consecutive rays (so that neighbouring
+// rays' voxels stay in its core's cache), runs its tasks in wave order as their
+// predecessors finish, and takes another thread's ready task only when none of its own is
+// ready. A graph narrower than minTasksPerWave runs on one thread.
 #include <cstdint>
 #include <memory>
 #include <span>
