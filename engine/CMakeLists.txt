@@ -22,8 +22,8 @@ add_library(ablate_engine STATIC
 )
 add_library(ablate::engine ALIAS ablate_engine)
 # The deposition's result is a documented function of its inputs, bit for bit, whatever the
-# kernel (scalar, AVX2, AVX-512): no multiply-add contraction, which GCC would otherwise do
-# in code compiled for FMA-capable targets.
+# kernel (scalar or AVX2) and whatever the build flags: no multiply-add contraction, which GCC
+# would otherwise do in code compiled for FMA-capable targets (-march=native, say).
 set_source_files_properties(src/deposition.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 target_include_directories(ablate_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ablate_engine

@@ -1206,7 +1206,7 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
     }
     const Schedule& sc = *schedule_;
     if (sc.serial) {
-      sequential();  // nearly every task waits for the one before
+      sequential();  // too narrow a graph for threads to pay (see minTasksPerWave)
     } else {
       // Each thread owns the tasks of rays [kRayBlock·b, kRayBlock·(b + 1)) for the blocks
       // b ≡ thread (mod threads), so that it marches neighbouring rays one after another and

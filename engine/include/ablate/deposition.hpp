@@ -143,8 +143,9 @@ class AblationState {
   [[nodiscard]] const std::vector<std::uint32_t>& brickVersion() const { return brickVersion_; }
 
   // How many task graphs the threaded deposition has built: one per change of the rays'
-  // geometry (origins, directions, which rays carry energy) or of the step settings; a tool
-  // that stays put reuses its graph, whatever its power.
+  // geometry (origins, directions, which rays carry energy), of the grid step, the kernel's
+  // reach, segmentSteps or minTasksPerWave; a tool that stays put reuses its graph, whatever
+  // its power.
   [[nodiscard]] std::uint64_t scheduleBuilds() const { return scheduleBuilds_; }
 
   // Bytes of per-voxel state this object holds (tissue class + energy + brick versions).
