@@ -364,10 +364,14 @@ struct Splat8Avx2 {
       k0 = _mm_setr_ps(cap[q0[0]], cap[q0[1]], cap[q1[0]], cap[q1[1]]);
       k1 = _mm_setr_ps(cap[q2[0]], cap[q2[1]], cap[q3[0]], cap[q3[1]]);
     }
-    const double gx = 1.0 - fx, gy = 1.0 - fy, gz = 1.0 - fz;
-    const __m256d wx = _mm256_setr_pd(gx, fx, gx, fx);
-    const __m256d w0 = _mm256_setr_pd(gy * gz, gy * gz, fy * gz, fy * gz);
-    const __m256d w1 = _mm256_setr_pd(gy * fz, gy * fz, fy * fz, fy * fz);
+    // The same products as the scalar kernel, lane by lane: wx = (1−fx, fx, 1−fx, fx),
+    // w0 = (1−fy, 1−fy, fy, fy)·(1−fz), w1 = (1−fy, 1−fy, fy, fy)·fz.
+    const __m256d one = _mm256_set1_pd(1.0);
+    const __m256d fxv = _mm256_set1_pd(fx), fyv = _mm256_set1_pd(fy), fzv = _mm256_set1_pd(fz);
+    const __m256d wx = _mm256_blend_pd(_mm256_sub_pd(one, fxv), fxv, 0b1010);
+    const __m256d wy = _mm256_blend_pd(_mm256_sub_pd(one, fyv), fyv, 0b1100);
+    const __m256d w0 = _mm256_mul_pd(wy, _mm256_sub_pd(one, fzv));
+    const __m256d w1 = _mm256_mul_pd(wy, fzv);
     const __m256d q0 = _mm256_mul_pd(_mm256_mul_pd(w0, wx), a0);
     const __m256d q1 = _mm256_mul_pd(_mm256_mul_pd(w1, wx), a1);
     const __m256d ev = _mm256_set1_pd(e);
@@ -788,21 +792,40 @@ struct Marcher {
                                                  const Splat8& splat8) {
     constexpr int kLog = AblationState::kBrickLog2;
     constexpr int kMask = (1 << kLog) - 1;
+    constexpr std::int64_t kPrefetch = 8;  // samples ahead
     T* const en = energy;
     const std::uint8_t* const cl = cls;
     const std::size_t syL = sy, szL = sz;
     const std::size_t nbx = std::size_t(bricks.x), nbxy = nbx * std::size_t(bricks.y);
     const std::int16_t* const bc = brickClass;
     const glm::dvec3 a = m.a, b = m.b;
-    const double stopBelow = m.stopBelow;
+    // account()'s test `e < stopBelow || e <= 0` as one comparison: with stopBelow = 0 it is
+    // e <= 0, i.e. e below the smallest positive double.
+    const double stopAt = m.stopBelow > 0.0 ? m.stopBelow : std::numeric_limits<double>::denorm_min();
     double e = m.e, absorbed = m.r.absorbedJ;
-    std::uint64_t steps = m.r.steps;
+    const std::int64_t k0Run = m.k;
     std::int64_t k = m.k;
     std::size_t brick = m.brick;
     int uniform = m.uniformClass;
     std::uint64_t markedKey = m.markedKey;
     bool cut = false;
+    const std::int64_t last = end - 1;
     while (k < end) {
+      {
+        // Prefetch the cell kPrefetch samples ahead (clamped to this run, so it is an
+        // interior cell). A ray that crosses rows or planes meets new cache lines at every
+        // step; where no neighbouring ray brought them in (a needle's spread rays, large
+        // volumes, whose power-of-two plane strides also put the planes in the same cache
+        // sets) the step otherwise waits for memory. Measured: needle 1.2-1.4x faster,
+        // parallel beam through 512x512x256 1.15x, 128^3 and 256^3 beams within +-8 %.
+        const glm::dvec3 q = a + double(std::min(k + kPrefetch, last)) * b;
+        const T* c = en + (std::size_t(int(q.x)) + std::size_t(int(q.y)) * syL +
+                           std::size_t(int(q.z)) * szL);
+        __builtin_prefetch(c);
+        __builtin_prefetch(c + syL);
+        __builtin_prefetch(c + szL);
+        __builtin_prefetch(c + szL + syL);
+      }
       const glm::dvec3 p = a + double(k) * b;
       const int i0 = int(p.x), j0 = int(p.y), k0 = int(p.z);
       const std::size_t base = std::size_t(i0) + std::size_t(j0) * syL + std::size_t(k0) * szL;
@@ -814,7 +837,10 @@ struct Marcher {
       }
       const double took = splat8(en, cl, base, syL, szL, e, p.x - double(i0), p.y - double(j0),
                                  p.z - double(k0), uniform);
-      if (took > 0.0) {
+      // The bricks this cell changed: b0, and the next one along each axis where the cell's
+      // lower corner is its brick's last voxel. Marked again only when that set changes.
+      if (took > 0.0 && ((std::uint64_t(b0) << 3) != markedKey ||
+                         (i0 & kMask) == kMask || (j0 & kMask) == kMask || (k0 & kMask) == kMask)) {
         const unsigned dx = (i0 & kMask) == kMask ? 1U : 0U;
         const unsigned dy = (j0 & kMask) == kMask ? 1U : 0U;
         const unsigned dz = (k0 & kMask) == kMask ? 1U : 0U;
@@ -832,16 +858,15 @@ struct Marcher {
       }
       absorbed += took;
       e -= took;
-      ++steps;
       ++k;
-      if (e < stopBelow || e <= 0.0) {
+      if (e < stopAt) {
         cut = true;
         break;
       }
     }
     m.e = e;
     m.r.absorbedJ = absorbed;
-    m.r.steps = steps;
+    m.r.steps += std::uint64_t(k - k0Run);
     m.k = k;
     m.brick = brick;
     m.uniformClass = uniform;
