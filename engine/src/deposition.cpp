@@ -56,6 +56,11 @@ void DepositionSettings::validate(const std::string& where) const {
     throw InputError(where + ".minTasksPerWave",
                      "must be finite and >= 0, got " + std::to_string(minTasksPerWave));
   }
+  if (!(rebuildMinTasksPerWave >= 0.0)) {
+    throw InputError(where + ".rebuildMinTasksPerWave",
+                     "must be >= 0 (infinity: never for a moving tool), got " +
+                         std::to_string(rebuildMinTasksPerWave));
+  }
   if (segmentSteps < 1) {
     throw InputError(where + ".segmentSteps", "must be >= 1, got " + std::to_string(segmentSteps));
   }
@@ -1020,6 +1025,34 @@ bool sameGeometry(const Ray& a, const Ray& b) {
          (a.energyJ > 0.0) == (b.energyJ > 0.0);
 }
 
+// A 64-bit digest of what a task graph depends on: each ray's geometry as sameGeometry()
+// compares it, the step and the settings fits() compares. It only tells a tool that stayed
+// put from one that moved; a collision costs time, never bits (fits() decides whether a
+// graph is reused).
+std::uint64_t geometryKey(std::span<const Ray> rays, double stepMm, const DepositionSettings& s) {
+  std::uint64_t h = 0x9E3779B97F4A7C15ULL;
+  auto eat = [&h](double v) {
+    std::uint64_t x = 0;
+    std::memcpy(&x, &v, sizeof x);
+    h ^= x + 0x9E3779B97F4A7C15ULL + (h << 6) + (h >> 2);
+    h *= 0xFF51AFD7ED558CCDULL;
+    h ^= h >> 32;
+  };
+  for (const Ray& r : rays) {
+    for (int a = 0; a < 3; ++a) {
+      eat(r.originMm[a]);
+      eat(r.direction[a]);
+    }
+    eat(r.energyJ > 0.0 ? 1.0 : 0.0);
+  }
+  eat(stepMm);
+  eat(double(s.segmentSteps));
+  eat(s.minTasksPerWave);
+  eat(double(int(s.kernel.type)));
+  eat(s.kernel.type == SplatKernelType::Gaussian ? double(s.kernel.radiusVoxels) : 0.0);
+  return h;
+}
+
 }  // namespace
 
 // The threaded deposition's task graph for one set of rays (see deposition.hpp): tasks are
@@ -1041,6 +1074,8 @@ struct detail::DepositionSchedule {
   std::vector<std::uint32_t> preds;
   std::vector<std::uint32_t> order;  // tasks by wave (a task's wave: 1 + its predecessors' latest)
   double minTasksPerWave = 0.0;      // the setting it was built with
+  double tasksPerWave = 0.0;         // nTasks / nWaves: the bound on its speed-up
+  std::uint64_t geometry = 0;        // geometryKey() of the rays it was built for
   bool serial = false;               // too little parallelism: run sequentially
 
   [[nodiscard]] bool fits(std::span<const Ray> r, double step, const DepositionSettings& s) const {
@@ -1131,6 +1166,7 @@ Schedule buildSchedule(const Marcher<T>& m, std::span<const Ray> rays, double st
   }
   // A wave is one link of the longest chain of tasks, so tasks per wave bounds the speed-up
   // (see DepositionSettings::minTasksPerWave).
+  sc.tasksPerWave = nWaves > 0 ? double(nTasks) / double(nWaves) : 0.0;
   sc.serial = double(nWaves) * s.minTasksPerWave > double(nTasks) || std::size_t(nWaves) == nTasks;
   if (!sc.serial) {
     std::vector<std::size_t> start(std::size_t(nWaves) + 2, 0);
@@ -1224,15 +1260,28 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
     sequential();
   } else {
     const auto segSteps = std::int64_t(s.segmentSteps);
-    if (!schedule_ || !schedule_->fits(rays, stepMm, s)) {
-      schedule_ =
-          std::make_shared<const Schedule>(buildSchedule(m, rays, stepMm, s, brickVersion_.size()));
-      ++scheduleBuilds_;
+    bool skip = false;  // the rays moved and the last graph was narrow: one thread, no graph
+    if (schedule_ && schedule_->fits(rays, stepMm, s)) {
+      lastGeometry_ = schedule_->geometry;
+    } else {
+      const std::uint64_t key = geometryKey(rays, stepMm, s);
+      const bool heldStill = key == lastGeometry_;
+      lastGeometry_ = key;
+      // Before the first graph there is no width to go by: taken as narrow.
+      const double lastWidth = schedule_ ? schedule_->tasksPerWave : 0.0;
+      if (!heldStill && lastWidth < s.rebuildMinTasksPerWave) {
+        skip = true;
+      } else {
+        auto built = buildSchedule(m, rays, stepMm, s, brickVersion_.size());
+        built.geometry = key;
+        schedule_ = std::make_shared<const Schedule>(std::move(built));
+        ++scheduleBuilds_;
+      }
     }
-    const Schedule& sc = *schedule_;
-    if (sc.serial) {
+    if (skip || schedule_->serial) {
       sequential();  // too narrow a graph for threads to pay (see minTasksPerWave)
     } else {
+      const Schedule& sc = *schedule_;
       // Each thread owns the tasks of rays [kRayBlock·b, kRayBlock·(b + 1)) for the blocks
       // b ≡ thread (mod threads), so that it marches neighbouring rays one after another and
       // keeps their voxels in its cache, and takes them in the schedule's wave order; it may

@@ -1,7 +1,9 @@
 // ablate_bench_engine: deposition throughput. Benchmarks are named
 // BM_Deposit/<beam>/<volume>/threads:<n> and report ray_steps_per_s (splatted samples per
 // second); BM_DepositMoving/<beam>/256x256x256/threads:<n> moves the tool between steps, so
-// that the threaded deposition rebuilds its task graph every step (schedule_builds counts it).
+// that the threaded deposition needs a new task graph every step (it builds one only where
+// the last was wide enough, see DepositionSettings::rebuildMinTasksPerWave; schedule_builds
+// counts them).
 #include <sys/resource.h>
 
 #include <cstdio>
@@ -72,7 +74,7 @@ std::vector<BeamCase> beams() {
 }
 
 // moving: the tool shifts by 0.5 mm between steps (a hand-held stylus), so the threaded
-// deposition builds its task graph every step instead of keeping it.
+// deposition cannot keep its task graph.
 void runDeposit(benchmark::State& state, const BeamCase& beam, glm::ivec3 n, int threads,
                 bool moving) {
   auto st = volumeOf(n);

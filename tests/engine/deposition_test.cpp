@@ -481,9 +481,11 @@ TEST(Determinism, ThreadedScheduleFollowsTheRays) {
   DepositionSettings s1, s2, s4;
   s2.threads = 2;
   s2.minTasksPerWave = 0.0;
+  s2.rebuildMinTasksPerWave = 0.0;  // a new graph after every change, however narrow
   s4.threads = 4;
   s4.segmentSteps = 5;
   s4.minTasksPerWave = 0.0;
+  s4.rebuildMinTasksPerWave = 0.0;
   const std::uint64_t builds[] = {1, 1, 1, 2, 3, 4};  // kept while still, new after each change
   for (std::size_t i = 0; i < steps.size(); ++i) {
     const Ledger l1 = one.deposit(steps[i], s1);
@@ -497,6 +499,46 @@ TEST(Determinism, ThreadedScheduleFollowsTheRays) {
   }
   EXPECT_EQ(one.scheduleBuilds(), 0U);  // one thread needs no graph
   EXPECT_GT(one.ablatedCount(), 0U);    // the caps were reached: the order mattered
+}
+
+TEST(Determinism, MovingToolWithANarrowGraphRunsOnOneThreadUntilItStops) {
+  // rebuildMinTasksPerWave: while the rays keep changing and the last graph was narrower
+  // than it (or there is none yet), steps run on one thread without a new graph; two steps
+  // with the same rays (the tool held still) build one, which later steps at that pose
+  // reuse. The bits follow one thread throughout either way.
+  BeamSpec b;
+  b.shape = ConeBeam{4.0, 15.0};
+  b.raySpacingMm = 0.3;
+  const std::vector<ToolState> poses = {
+      poseAt({11.5, 11.5, -2.0}, {0.1, 0.05, 1}),  poseAt({12.0, 11.0, -2.0}, {0.05, 0.05, 1}),
+      poseAt({12.5, 10.5, -2.0}, {0.0, 0.1, 1}),   poseAt({12.5, 10.5, -2.0}, {0.0, 0.1, 1}),
+      poseAt({12.5, 10.5, -2.0}, {0.0, 0.1, 1}),   poseAt({13.0, 10.0, -2.0}, {-0.05, 0.1, 1}),
+      poseAt({12.5, 10.5, -2.0}, {0.0, 0.1, 1})};
+  struct Case {
+    double rebuildMin;
+    std::vector<std::uint64_t> builds;  // after each step
+  };
+  const std::vector<Case> cases = {
+      {1e9, {0, 0, 0, 1, 1, 1, 1}},  // every graph narrow: built once the tool is held still
+      {0.0, {1, 2, 3, 3, 3, 4, 5}},  // every graph wide enough: built at every change
+  };
+  for (const Case& c : cases) {
+    AblationState one = homogeneousState({24, 24, 40}, 1.0, 0.08, 0.5);
+    AblationState two = one;
+    DepositionSettings s1, s2;
+    s2.threads = 2;
+    s2.minTasksPerWave = 0.0;
+    s2.rebuildMinTasksPerWave = c.rebuildMin;
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+      const auto rays = castRays(b, poses[i], 2.0);
+      ASSERT_GE(rays.size(), 512U);
+      one.deposit(rays, s1);
+      two.deposit(rays, s2);
+      EXPECT_EQ(two.stateHash(), one.stateHash()) << "rebuild " << c.rebuildMin << " step " << i;
+      EXPECT_EQ(two.scheduleBuilds(), c.builds[i]) << "rebuild " << c.rebuildMin << " step " << i;
+    }
+    EXPECT_GT(one.ablatedCount(), 0U);
+  }
 }
 
 TEST(Determinism, VectorAndScalarKernelsGiveTheSameBits) {
@@ -598,6 +640,16 @@ TEST(Validation, BadParametersAreRejectedNotClamped) {
     ADD_FAILURE() << "minTasksPerWave -1 accepted";
   } catch (const InputError& e) {
     EXPECT_NE(e.where().find("minTasksPerWave"), std::string::npos) << e.what();
+  }
+  for (double bad : {-1.0, std::nan("")}) {  // infinity is allowed: never for a moving tool
+    ds = {};
+    ds.rebuildMinTasksPerWave = bad;
+    try {
+      st.deposit(std::span(&r, 1), ds);
+      ADD_FAILURE() << "rebuildMinTasksPerWave " << bad << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(e.where().find("rebuildMinTasksPerWave"), std::string::npos) << e.what();
+    }
   }
   ds = {};
   ds.segmentSteps = 0;

@@ -26,7 +26,9 @@
 //
 // The task graph depends only on the rays' geometry (and the grid and step settings): it is
 // kept from step to step while the tool stays put, whatever its power, and rebuilt when it
-// moves (scheduleBuilds()). Each thread owns blocks of consecutive rays (so that neighbouring
+// moves (scheduleBuilds()), unless the last graph was too narrow to pay for building one
+// every step (rebuildMinTasksPerWave): then a moving tool's steps, and the first step, run
+// on one thread until the rays repeat. Each thread owns blocks of consecutive rays (so that neighbouring
 // rays' voxels stay in its core's cache), runs its tasks in wave order as their
 // predecessors finish, and takes another thread's ready task only when none of its own is
 // ready. A graph narrower than minTasksPerWave runs on one thread.
@@ -65,6 +67,16 @@ struct DepositionSettings {
   // focused beam at 4.5 took 1.1–1.5× as long with two threads as with one, cones and
   // needles at 6–7 were as fast or faster. Results do not depend on it.
   double minTasksPerWave = 5.0;
+  // Threads, rays changed since the last step (a moving tool): a new graph costs about as
+  // much as marching a narrow one on one thread, and only pays within the step if the graph
+  // is wide. So when the rays differ from the last step's and the last graph built (none:
+  // width 0) had fewer tasks per wave than this, the step runs on one thread and builds
+  // none; a graph is built once the rays repeat (the tool held still for a step), and kept
+  // while they do. 64 from measurements on a 2-core machine with the tool moved every step:
+  // rebuilding broke even for a 128² parallel beam (43 tasks per wave) and lost for the 64²
+  // one (22: 0.8×), cones and needles (6–7: 0.8–0.95×). Infinity: never rebuild for a moving
+  // tool. Results do not depend on it.
+  double rebuildMinTasksPerWave = 64.0;
   void validate(const std::string& where = "deposition") const;
 };
 
@@ -144,8 +156,8 @@ class AblationState {
 
   // How many task graphs the threaded deposition has built: one per change of the rays'
   // geometry (origins, directions, which rays carry energy), of the grid step, the kernel's
-  // reach, segmentSteps or minTasksPerWave; a tool that stays put reuses its graph, whatever
-  // its power.
+  // reach, segmentSteps or minTasksPerWave, except while a narrow graph's tool keeps moving
+  // (see rebuildMinTasksPerWave); a tool that stays put reuses its graph, whatever its power.
   [[nodiscard]] std::uint64_t scheduleBuilds() const { return scheduleBuilds_; }
 
   // Bytes of per-voxel state this object holds (tissue class + energy + brick versions).
@@ -170,6 +182,7 @@ class AblationState {
   Ledger total_;
   std::shared_ptr<const detail::DepositionSchedule> schedule_;  // the last one built (threads)
   std::uint64_t scheduleBuilds_ = 0;
+  std::uint64_t lastGeometry_ = 0;  // geometryKey() of the last threaded step's rays
 };
 
 }  // namespace ablate
