@@ -1,6 +1,9 @@
 find_package(benchmark CONFIG REQUIRED)
 add_executable(ablate_bench_engine bench_engine.cpp)
 target_link_libraries(ablate_bench_engine PRIVATE ablate::engine ablate_defaults benchmark::benchmark)
+# The README's deposition ratios, each pair of configurations run alternately in one process.
+add_executable(ablate_bench_engine_pairs bench_engine_pairs.cpp)
+target_link_libraries(ablate_bench_engine_pairs PRIVATE ablate::engine ablate_defaults)
 
 # Renderer speed (counters frames_per_s). The real head CT case needs medical IO
 # (ablate::io::readCt); until that lands the synthetic 256×256×108 case stands in for it.

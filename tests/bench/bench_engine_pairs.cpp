@@ -1,0 +1,156 @@
+// ablate_bench_engine_pairs: the deposition ratios the README reports, each from two
+// configurations run alternately in one process (best of --rounds), because the speed of the
+// shared VMs this project is measured on drifts by up to 2x within minutes and only numbers
+// taken side by side compare. Same beams and tissue as ablate_bench_engine.
+//   threads   2 threads against 1 through 256³, tool held still
+//   moving    the same with the tool moved 0.5 mm every step
+//   volumes   512×512×256 against 128³ per ray-step, 1 thread
+// Usage: ablate_bench_engine_pairs [threads|moving|volumes ...] [--rounds N]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ablate/beam.hpp"
+#include "ablate/deposition.hpp"
+
+using namespace ablate;
+
+namespace {
+
+struct BeamCase {
+  std::string name;
+  BeamSpec spec;
+  bool inside;  // needle: the tip sits in the volume's centre
+};
+
+std::vector<BeamCase> beams() {
+  std::vector<BeamCase> v;
+  for (int side : {64, 128}) {
+    BeamSpec p;
+    p.shape = ParallelBeam{ApertureShape::Square, 0.5 * (side - 1)};
+    p.raySpacingMm = 1.0;
+    v.push_back({"parallel" + std::to_string(side), p, false});
+  }
+  BeamSpec c;
+  c.shape = ConeBeam{8.0, 20.0};
+  c.raySpacingMm = 0.125;
+  v.push_back({"cone", c, false});
+  BeamSpec f;
+  f.shape = FocusedBeam{40.0, 100.0};
+  f.raySpacingMm = 0.6;
+  v.push_back({"focused", f, false});
+  BeamSpec nd;
+  nd.shape = NeedleBeam{20.0};
+  nd.rays = 16384;
+  v.push_back({"needle", nd, true});
+  return v;
+}
+
+std::unique_ptr<AblationState> volume(glm::ivec3 n) {
+  Grid g;
+  g.size = n;
+  g.spacingMm = glm::dvec3(1.0);
+  TissueTable t;
+  t.tissues.push_back({"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
+  t.tissues.push_back({"soft", 1e-4, 1e9, {1, 1, 1}, 1.0F, false});
+  return std::make_unique<AblationState>(ClassVolume(g, std::uint8_t{1}), t);
+}
+
+std::vector<Ray> raysFor(const BeamCase& b, glm::ivec3 n, double shiftMm) {
+  const glm::dvec3 c = glm::dvec3(n - 1) * 0.5;
+  ToolState pose;
+  pose.orientation = orientationFromDirection({0.0, 0.0, 1.0});
+  pose.tipMm = b.inside ? c + glm::dvec3(0.37, 0.21, 0.0) : glm::dvec3(c.x + 0.37, c.y + 0.21, -1.0);
+  pose.tipMm.x += shiftMm;
+  return castRays(b.spec, pose, 1.0);
+}
+
+// ns per ray-step of one deposition step.
+double timeStep(AblationState& st, const std::vector<Ray>& rays, int threads) {
+  DepositionSettings ds;
+  ds.threads = threads;
+  const auto t0 = std::chrono::steady_clock::now();
+  const Ledger l = st.deposit(rays, ds);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return s * 1e9 / double(std::max<std::uint64_t>(l.raySteps, 1));
+}
+
+void threadPairs(int rounds, bool moving) {
+  std::printf("%s: 2 threads against 1 through 256^3 (ns per ray-step, best of %d)\n",
+              moving ? "moving" : "threads", rounds);
+  const glm::ivec3 n{256, 256, 256};
+  for (const BeamCase& b : beams()) {
+    auto one = volume(n);
+    auto two = volume(n);
+    const auto rays = raysFor(b, n, 0.0);
+    const auto shifted = raysFor(b, n, 0.5);
+    double best1 = std::numeric_limits<double>::infinity(), best2 = best1;
+    for (int r = 0; r < rounds; ++r) {
+      const auto& rs = moving && (r % 2) == 1 ? shifted : rays;
+      best1 = std::min(best1, timeStep(*one, rs, 1));
+      best2 = std::min(best2, timeStep(*two, rs, 2));
+    }
+    std::printf("  %-12s 1 thread %6.1f  2 threads %6.1f  speed-up %.2fx  graphs built %llu\n",
+                b.name.c_str(), best1, best2, best1 / best2,
+                static_cast<unsigned long long>(two->scheduleBuilds()));
+  }
+}
+
+void volumePairs(int rounds) {
+  std::printf("volumes: 512x512x256 against 128^3, 1 thread (ns per ray-step, best of %d)\n", rounds);
+  const glm::ivec3 small{128, 128, 128}, large{512, 512, 256};
+  auto s = volume(small);
+  auto l = volume(large);
+  for (const BeamCase& b : beams()) {
+    const auto rs = raysFor(b, small, 0.0);
+    const auto rl = raysFor(b, large, 0.0);
+    double bestS = std::numeric_limits<double>::infinity(), bestL = bestS;
+    for (int r = 0; r < rounds; ++r) {
+      bestS = std::min(bestS, timeStep(*s, rs, 1));
+      bestL = std::min(bestL, timeStep(*l, rl, 1));
+    }
+    std::printf("  %-12s 128^3 %6.1f  512x512x256 %6.1f  ratio %.2fx\n", b.name.c_str(), bestS, bestL,
+                bestL / bestS);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int rounds = 7;
+  std::vector<std::string> what;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--rounds" && i + 1 < argc) {
+      rounds = std::atoi(argv[++i]);
+      if (rounds < 1) {
+        std::fprintf(stderr, "ablate_bench_engine_pairs: --rounds must be >= 1, got %s\n", argv[i]);
+        return 2;
+      }
+    } else if (a == "threads" || a == "moving" || a == "volumes") {
+      what.push_back(a);
+    } else {
+      std::fprintf(stderr,
+                   "ablate_bench_engine_pairs: unknown argument '%s' (expected threads, moving, "
+                   "volumes or --rounds N)\n",
+                   a.c_str());
+      return 2;
+    }
+  }
+  if (what.empty()) {
+    what = {"threads", "moving", "volumes"};
+  }
+  for (const std::string& w : what) {
+    if (w == "volumes") {
+      volumePairs(rounds);
+    } else {
+      threadPairs(rounds, w == "moving");
+    }
+  }
+  return 0;
+}
