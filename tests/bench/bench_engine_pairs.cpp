@@ -11,64 +11,20 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
-#include <memory>
 #include <string>
 #include <vector>
 
 #include "ablate/beam.hpp"
 #include "ablate/deposition.hpp"
+#include "bench_engine_cases.hpp"
 
 using namespace ablate;
 
 namespace {
 
-struct BeamCase {
-  std::string name;
-  BeamSpec spec;
-  bool inside;  // needle: the tip sits in the volume's centre
-};
-
-std::vector<BeamCase> beams() {
-  std::vector<BeamCase> v;
-  for (int side : {64, 128}) {
-    BeamSpec p;
-    p.shape = ParallelBeam{ApertureShape::Square, 0.5 * (side - 1)};
-    p.raySpacingMm = 1.0;
-    v.push_back({"parallel" + std::to_string(side), p, false});
-  }
-  BeamSpec c;
-  c.shape = ConeBeam{8.0, 20.0};
-  c.raySpacingMm = 0.125;
-  v.push_back({"cone", c, false});
-  BeamSpec f;
-  f.shape = FocusedBeam{40.0, 100.0};
-  f.raySpacingMm = 0.6;
-  v.push_back({"focused", f, false});
-  BeamSpec nd;
-  nd.shape = NeedleBeam{20.0};
-  nd.rays = 16384;
-  v.push_back({"needle", nd, true});
-  return v;
-}
-
-std::unique_ptr<AblationState> volume(glm::ivec3 n) {
-  Grid g;
-  g.size = n;
-  g.spacingMm = glm::dvec3(1.0);
-  TissueTable t;
-  t.tissues.push_back({"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
-  t.tissues.push_back({"soft", 1e-4, 1e9, {1, 1, 1}, 1.0F, false});
-  return std::make_unique<AblationState>(ClassVolume(g, std::uint8_t{1}), t);
-}
-
-std::vector<Ray> raysFor(const BeamCase& b, glm::ivec3 n, double shiftMm) {
-  const glm::dvec3 c = glm::dvec3(n - 1) * 0.5;
-  ToolState pose;
-  pose.orientation = orientationFromDirection({0.0, 0.0, 1.0});
-  pose.tipMm = b.inside ? c + glm::dvec3(0.37, 0.21, 0.0) : glm::dvec3(c.x + 0.37, c.y + 0.21, -1.0);
-  pose.tipMm.x += shiftMm;
-  return castRays(b.spec, pose, 1.0);
-}
+using bench::BeamCase;
+using bench::beams;
+using bench::raysFor;
 
 // ns per ray-step of one deposition step.
 double timeStep(AblationState& st, const std::vector<Ray>& rays, int threads) {
@@ -85,8 +41,8 @@ void threadPairs(int rounds, bool moving) {
               moving ? "moving" : "threads", rounds);
   const glm::ivec3 n{256, 256, 256};
   for (const BeamCase& b : beams()) {
-    auto one = volume(n);
-    auto two = volume(n);
+    auto one = bench::softVolume(n);
+    auto two = bench::softVolume(n);
     const auto rays = raysFor(b, n, 0.0);
     const auto shifted = raysFor(b, n, 0.5);
     double best1 = std::numeric_limits<double>::infinity(), best2 = best1;
@@ -104,8 +60,8 @@ void threadPairs(int rounds, bool moving) {
 void volumePairs(int rounds) {
   std::printf("volumes: 512x512x256 against 128^3, 1 thread (ns per ray-step, best of %d)\n", rounds);
   const glm::ivec3 small{128, 128, 128}, large{512, 512, 256};
-  auto s = volume(small);
-  auto l = volume(large);
+  auto s = bench::softVolume(small);
+  auto l = bench::softVolume(large);
   for (const BeamCase& b : beams()) {
     const auto rs = raysFor(b, small, 0.0);
     const auto rl = raysFor(b, large, 0.0);
