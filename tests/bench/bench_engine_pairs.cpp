@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <limits>
 #include <string>
 #include <vector>
@@ -101,12 +102,17 @@ int main(int argc, char** argv) {
   if (what.empty()) {
     what = {"threads", "moving", "volumes"};
   }
-  for (const std::string& w : what) {
-    if (w == "volumes") {
-      volumePairs(rounds);
-    } else {
-      threadPairs(rounds, w == "moving");
+  try {
+    for (const std::string& w : what) {
+      if (w == "volumes") {
+        volumePairs(rounds);
+      } else {
+        threadPairs(rounds, w == "moving");
+      }
     }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ablate_bench_engine_pairs: %s\n", e.what());
+    return 1;
   }
   return 0;
 }
