@@ -821,8 +821,9 @@ struct Marcher {
         // interior cell). A ray that crosses rows or planes meets new cache lines at every
         // step; where no neighbouring ray brought them in (a needle's spread rays, large
         // volumes, whose power-of-two plane strides also put the planes in the same cache
-        // sets) the step otherwise waits for memory. Measured: needle 1.2-1.4x faster,
-        // parallel beam through 512x512x256 1.15x, 128^3 and 256^3 beams within +-8 %.
+        // sets) the step otherwise waits for memory. Measured on one thread: the needle
+        // 1.2-1.6x faster, parallel beams through 512x512x256 1.0-2x, other beams through
+        // 128^3 and 256^3 within +-8 %.
         const glm::dvec3 q = a + double(std::min(k + kPrefetch, last)) * b;
         const T* c = en + (std::size_t(int(q.x)) + std::size_t(int(q.y)) * syL +
                            std::size_t(int(q.z)) * szL);
@@ -1279,7 +1280,7 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
       }
     }
     if (skip || schedule_->serial) {
-      sequential();  // too narrow a graph for threads to pay (see minTasksPerWave)
+      sequential();  // no graph this step, or too narrow a one (see minTasksPerWave)
     } else {
       const Schedule& sc = *schedule_;
       // Each thread owns the tasks of rays [kRayBlock·b, kRayBlock·(b + 1)) for the blocks

@@ -28,8 +28,8 @@
 // kept from step to step while the tool stays put, whatever its power, and rebuilt when it
 // moves (scheduleBuilds()), unless the last graph was too narrow to pay for building one
 // every step (rebuildMinTasksPerWave): then a moving tool's steps, and the first step, run
-// on one thread until the rays repeat. Each thread owns blocks of consecutive rays (so that neighbouring
-// rays' voxels stay in its core's cache), runs its tasks in wave order as their
+// on one thread until the rays repeat. Each thread owns blocks of consecutive rays (so that
+// neighbouring rays' voxels stay in its core's cache), runs its tasks in wave order as their
 // predecessors finish, and takes another thread's ready task only when none of its own is
 // ready. A graph narrower than minTasksPerWave runs on one thread.
 #include <cstdint>
