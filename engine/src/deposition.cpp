@@ -61,6 +61,10 @@ void DepositionSettings::validate(const std::string& where) const {
                      "must be >= 0 (infinity: never for a moving tool), got " +
                          std::to_string(rebuildMinTasksPerWave));
   }
+  if (!(minLiveStepFraction >= 0.0 && minLiveStepFraction <= 1.0)) {
+    throw InputError(where + ".minLiveStepFraction",
+                     "must be in [0, 1], got " + std::to_string(minLiveStepFraction));
+  }
   if (segmentSteps < 1) {
     throw InputError(where + ".segmentSteps", "must be >= 1, got " + std::to_string(segmentSteps));
   }
@@ -1076,6 +1080,7 @@ struct detail::DepositionSchedule {
   std::vector<std::uint32_t> order;  // tasks by wave (a task's wave: 1 + its predecessors' latest)
   double minTasksPerWave = 0.0;      // the setting it was built with
   double tasksPerWave = 0.0;         // nTasks / nWaves: the bound on its speed-up
+  std::uint64_t coveredSteps = 0;    // the steps its rays have inside the grid
   std::uint64_t geometry = 0;        // geometryKey() of the rays it was built for
   bool serial = false;               // too little parallelism: run sequentially
 
@@ -1123,8 +1128,14 @@ Schedule buildSchedule(const Marcher<T>& m, std::span<const Ray> rays, double st
     }
   }
   sc.taskBase.assign(nRays + 1, 0);
+  const glm::dmat3 w2i = m.grid.worldToIndexMatrix();
   for (std::size_t i = 0; i < nRays; ++i) {
     sc.taskBase[i + 1] = sc.taskBase[i] + (fpOffsets[i].size() - 1);
+    const Clipped c = rays[i].energyJ > 0.0 ? clip(m.grid, w2i, rays[i]) : Clipped{};
+    if (c.hit()) {
+      const auto st = m.stepsOf(c);
+      sc.coveredSteps += std::uint64_t(st.full) + (st.remMm > 0.0 ? 1U : 0U);
+    }
   }
   const std::size_t nTasks = sc.taskBase[nRays];
   sc.nTasks = nTasks;
@@ -1262,7 +1273,10 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
   } else {
     const auto segSteps = std::int64_t(s.segmentSteps);
     bool skip = false;  // the rays moved and the last graph was narrow: one thread, no graph
+    bool shortRays = false;  // the last step with these rays marched little of the graph
     if (schedule_ && schedule_->fits(rays, stepMm, s)) {
+      shortRays = lastGeometry_ == schedule_->geometry &&
+                  double(lastSteps_) < s.minLiveStepFraction * double(schedule_->coveredSteps);
       lastGeometry_ = schedule_->geometry;
     } else {
       const std::uint64_t key = geometryKey(rays, stepMm, s);
@@ -1277,11 +1291,14 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
         built.geometry = key;
         schedule_ = std::make_shared<const Schedule>(std::move(built));
         ++scheduleBuilds_;
+        shortRays = heldStill &&
+                    double(lastSteps_) < s.minLiveStepFraction * double(schedule_->coveredSteps);
       }
     }
-    if (skip || schedule_->serial) {
-      sequential();  // no graph this step, or too narrow a one (see minTasksPerWave)
+    if (skip || shortRays || schedule_->serial) {
+      sequential();  // no graph this step, too little work per task, or too narrow a graph
     } else {
+      ++threadedSteps_;
       const Schedule& sc = *schedule_;
       // Each thread owns the tasks of rays [kRayBlock·b, kRayBlock·(b + 1)) for the blocks
       // b ≡ thread (mod threads), so that it marches neighbouring rays one after another and
@@ -1391,6 +1408,9 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
     l.raySteps += results[i].steps;
   }
   l.rays = nRays;
+  if (s.threads > 1) {
+    lastSteps_ = l.raySteps;  // with lastGeometry_: this step's rays
+  }
   return l;
 }
 

@@ -39,15 +39,16 @@ inline std::vector<BeamCase> beams() {
   return v;
 }
 
-// One soft tissue of 1 mm voxels that attenuates little and never saturates, so every ray
-// crosses the whole volume and the cost per step is measured at its steady state.
-inline std::shared_ptr<AblationState> softVolume(glm::ivec3 n) {
+// One soft tissue of 1 mm voxels that never saturates; by default it attenuates so little
+// that every ray crosses the whole volume and the cost per step is measured at its steady
+// state (a larger muPerMm cuts the rays off inside).
+inline std::shared_ptr<AblationState> softVolume(glm::ivec3 n, double muPerMm = 1e-4) {
   Grid g;
   g.size = n;
   g.spacingMm = glm::dvec3(1.0);
   TissueTable t;
   t.tissues.push_back({"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
-  t.tissues.push_back({"soft", 1e-4, 1e9, {1, 1, 1}, 1.0F, false});
+  t.tissues.push_back({"soft", muPerMm, 1e9, {1, 1, 1}, 1.0F, false});
   return std::make_shared<AblationState>(ClassVolume(g, std::uint8_t{1}), t);
 }
 

@@ -5,7 +5,9 @@
 //   threads   2 threads against 1 through 256³, tool held still
 //   moving    the same with the tool moved 0.5 mm every step
 //   volumes   512×512×256 against 128³ per ray-step, 1 thread
-// Usage: ablate_bench_engine_pairs [threads|moving|volumes ...] [--rounds N]
+// Usage: ablate_bench_engine_pairs [threads|moving|volumes ...] [--rounds N] [--mu PER_MM]
+// --mu sets the tissue's attenuation (default 1e-4 per mm: every ray crosses the volume;
+// 0.2 cuts them off after about 70 mm).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -37,13 +39,13 @@ double timeStep(AblationState& st, const std::vector<Ray>& rays, int threads) {
   return s * 1e9 / double(std::max<std::uint64_t>(l.raySteps, 1));
 }
 
-void threadPairs(int rounds, bool moving) {
-  std::printf("%s: 2 threads against 1 through 256^3 (ns per ray-step, best of %d)\n",
-              moving ? "moving" : "threads", rounds);
+void threadPairs(int rounds, bool moving, double muPerMm) {
+  std::printf("%s: 2 threads against 1 through 256^3, tissue %g/mm (ns per ray-step, best of %d)\n",
+              moving ? "moving" : "threads", muPerMm, rounds);
   const glm::ivec3 n{256, 256, 256};
   for (const BeamCase& b : beams()) {
-    auto one = bench::softVolume(n);
-    auto two = bench::softVolume(n);
+    auto one = bench::softVolume(n, muPerMm);
+    auto two = bench::softVolume(n, muPerMm);
     const auto rays = raysFor(b, n, 0.0);
     const auto shifted = raysFor(b, n, 0.5);
     double best1 = std::numeric_limits<double>::infinity(), best2 = best1;
@@ -52,17 +54,20 @@ void threadPairs(int rounds, bool moving) {
       best1 = std::min(best1, timeStep(*one, rs, 1));
       best2 = std::min(best2, timeStep(*two, rs, 2));
     }
-    std::printf("  %-12s 1 thread %6.1f  2 threads %6.1f  speed-up %.2fx  graphs built %llu\n",
+    std::printf("  %-12s 1 thread %6.1f  2 threads %6.1f  speed-up %.2fx  graphs built %llu, "
+                "steps threaded %llu of %d\n",
                 b.name.c_str(), best1, best2, best1 / best2,
-                static_cast<unsigned long long>(two->scheduleBuilds()));
+                static_cast<unsigned long long>(two->scheduleBuilds()),
+                static_cast<unsigned long long>(two->threadedSteps()), rounds);
   }
 }
 
-void volumePairs(int rounds) {
-  std::printf("volumes: 512x512x256 against 128^3, 1 thread (ns per ray-step, best of %d)\n", rounds);
+void volumePairs(int rounds, double muPerMm) {
+  std::printf("volumes: 512x512x256 against 128^3, 1 thread, tissue %g/mm (ns per ray-step, best of %d)\n",
+              muPerMm, rounds);
   const glm::ivec3 small{128, 128, 128}, large{512, 512, 256};
-  auto s = bench::softVolume(small);
-  auto l = bench::softVolume(large);
+  auto s = bench::softVolume(small, muPerMm);
+  auto l = bench::softVolume(large, muPerMm);
   for (const BeamCase& b : beams()) {
     const auto rs = raysFor(b, small, 0.0);
     const auto rl = raysFor(b, large, 0.0);
@@ -80,6 +85,7 @@ void volumePairs(int rounds) {
 
 int main(int argc, char** argv) {
   int rounds = 7;
+  double muPerMm = 1e-4;
   std::vector<std::string> what;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -89,12 +95,18 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "ablate_bench_engine_pairs: --rounds must be >= 1, got %s\n", argv[i]);
         return 2;
       }
+    } else if (a == "--mu" && i + 1 < argc) {
+      muPerMm = std::atof(argv[++i]);
+      if (!(muPerMm >= 0.0)) {
+        std::fprintf(stderr, "ablate_bench_engine_pairs: --mu must be >= 0 (per mm), got %s\n", argv[i]);
+        return 2;
+      }
     } else if (a == "threads" || a == "moving" || a == "volumes") {
       what.push_back(a);
     } else {
       std::fprintf(stderr,
                    "ablate_bench_engine_pairs: unknown argument '%s' (expected threads, moving, "
-                   "volumes or --rounds N)\n",
+                   "volumes, --rounds N or --mu PER_MM)\n",
                    a.c_str());
       return 2;
     }
@@ -105,9 +117,9 @@ int main(int argc, char** argv) {
   try {
     for (const std::string& w : what) {
       if (w == "volumes") {
-        volumePairs(rounds);
+        volumePairs(rounds, muPerMm);
       } else {
-        threadPairs(rounds, w == "moving");
+        threadPairs(rounds, w == "moving", muPerMm);
       }
     }
   } catch (const std::exception& e) {

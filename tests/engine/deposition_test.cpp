@@ -398,6 +398,12 @@ TEST(Determinism, StateIsBitIdenticalForOneTwoAndFourThreads) {
           ref = st.stateHash();
           refLedger = st.total();
         } else {
+          // In this small grid the converging beams' graphs are pure chains and run on one
+          // thread (SegmentScheduleGivesTheSequentialBitsForConvergingBeams runs them
+          // threaded); the parallel beam's does not.
+          if (std::holds_alternative<ParallelBeam>(beam.shape)) {
+            EXPECT_GT(st.threadedSteps(), 0U) << name << " threads " << threads;
+          }
           EXPECT_EQ(st.stateHash(), ref) << name << " threads " << threads;
           EXPECT_EQ(st.total().absorbedJ, refLedger.absorbedJ) << name;
           EXPECT_EQ(st.total().escapedJ, refLedger.escapedJ) << name;
@@ -439,6 +445,9 @@ TEST(Determinism, SegmentScheduleGivesTheSequentialBitsForConvergingBeams) {
         ASSERT_GE(rays.size(), 512u) << name;
         for (int s = 0; s < 3; ++s) st.deposit(rays, ds);
         EXPECT_GT(st.ablatedCount(), 0U) << name;
+        if (threads > 1) {
+          EXPECT_GT(st.threadedSteps(), 0U) << name << " threads " << threads << " segments " << segSteps;
+        }
         if (first) {
           ref = st.stateHash();
           refLedger = st.total();
@@ -496,6 +505,7 @@ TEST(Determinism, ThreadedScheduleFollowsTheRays) {
     EXPECT_EQ(l2.absorbedJ, l1.absorbedJ) << "step " << i;
     EXPECT_EQ(l4.escapedJ, l1.escapedJ) << "step " << i;
     EXPECT_EQ(two.scheduleBuilds(), builds[i]) << "step " << i;
+    EXPECT_EQ(two.threadedSteps(), i + 1) << "step " << i;
   }
   EXPECT_EQ(one.scheduleBuilds(), 0U);  // one thread needs no graph
   EXPECT_GT(one.ablatedCount(), 0U);    // the caps were reached: the order mattered
@@ -538,6 +548,44 @@ TEST(Determinism, MovingToolWithANarrowGraphRunsOnOneThreadUntilItStops) {
       EXPECT_EQ(two.scheduleBuilds(), c.builds[i]) << "rebuild " << c.rebuildMin << " step " << i;
     }
     EXPECT_GT(one.ablatedCount(), 0U);
+  }
+}
+
+TEST(Determinism, RaysThatDieEarlyRunOnOneThread) {
+  // minLiveStepFraction: where the last step with the same rays marched less than that
+  // fraction of the steps their graph covers, the step runs on one thread. A cone into
+  // tissue that absorbs 1/mm is cut off (1e-6 of its energy left) after ≈ 14 of the grid's
+  // 64 mm; the same cone into tissue that absorbs 0.01/mm crosses it.
+  BeamSpec b;
+  b.shape = ConeBeam{4.0, 15.0};
+  b.raySpacingMm = 0.3;
+  const auto rays = castRays(b, poseAt({11.5, 11.5, -2.0}, {0.1, 0.05, 1}), 2.0);
+  ASSERT_GE(rays.size(), 512U);
+  struct Case {
+    double muPerMm;
+    double minLive;
+    std::uint64_t threaded;  // of 4 steps
+  };
+  for (const Case& c : std::vector<Case>{{1.0, 0.5, 1}, {1.0, 0.0, 4}, {0.01, 0.5, 4}}) {
+    AblationState one = homogeneousState({24, 24, 64}, 1.0, c.muPerMm, 1e6);
+    AblationState two = one;
+    DepositionSettings s1, s2;
+    s2.threads = 2;
+    s2.minTasksPerWave = 0.0;
+    s2.rebuildMinTasksPerWave = 0.0;  // a graph at the first step
+    s2.minLiveStepFraction = c.minLive;
+    for (int i = 0; i < 4; ++i) {
+      const Ledger l1 = one.deposit(rays, s1);
+      two.deposit(rays, s2);
+      EXPECT_EQ(two.stateHash(), one.stateHash()) << "mu " << c.muPerMm << " step " << i;
+      if (c.muPerMm > 0.5) {  // the rays did die inside: cut off, next to nothing escaped
+        EXPECT_GT(l1.cutoffJ, 0.0);
+        EXPECT_LT(l1.escapedJ, 1e-3 * l1.emittedJ);
+      }
+    }
+    // The first step has no last step to go by; after it the rule decides.
+    EXPECT_EQ(two.threadedSteps(), c.threaded) << "mu " << c.muPerMm << " minLive " << c.minLive;
+    EXPECT_EQ(one.threadedSteps(), 0U);
   }
 }
 
@@ -640,6 +688,16 @@ TEST(Validation, BadParametersAreRejectedNotClamped) {
     ADD_FAILURE() << "minTasksPerWave -1 accepted";
   } catch (const InputError& e) {
     EXPECT_NE(e.where().find("minTasksPerWave"), std::string::npos) << e.what();
+  }
+  for (double bad : {-0.1, 1.5, std::nan("")}) {
+    ds = {};
+    ds.minLiveStepFraction = bad;
+    try {
+      st.deposit(std::span(&r, 1), ds);
+      ADD_FAILURE() << "minLiveStepFraction " << bad << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(e.where().find("minLiveStepFraction"), std::string::npos) << e.what();
+    }
   }
   for (double bad : {-1.0, std::nan("")}) {  // infinity is allowed: never for a moving tool
     ds = {};

@@ -28,7 +28,8 @@
 // kept from step to step while the tool stays put, whatever its power, and rebuilt when it
 // moves (scheduleBuilds()), unless the last graph was too narrow to pay for building one
 // every step (rebuildMinTasksPerWave): then a moving tool's steps, and the first step, run
-// on one thread until the rays repeat. Each thread owns blocks of consecutive rays (so that
+// on one thread until the rays repeat; so does a step whose rays, the step before, died
+// early (minLiveStepFraction). Each thread owns blocks of consecutive rays (so that
 // neighbouring rays' voxels stay in its core's cache), runs its tasks in wave order as their
 // predecessors finish, and takes another thread's ready task only when none of its own is
 // ready. A graph narrower than minTasksPerWave runs on one thread.
@@ -77,6 +78,13 @@ struct DepositionSettings {
   // one (22: 0.8×), cones and needles (6–7: 0.8–0.95×). Infinity: never rebuild for a moving
   // tool. Results do not depend on it.
   double rebuildMinTasksPerWave = 64.0;
+  // Threads: when the last step with the same rays marched less than this fraction of the
+  // steps their task graph covers (rays absorbed or cut off before they cross the grid), the
+  // step runs on one thread: its tasks then carry too little work for their scheduling. 0.5
+  // from measurements on a 2-core machine through 256³ (128² parallel beam, cone, needle):
+  // at 0.27 of the covered steps two threads took 1.2–1.7× as long as one, at 0.54 about as
+  // long, at 0.77 and above they were up to 1.5× faster. Results do not depend on it.
+  double minLiveStepFraction = 0.5;
   void validate(const std::string& where = "deposition") const;
 };
 
@@ -159,6 +167,9 @@ class AblationState {
   // reach, segmentSteps or minTasksPerWave, except while a narrow graph's tool keeps moving
   // (see rebuildMinTasksPerWave); a tool that stays put reuses its graph, whatever its power.
   [[nodiscard]] std::uint64_t scheduleBuilds() const { return scheduleBuilds_; }
+  // How many deposition steps ran on more than one thread (the others on one: threads = 1,
+  // few rays, or one of the rules above).
+  [[nodiscard]] std::uint64_t threadedSteps() const { return threadedSteps_; }
 
   // Bytes of per-voxel state this object holds (tissue class + energy + brick versions).
   [[nodiscard]] std::size_t stateBytes() const;
@@ -183,6 +194,8 @@ class AblationState {
   std::shared_ptr<const detail::DepositionSchedule> schedule_;  // the last one built (threads)
   std::uint64_t scheduleBuilds_ = 0;
   std::uint64_t lastGeometry_ = 0;  // geometryKey() of the last threaded step's rays
+  std::uint64_t lastSteps_ = 0;     // and the ray-steps it marched
+  std::uint64_t threadedSteps_ = 0;
 };
 
 }  // namespace ablate
