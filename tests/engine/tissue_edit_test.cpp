@@ -215,6 +215,9 @@ TEST(TissueEdit, StateHashAfterAnEditIsDeterministicForAnyThreadCount) {
       st.deposit(rays, ds);
     }
     EXPECT_NEAR(st.total().imbalanceJ(), 0.0, 1e-9 * st.total().emittedJ);
+    if (threads > 1) {
+      EXPECT_GT(st.threadedSteps(), 0U) << threads << " threads";
+    }
     return std::pair{st.stateHash(), st.ablatedCount()};
   };
   const auto ref = run(1, true);
