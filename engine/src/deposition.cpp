@@ -1274,9 +1274,11 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
     const auto segSteps = std::int64_t(s.segmentSteps);
     bool skip = false;  // the rays moved and the last graph was narrow: one thread, no graph
     bool shortRays = false;  // the last step with these rays marched little of the graph
+    auto diedEarly = [&] {   // (that step's rays were these: see minLiveStepFraction)
+      return double(lastSteps_) < s.minLiveStepFraction * double(schedule_->coveredSteps);
+    };
     if (schedule_ && schedule_->fits(rays, stepMm, s)) {
-      shortRays = lastGeometry_ == schedule_->geometry &&
-                  double(lastSteps_) < s.minLiveStepFraction * double(schedule_->coveredSteps);
+      shortRays = lastGeometry_ == schedule_->geometry && diedEarly();
       lastGeometry_ = schedule_->geometry;
     } else {
       const std::uint64_t key = geometryKey(rays, stepMm, s);
@@ -1291,8 +1293,7 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
         built.geometry = key;
         schedule_ = std::make_shared<const Schedule>(std::move(built));
         ++scheduleBuilds_;
-        shortRays = heldStill &&
-                    double(lastSteps_) < s.minLiveStepFraction * double(schedule_->coveredSteps);
+        shortRays = heldStill && diedEarly();
       }
     }
     if (skip || shortRays || schedule_->serial) {

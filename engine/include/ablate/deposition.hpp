@@ -81,9 +81,10 @@ struct DepositionSettings {
   // Threads: when the last step with the same rays marched less than this fraction of the
   // steps their task graph covers (rays absorbed or cut off before they cross the grid), the
   // step runs on one thread: its tasks then carry too little work for their scheduling. 0.5
-  // from measurements on a 2-core machine through 256³ (128² parallel beam, cone, needle):
-  // at 0.27 of the covered steps two threads took 1.2–1.7× as long as one, at 0.54 about as
-  // long, at 0.77 and above they were up to 1.5× faster. Results do not depend on it.
+  // from measurements on a 2-core machine through 256³: at 0.27 of the covered steps two
+  // threads took 1.3× as long as one for a cone and a needle (as long for a 128² parallel
+  // beam), at 0.54 about as long, at 0.77 and above up to 1.45× less. Results do not depend
+  // on it.
   double minLiveStepFraction = 0.5;
   void validate(const std::string& where = "deposition") const;
 };
