@@ -682,31 +682,28 @@ TEST(Validation, BadParametersAreRejectedNotClamped) {
   ds.stepMm = -1.0;
   EXPECT_THROW(st.deposit(std::span(&r, 1), ds), InputError);
   ds = {};
-  ds.minTasksPerWave = -1.0;
-  try {
-    st.deposit(std::span(&r, 1), ds);
-    ADD_FAILURE() << "minTasksPerWave -1 accepted";
-  } catch (const InputError& e) {
-    EXPECT_NE(e.where().find("minTasksPerWave"), std::string::npos) << e.what();
-  }
-  for (double bad : {-0.1, 1.5, std::nan("")}) {
-    ds = {};
-    ds.minLiveStepFraction = bad;
-    try {
-      st.deposit(std::span(&r, 1), ds);
-      ADD_FAILURE() << "minLiveStepFraction " << bad << " accepted";
-    } catch (const InputError& e) {
-      EXPECT_NE(e.where().find("minLiveStepFraction"), std::string::npos) << e.what();
-    }
-  }
-  for (double bad : {-1.0, std::nan("")}) {  // infinity is allowed: never for a moving tool
-    ds = {};
-    ds.rebuildMinTasksPerWave = bad;
-    try {
-      st.deposit(std::span(&r, 1), ds);
-      ADD_FAILURE() << "rebuildMinTasksPerWave " << bad << " accepted";
-    } catch (const InputError& e) {
-      EXPECT_NE(e.where().find("rebuildMinTasksPerWave"), std::string::npos) << e.what();
+  // Each bad value alone, rejected naming its field. Infinity is allowed for
+  // rebuildMinTasksPerWave (never rebuild for a moving tool).
+  struct Bad {
+    const char* field;
+    double DepositionSettings::*member;
+    std::vector<double> values;
+  };
+  const std::vector<Bad> bads = {
+      {"minTasksPerWave", &DepositionSettings::minTasksPerWave, {-1.0, std::nan("")}},
+      {"minLiveStepFraction", &DepositionSettings::minLiveStepFraction, {-0.1, 1.5, std::nan("")}},
+      {"rebuildMinTasksPerWave", &DepositionSettings::rebuildMinTasksPerWave, {-1.0, std::nan("")}},
+  };
+  for (const Bad& b : bads) {
+    for (double v : b.values) {
+      ds = {};
+      ds.*b.member = v;
+      try {
+        st.deposit(std::span(&r, 1), ds);
+        ADD_FAILURE() << b.field << " " << v << " accepted";
+      } catch (const InputError& e) {
+        EXPECT_NE(e.where().find(b.field), std::string::npos) << e.what();
+      }
     }
   }
   ds = {};
