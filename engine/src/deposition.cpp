@@ -957,24 +957,26 @@ struct Marcher {
   }
 #endif
 
-  // Cuts `ray` into segments of segSteps full steps (at least one; the last also carries the
-  // shorter step and the escape) and returns their number nSeg. For each segment: a superset of the bricks its splats can touch, whatever the ray's energy
-  // does. Segment s's bricks are out[offsets[s] .. offsets[s + 1]) (offsets gets nSeg + 1
-  // entries). Coarse points every few voxels along the segment; each covers the samples within
+  // Cuts `ray` into nSeg segments of segSteps full steps (at least one; the last also carries
+  // the shorter step and the escape) and returns the steps the ray has inside the grid (0
+  // when it carries no energy or misses). For each segment: a superset of the bricks its
+  // splats can touch, whatever the ray's energy does. Segment s's bricks are
+  // out[offsets[s] .. offsets[s + 1]) (offsets gets nSeg + 1 entries). Coarse points every few voxels along the segment; each covers the samples within
   // half a coarse step of it, dilated by the splat kernel's reach. A superset is all the
   // scheduler needs: a larger footprint only adds waiting, never a wrong order.
   // `seen[b] == stamp` marks bricks already listed for the segment (a new stamp per segment).
-  std::int64_t footprints(const Ray& ray, std::int64_t segSteps, std::vector<std::uint32_t>& out,
-                          std::vector<std::uint32_t>& offsets, std::vector<std::uint32_t>& seen,
-                          std::uint32_t& stamp) const {
+  std::uint64_t footprints(const Ray& ray, std::int64_t segSteps, std::vector<std::uint32_t>& out,
+                           std::vector<std::uint32_t>& offsets, std::vector<std::uint32_t>& seen,
+                           std::uint32_t& stamp) const {
     out.clear();
     offsets.assign(1, 0);
     const Clipped c = ray.energyJ > 0.0 ? clip(grid, grid.worldToIndexMatrix(), ray) : Clipped{};
     if (!(ray.energyJ > 0.0) || !c.hit()) {
       offsets.push_back(0);  // one segment that touches nothing
-      return 1;
+      return 0;
     }
-    const std::int64_t nSeg = std::max<std::int64_t>(1, (stepsOf(c).full + segSteps - 1) / segSteps);
+    const Steps steps = stepsOf(c);
+    const std::int64_t nSeg = std::max<std::int64_t>(1, (steps.full + segSteps - 1) / segSteps);
     const double maxComp = std::max({std::abs(c.dir.x), std::abs(c.dir.y), std::abs(c.dir.z)});
     const double coarseT = 4.0 / maxComp;  // at most 4 voxels per axis between coarse points
     const double reach =
@@ -1019,7 +1021,7 @@ struct Marcher {
       }
       offsets.push_back(std::uint32_t(out.size()));
     }
-    return nSeg;
+    return std::uint64_t(steps.full) + (steps.remMm > 0.0 ? 1U : 0U);
   }
 };
 
@@ -1118,24 +1120,20 @@ Schedule buildSchedule(const Marcher<T>& m, std::span<const Ray> rays, double st
   // Footprints (parallel), then the graph in task order.
   std::vector<std::vector<std::uint32_t>> fp(nRays);
   std::vector<std::vector<std::uint32_t>> fpOffsets(nRays);
+  std::vector<std::uint64_t> covered(nRays);
 #pragma omp parallel num_threads(s.threads)
   {
     std::vector<std::uint32_t> seen(nBricks, kNone);
     std::uint32_t stamp = 0;
 #pragma omp for schedule(dynamic, 16)
     for (std::size_t i = 0; i < nRays; ++i) {
-      (void)m.footprints(rays[i], sc.segSteps, fp[i], fpOffsets[i], seen, stamp);
+      covered[i] = m.footprints(rays[i], sc.segSteps, fp[i], fpOffsets[i], seen, stamp);
     }
   }
   sc.taskBase.assign(nRays + 1, 0);
-  const glm::dmat3 w2i = m.grid.worldToIndexMatrix();
   for (std::size_t i = 0; i < nRays; ++i) {
     sc.taskBase[i + 1] = sc.taskBase[i] + (fpOffsets[i].size() - 1);
-    const Clipped c = rays[i].energyJ > 0.0 ? clip(m.grid, w2i, rays[i]) : Clipped{};
-    if (c.hit()) {
-      const auto st = m.stepsOf(c);
-      sc.coveredSteps += std::uint64_t(st.full) + (st.remMm > 0.0 ? 1U : 0U);
-    }
+    sc.coveredSteps += covered[i];
   }
   const std::size_t nTasks = sc.taskBase[nRays];
   sc.nTasks = nTasks;
