@@ -61,6 +61,11 @@ void DepositionSettings::validate(const std::string& where) const {
                      "must be >= 0 (infinity: never for a moving tool), got " +
                          std::to_string(rebuildMinTasksPerWave));
   }
+  if (!(alongRaysBelowTasksPerWave >= 0.0)) {
+    throw InputError(where + ".alongRaysBelowTasksPerWave",
+                     "must be >= 0 (infinity: always along the rays), got " +
+                         std::to_string(alongRaysBelowTasksPerWave));
+  }
   if (!(minLiveStepFraction >= 0.0 && minLiveStepFraction <= 1.0)) {
     throw InputError(where + ".minLiveStepFraction",
                      "must be in [0, 1], got " + std::to_string(minLiveStepFraction));
@@ -1272,11 +1277,13 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
     const auto segSteps = std::int64_t(s.segmentSteps);
     bool skip = false;  // the rays moved and the last graph was narrow: one thread, no graph
     bool shortRays = false;  // the last step with these rays marched little of the graph
+    bool sameRaysAsLast = false;  // the last step had these rays
     auto diedEarly = [&] {   // (that step's rays were these: see minLiveStepFraction)
       return double(lastSteps_) < s.minLiveStepFraction * double(schedule_->coveredSteps);
     };
     if (schedule_ && schedule_->fits(rays, stepMm, s)) {
-      shortRays = lastGeometry_ == schedule_->geometry && diedEarly();
+      sameRaysAsLast = lastGeometry_ == schedule_->geometry;
+      shortRays = sameRaysAsLast && diedEarly();
       lastGeometry_ = schedule_->geometry;
     } else {
       const std::uint64_t key = geometryKey(rays, stepMm, s);
@@ -1291,6 +1298,7 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
         built.geometry = key;
         schedule_ = std::make_shared<const Schedule>(std::move(built));
         ++scheduleBuilds_;
+        sameRaysAsLast = heldStill;
         shortRays = heldStill && diedEarly();
       }
     }
@@ -1299,13 +1307,12 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
     } else {
       ++threadedSteps_;
       const Schedule& sc = *schedule_;
-      // Each thread owns the tasks of rays [kRayBlock·b, kRayBlock·(b + 1)) for the blocks
-      // b ≡ thread (mod threads), so that it marches neighbouring rays one after another and
-      // keeps their voxels in its cache, and takes them in the schedule's wave order; it may
-      // run any of its next kLookAhead tasks whose predecessors are done, and when none is
-      // ready it takes a ready one from another thread's window. Each task is claimed once
-      // (an atomic exchange) and runs only after its predecessors, so the bits are the
-      // sequential ones. Progress: the earliest unfinished task has its predecessors done and
+      // Each thread owns a list of tasks (below: blocks of neighbouring rays, or parts along
+      // every ray) and takes them in the schedule's wave order; it may run any of its next
+      // kLookAhead tasks whose predecessors are done, and when none is ready it takes a ready
+      // one from another thread's window. Each task is claimed once (an atomic exchange) and
+      // runs only after its predecessors, so the bits are the sequential ones. Progress, for
+      // any owners: the earliest unfinished task in wave order has its predecessors done and
       // heads its owner's window.
       using March = typename Marcher<T>::RayMarch;
       std::vector<March> marches(nRays);
@@ -1320,8 +1327,28 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
       for (auto& v : lists) {
         v.reserve(sc.nTasks / nThreads + 1);
       }
+      // Owners: in a wide graph (many tasks per wave) each thread owns blocks of kRayBlock
+      // neighbouring rays, b ≡ thread (mod threads), and the blocks rarely wait for each
+      // other. In a narrow one (alongRaysBelowTasksPerWave) the longest chain runs through
+      // the segments of consecutive rays that cross one region (a focus, a needle's tip), and
+      // blocks would hand it from core to core with its cache lines; there thread i owns part
+      // i of every ray instead (its live steps split evenly: those the last step with these
+      // rays marched, else all it has in the grid), so each part of the chain stays on one
+      // core and the threads work as a pipeline along the rays.
+      const bool alongRays = sc.tasksPerWave < s.alongRaysBelowTasksPerWave;
+      const bool knownSteps = sameRaysAsLast && lastRaySteps_.size() == nRays;
       for (const std::uint32_t t : sc.order) {
-        lists[(sc.taskRay[t] / Schedule::kRayBlock) % nThreads].push_back(t);
+        const std::uint32_t r = sc.taskRay[t];
+        std::size_t owner = (r / Schedule::kRayBlock) % nThreads;
+        if (alongRays) {
+          const std::size_t sg = t - sc.taskBase[r];
+          const auto seg = std::size_t(segSteps);
+          const std::size_t live =
+              knownSteps ? std::max<std::size_t>(1, (std::size_t(lastRaySteps_[r]) + seg - 1) / seg)
+                         : sc.taskBase[r + 1] - sc.taskBase[r];
+          owner = std::min(nThreads - 1, sg * nThreads / live);
+        }
+        lists[owner].push_back(t);
       }
       std::unique_ptr<std::atomic<std::size_t>[]> heads(new std::atomic<std::size_t>[nThreads]);
       for (std::size_t i = 0; i < nThreads; ++i) {
@@ -1409,6 +1436,10 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
   l.rays = nRays;
   if (s.threads > 1) {
     lastSteps_ = l.raySteps;  // with lastGeometry_: this step's rays
+    lastRaySteps_.resize(nRays);
+    for (std::size_t i = 0; i < nRays; ++i) {
+      lastRaySteps_[i] = std::uint32_t(std::min<std::uint64_t>(results[i].steps, ~std::uint32_t{0}));
+    }
   }
   return l;
 }

@@ -1,6 +1,7 @@
 #include "ablate/deposition.hpp"
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include <gtest/gtest.h>
@@ -416,7 +417,8 @@ TEST(Determinism, StateIsBitIdenticalForOneTwoAndFourThreads) {
 TEST(Determinism, SegmentScheduleGivesTheSequentialBitsForConvergingBeams) {
   // Rays longer than many segments, starting together (needle tip, cone apex, focus), on a
   // tissue that saturates: the segment tasks must reproduce the ray-by-ray order exactly for
-  // any segment length and thread count.
+  // any segment length, thread count and owners (ray blocks, or parts along every ray split
+  // by the last step's live steps, or, for a first graph, by all steps in the grid).
   auto beams = beamsForLedger();
   std::get<ConeBeam>(beams[1].second.shape).radiusMm = 6.0;
   beams[1].second.raySpacingMm = 0.35;
@@ -430,13 +432,27 @@ TEST(Determinism, SegmentScheduleGivesTheSequentialBitsForConvergingBeams) {
       std::uint64_t ref = 0;
       Ledger refLedger;
       bool first = true;
-      for (const auto& [threads, segSteps] :
-           std::vector<std::pair<int, int>>{{1, 32}, {2, 3}, {2, 8}, {2, 32}, {3, 7}}) {
+      struct Run {
+        int threads, segSteps;
+        double alongRaysBelow, rebuildMin;
+      };
+      constexpr double kInf = std::numeric_limits<double>::infinity();
+      for (const auto& [threads, segSteps, alongRaysBelow, rebuildMin] :
+           std::vector<Run>{{1, 32, 16.0, 64.0},
+                            {2, 3, 0.0, 64.0},
+                            {2, 8, 0.0, 64.0},
+                            {2, 32, 0.0, 64.0},
+                            {3, 7, 0.0, 64.0},
+                            {2, 8, kInf, 64.0},
+                            {3, 7, kInf, 64.0},
+                            {4, 5, kInf, 0.0}}) {
         AblationState st = homogeneousState({40, 40, 96}, 1.0, 0.06, 3.0);
         DepositionSettings ds;
         ds.threads = threads;
         ds.segmentSteps = segSteps;
         ds.minTasksPerWave = 0.0;
+        ds.alongRaysBelowTasksPerWave = alongRaysBelow;
+        ds.rebuildMinTasksPerWave = rebuildMin;
         ds.kernel.type = k;
         const bool needle = std::holds_alternative<NeedleBeam>(beam.shape);
         const ToolState pose = needle ? poseAt({19.5, 19.5, 30.0}, {0, 0, 1})
@@ -447,13 +463,16 @@ TEST(Determinism, SegmentScheduleGivesTheSequentialBitsForConvergingBeams) {
         EXPECT_GT(st.ablatedCount(), 0U) << name;
         if (threads > 1) {
           EXPECT_GT(st.threadedSteps(), 0U) << name << " threads " << threads << " segments " << segSteps;
+          // rebuildMin 0: a graph at the first step too, before any live steps are known.
+          EXPECT_EQ(st.threadedSteps(), rebuildMin == 0.0 ? 3U : 2U) << name;
         }
         if (first) {
           ref = st.stateHash();
           refLedger = st.total();
           first = false;
         } else {
-          EXPECT_EQ(st.stateHash(), ref) << name << " threads " << threads << " segment " << segSteps;
+          EXPECT_EQ(st.stateHash(), ref) << name << " threads " << threads << " segment " << segSteps
+                                         << " along rays below " << alongRaysBelow;
           EXPECT_EQ(st.total().absorbedJ, refLedger.absorbedJ) << name;
           EXPECT_EQ(st.total().escapedJ, refLedger.escapedJ) << name;
           EXPECT_EQ(st.total().cutoffJ, refLedger.cutoffJ) << name;
@@ -683,7 +702,7 @@ TEST(Validation, BadParametersAreRejectedNotClamped) {
   EXPECT_THROW(st.deposit(std::span(&r, 1), ds), InputError);
   ds = {};
   // Each bad value alone, rejected naming its field. Infinity is allowed for
-  // rebuildMinTasksPerWave (never rebuild for a moving tool).
+  // rebuildMinTasksPerWave (never rebuild for a moving tool) and alongRaysBelowTasksPerWave.
   struct Bad {
     const char* field;
     double DepositionSettings::*member;
@@ -693,6 +712,8 @@ TEST(Validation, BadParametersAreRejectedNotClamped) {
       {"minTasksPerWave", &DepositionSettings::minTasksPerWave, {-1.0, std::nan("")}},
       {"minLiveStepFraction", &DepositionSettings::minLiveStepFraction, {-0.1, 1.5, std::nan("")}},
       {"rebuildMinTasksPerWave", &DepositionSettings::rebuildMinTasksPerWave, {-1.0, std::nan("")}},
+      {"alongRaysBelowTasksPerWave", &DepositionSettings::alongRaysBelowTasksPerWave,
+       {-1.0, std::nan("")}},
   };
   for (const Bad& b : bads) {
     for (double v : b.values) {

@@ -30,9 +30,11 @@
 // every step (rebuildMinTasksPerWave): then a moving tool's steps, and the first step, run
 // on one thread until the rays repeat; so does a step whose rays, the step before, died
 // early (minLiveStepFraction). Each thread owns blocks of consecutive rays (so that
-// neighbouring rays' voxels stay in its core's cache), runs its tasks in wave order as their
-// predecessors finish, and takes another thread's ready task only when none of its own is
-// ready. A graph narrower than minTasksPerWave runs on one thread.
+// neighbouring rays' voxels stay in its core's cache), or in a narrow graph part i of every
+// ray (alongRaysBelowTasksPerWave, so that the chain where the rays cross stays on one
+// core), runs its tasks in wave order as their predecessors finish, and takes another
+// thread's ready task only when none of its own is ready. A graph narrower than
+// minTasksPerWave runs on one thread.
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -64,10 +66,21 @@ struct DepositionSettings {
   bool simd = true;              // AVX2 kernel where the CPU has it; results do not depend on it
   int segmentSteps = 32;         // >= 1; steps per scheduled task with threads; results do not depend on it
   // Threads: a step whose task graph has fewer tasks per wave than this (on average; the
-  // bound on its speed-up) runs on one thread. 5 from measurements on a 2-core machine: a
-  // focused beam at 4.5 took 1.1–1.5× as long with two threads as with one, cones and
-  // needles at 6–7 were as fast or faster. Results do not depend on it.
-  double minTasksPerWave = 5.0;
+  // bound on its speed-up) runs on one thread. 4 from measurements on a 2-core machine: with
+  // owners along the rays (below) a focused beam at 4.5 tasks per wave ran 1.2× faster on
+  // two threads than on one (with ray blocks, 1.1–1.5× slower, which had set 5 before).
+  // Results do not depend on it.
+  double minTasksPerWave = 4.0;
+  // Threads: in a graph with fewer tasks per wave than this, thread i owns part i of every
+  // ray (its live steps split evenly) instead of blocks of neighbouring rays: a narrow graph's
+  // longest chain runs through consecutive rays' segments where they cross (a focus, a
+  // needle's tip), and ray blocks hand it from core to core with its cache lines. 16 from
+  // measurements on a 2-core machine, two threads against one: cone (6.8 tasks per wave),
+  // needle (6.2) and focused beam (4.5) 1.2–1.3× along the rays against 1.0–1.2× with
+  // blocks; the 128² parallel beam (43) 0.9× along the rays against 1.2× with blocks in
+  // tissue that absorbs its rays inside. 0: always blocks; infinity: always along the rays.
+  // Results do not depend on it.
+  double alongRaysBelowTasksPerWave = 16.0;
   // Threads, rays changed since the last step (a moving tool): a new graph costs about as
   // much as marching a narrow one on one thread, and only pays within the step if the graph
   // is wide. So when the rays differ from the last step's and the last graph built (none:
@@ -196,6 +209,7 @@ class AblationState {
   std::uint64_t scheduleBuilds_ = 0;
   std::uint64_t lastGeometry_ = 0;  // geometryKey() of the last threaded step's rays
   std::uint64_t lastSteps_ = 0;     // and the ray-steps it marched
+  std::vector<std::uint32_t> lastRaySteps_;  // and each ray's
   std::uint64_t threadedSteps_ = 0;
 };
 
