@@ -1201,6 +1201,10 @@ Schedule buildSchedule(const Marcher<T>& m, std::span<const Ray> rays, double st
 
 }  // namespace
 
+double AblationState::scheduleTasksPerWave() const {
+  return schedule_ ? schedule_->tasksPerWave : 0.0;
+}
+
 Ledger AblationState::deposit(std::span<const Ray> rays, const DepositionSettings& settings) {
   settings.validate();
   for (std::size_t i = 0; i < rays.size(); ++i) {

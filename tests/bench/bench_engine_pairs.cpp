@@ -6,8 +6,10 @@
 //   moving    the same with the tool moved 0.5 mm every step
 //   volumes   512×512×256 against 128³ per ray-step, 1 thread
 // Usage: ablate_bench_engine_pairs [threads|moving|volumes ...] [--rounds N] [--mu PER_MM]
+//        [--n VOXELS]
 // --mu sets the tissue's attenuation (default 1e-4 per mm: every ray crosses the volume;
-// 0.2 cuts them off after about 70 mm).
+// 0.2 cuts them off after about 70 mm); --n sets the side of the cube threads and moving run
+// through (default 256).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -39,10 +41,10 @@ double timeStep(AblationState& st, const std::vector<Ray>& rays, int threads) {
   return s * 1e9 / double(std::max<std::uint64_t>(l.raySteps, 1));
 }
 
-void threadPairs(int rounds, bool moving, double muPerMm) {
-  std::printf("%s: 2 threads against 1 through 256^3, tissue %g/mm (ns per ray-step, best of %d)\n",
-              moving ? "moving" : "threads", muPerMm, rounds);
-  const glm::ivec3 n{256, 256, 256};
+void threadPairs(int rounds, bool moving, double muPerMm, int side) {
+  std::printf("%s: 2 threads against 1 through %d^3, tissue %g/mm (ns per ray-step, best of %d)\n",
+              moving ? "moving" : "threads", side, muPerMm, rounds);
+  const glm::ivec3 n{side, side, side};
   for (const BeamCase& b : beams()) {
     auto one = bench::softVolume(n, muPerMm);
     auto two = bench::softVolume(n, muPerMm);
@@ -55,10 +57,11 @@ void threadPairs(int rounds, bool moving, double muPerMm) {
       best2 = std::min(best2, timeStep(*two, rs, 2));
     }
     std::printf("  %-12s 1 thread %6.1f  2 threads %6.1f  speed-up %.2fx  graphs built %llu, "
-                "steps threaded %llu of %d\n",
+                "steps threaded %llu of %d, tasks per wave %.1f\n",
                 b.name.c_str(), best1, best2, best1 / best2,
                 static_cast<unsigned long long>(two->scheduleBuilds()),
-                static_cast<unsigned long long>(two->threadedSteps()), rounds);
+                static_cast<unsigned long long>(two->threadedSteps()), rounds,
+                two->scheduleTasksPerWave());
   }
 }
 
@@ -86,6 +89,7 @@ void volumePairs(int rounds, double muPerMm) {
 int main(int argc, char** argv) {
   int rounds = 7;
   double muPerMm = 1e-4;
+  int side = 256;
   std::vector<std::string> what;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -101,12 +105,18 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "ablate_bench_engine_pairs: --mu must be >= 0 (per mm), got %s\n", argv[i]);
         return 2;
       }
+    } else if (a == "--n" && i + 1 < argc) {
+      side = std::atoi(argv[++i]);
+      if (side < 2) {
+        std::fprintf(stderr, "ablate_bench_engine_pairs: --n must be >= 2 voxels, got %s\n", argv[i]);
+        return 2;
+      }
     } else if (a == "threads" || a == "moving" || a == "volumes") {
       what.push_back(a);
     } else {
       std::fprintf(stderr,
                    "ablate_bench_engine_pairs: unknown argument '%s' (expected threads, moving, "
-                   "volumes, --rounds N or --mu PER_MM)\n",
+                   "volumes, --rounds N, --mu PER_MM or --n VOXELS)\n",
                    a.c_str());
       return 2;
     }
@@ -119,7 +129,7 @@ int main(int argc, char** argv) {
       if (w == "volumes") {
         volumePairs(rounds, muPerMm);
       } else {
-        threadPairs(rounds, w == "moving", muPerMm);
+        threadPairs(rounds, w == "moving", muPerMm, side);
       }
     }
   } catch (const std::exception& e) {

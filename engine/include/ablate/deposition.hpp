@@ -184,6 +184,8 @@ class AblationState {
   // How many deposition steps ran on more than one thread (the others on one: threads = 1,
   // few rays, or one of the rules above).
   [[nodiscard]] std::uint64_t threadedSteps() const { return threadedSteps_; }
+  // Tasks per wave (the bound on its speed-up) of the last task graph built; 0 before any.
+  [[nodiscard]] double scheduleTasksPerWave() const;
 
   // Bytes of per-voxel state this object holds (tissue class + energy + brick versions).
   [[nodiscard]] std::size_t stateBytes() const;
