@@ -527,6 +527,11 @@ TEST(Determinism, ThreadedScheduleFollowsTheRays) {
     EXPECT_EQ(two.threadedSteps(), i + 1) << "step " << i;
   }
   EXPECT_EQ(one.scheduleBuilds(), 0U);  // one thread needs no graph
+  EXPECT_EQ(one.scheduleTasksPerWave(), 0.0);
+  // The last graph, a cone's: more than one task per wave (the rays fan out), fewer than it
+  // has rays (they share the bricks near the apex).
+  EXPECT_GT(two.scheduleTasksPerWave(), 1.0);
+  EXPECT_LT(two.scheduleTasksPerWave(), double(steps.back().size()));
   EXPECT_GT(one.ablatedCount(), 0U);    // the caps were reached: the order mattered
 }
 
