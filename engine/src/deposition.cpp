@@ -9,6 +9,7 @@
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <numeric>
 #include <queue>
 #include <string>
 #include <thread>
@@ -1283,7 +1284,9 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
     bool shortRays = false;  // the last step with these rays marched little of the graph
     bool sameRaysAsLast = false;  // the last step had these rays
     auto diedEarly = [&] {   // (that step's rays were these: see minLiveStepFraction)
-      return double(lastSteps_) < s.minLiveStepFraction * double(schedule_->coveredSteps);
+      const std::uint64_t marched =
+          std::accumulate(lastRaySteps_.begin(), lastRaySteps_.end(), std::uint64_t{0});
+      return double(marched) < s.minLiveStepFraction * double(schedule_->coveredSteps);
     };
     if (schedule_ && schedule_->fits(rays, stepMm, s)) {
       sameRaysAsLast = lastGeometry_ == schedule_->geometry;
@@ -1439,8 +1442,7 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
   }
   l.rays = nRays;
   if (s.threads > 1) {
-    lastSteps_ = l.raySteps;  // with lastGeometry_: this step's rays
-    lastRaySteps_.resize(nRays);
+    lastRaySteps_.resize(nRays);  // with lastGeometry_: this step's rays
     for (std::size_t i = 0; i < nRays; ++i) {
       lastRaySteps_[i] = std::uint32_t(std::min<std::uint64_t>(results[i].steps, ~std::uint32_t{0}));
     }

@@ -210,8 +210,7 @@ class AblationState {
   std::shared_ptr<const detail::DepositionSchedule> schedule_;  // the last one built (threads)
   std::uint64_t scheduleBuilds_ = 0;
   std::uint64_t lastGeometry_ = 0;  // geometryKey() of the last threaded step's rays
-  std::uint64_t lastSteps_ = 0;     // and the ray-steps it marched
-  std::vector<std::uint32_t> lastRaySteps_;  // and each ray's
+  std::vector<std::uint32_t> lastRaySteps_;  // and the steps each of them marched
   std::uint64_t threadedSteps_ = 0;
 };
 
