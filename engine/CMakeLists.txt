@@ -18,13 +18,20 @@ add_library(ablate_engine STATIC
   src/grid.cpp
   src/tissue.cpp
   src/beam.cpp
-  src/deposition.cpp
+  src/deposition/energy_state.cpp
+  src/deposition/deposit.cpp
+  src/deposition/task_graph.cpp
+  src/deposition/executor.cpp
+  src/deposition/scheduler.cpp
 )
 add_library(ablate::engine ALIAS ablate_engine)
 # The deposition's result is a documented function of its inputs, bit for bit, whatever the
 # kernel (scalar or AVX2) and whatever the build flags: no multiply-add contraction, which GCC
 # would otherwise do in code compiled for FMA-capable targets (-march=native, say).
-set_source_files_properties(src/deposition.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+set_source_files_properties(
+  src/deposition/energy_state.cpp src/deposition/deposit.cpp src/deposition/task_graph.cpp
+  src/deposition/executor.cpp src/deposition/scheduler.cpp
+  PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 target_include_directories(ablate_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ablate_engine
   PUBLIC glm::glm ablate_tool_state ablate_error

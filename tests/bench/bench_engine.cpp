@@ -2,7 +2,7 @@
 // BM_Deposit/<beam>/<volume>/threads:<n> and report ray_steps_per_s (splatted samples per
 // second); BM_DepositMoving/<beam>/256x256x256/threads:<n> moves the tool between steps, so
 // that the threaded deposition needs a new task graph every step (it builds one only where
-// the last was wide enough, see DepositionSettings::rebuildMinTasksPerWave; schedule_builds
+// the last was wide enough, see SchedulerPolicy::rebuildMinTasksPerWave; schedule_builds
 // counts them).
 #include <sys/resource.h>
 
@@ -47,7 +47,7 @@ void runDeposit(benchmark::State& state, const bench::BeamCase& beam, glm::ivec3
   DepositionSettings ds;
   ds.threads = threads;
   std::uint64_t steps = 0;
-  const std::uint64_t builds0 = st->scheduleBuilds();
+  const std::uint64_t builds0 = st->scheduler().graphBuilds();
   bool odd = false;
   for (auto _ : state) {
     const Ledger l = st->deposit(moving && odd ? raysShifted : rays, ds);
@@ -55,7 +55,7 @@ void runDeposit(benchmark::State& state, const bench::BeamCase& beam, glm::ivec3
     steps += l.raySteps;
     benchmark::DoNotOptimize(l.absorbedJ);
   }
-  state.counters["schedule_builds"] = double(st->scheduleBuilds() - builds0);
+  state.counters["schedule_builds"] = double(st->scheduler().graphBuilds() - builds0);
   state.counters["ray_steps_per_s"] = benchmark::Counter(double(steps), benchmark::Counter::kIsRate);
   state.counters["rays"] = double(rays.size());
   state.counters["peak_rss_MB"] = peakRssMb();

@@ -59,9 +59,9 @@ void threadPairs(int rounds, bool moving, double muPerMm, int side) {
     std::printf("  %-12s 1 thread %6.1f  2 threads %6.1f  speed-up %.2fx  graphs built %llu, "
                 "steps threaded %llu of %d, tasks per wave %.1f\n",
                 b.name.c_str(), best1, best2, best1 / best2,
-                static_cast<unsigned long long>(two->scheduleBuilds()),
-                static_cast<unsigned long long>(two->threadedSteps()), rounds,
-                two->scheduleTasksPerWave());
+                static_cast<unsigned long long>(two->scheduler().graphBuilds()),
+                static_cast<unsigned long long>(two->scheduler().threadedSteps()), rounds,
+                two->scheduler().tasksPerWave());
   }
 }
 

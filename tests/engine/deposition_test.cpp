@@ -387,7 +387,7 @@ TEST(Determinism, StateIsBitIdenticalForOneTwoAndFourThreads) {
         AblationState st = homogeneousState({24, 24, 24}, 1.0, 0.15, 5.0);
         DepositionSettings ds;
         ds.threads = threads;
-        ds.minTasksPerWave = 0.0;  // the threaded schedule even where one thread would be faster
+        ds.scheduling.minTasksPerWave = 0.0;  // the threaded schedule even where one thread would be faster
         ds.kernel.type = k;
         const bool needle = std::holds_alternative<NeedleBeam>(beam.shape);
         const ToolState pose = needle ? poseAt({11.5, 11.5, 14.0}, {0, 0, 1})
@@ -403,7 +403,7 @@ TEST(Determinism, StateIsBitIdenticalForOneTwoAndFourThreads) {
           // thread (SegmentScheduleGivesTheSequentialBitsForConvergingBeams runs them
           // threaded); the parallel beam's does not.
           if (std::holds_alternative<ParallelBeam>(beam.shape)) {
-            EXPECT_GT(st.threadedSteps(), 0U) << name << " threads " << threads;
+            EXPECT_GT(st.scheduler().threadedSteps(), 0U) << name << " threads " << threads;
           }
           EXPECT_EQ(st.stateHash(), ref) << name << " threads " << threads;
           EXPECT_EQ(st.total().absorbedJ, refLedger.absorbedJ) << name;
@@ -449,10 +449,10 @@ TEST(Determinism, SegmentScheduleGivesTheSequentialBitsForConvergingBeams) {
         AblationState st = homogeneousState({40, 40, 96}, 1.0, 0.06, 3.0);
         DepositionSettings ds;
         ds.threads = threads;
-        ds.segmentSteps = segSteps;
-        ds.minTasksPerWave = 0.0;
-        ds.alongRaysBelowTasksPerWave = alongRaysBelow;
-        ds.rebuildMinTasksPerWave = rebuildMin;
+        ds.scheduling.segmentSteps = segSteps;
+        ds.scheduling.minTasksPerWave = 0.0;
+        ds.scheduling.alongRaysBelowTasksPerWave = alongRaysBelow;
+        ds.scheduling.rebuildMinTasksPerWave = rebuildMin;
         ds.kernel.type = k;
         const bool needle = std::holds_alternative<NeedleBeam>(beam.shape);
         const ToolState pose = needle ? poseAt({19.5, 19.5, 30.0}, {0, 0, 1})
@@ -462,9 +462,9 @@ TEST(Determinism, SegmentScheduleGivesTheSequentialBitsForConvergingBeams) {
         for (int s = 0; s < 3; ++s) st.deposit(rays, ds);
         EXPECT_GT(st.ablatedCount(), 0U) << name;
         if (threads > 1) {
-          EXPECT_GT(st.threadedSteps(), 0U) << name << " threads " << threads << " segments " << segSteps;
+          EXPECT_GT(st.scheduler().threadedSteps(), 0U) << name << " threads " << threads << " segments " << segSteps;
           // rebuildMin 0: a graph at the first step too, before any live steps are known.
-          EXPECT_EQ(st.threadedSteps(), rebuildMin == 0.0 ? 3U : 2U) << name;
+          EXPECT_EQ(st.scheduler().threadedSteps(), rebuildMin == 0.0 ? 3U : 2U) << name;
         }
         if (first) {
           ref = st.stateHash();
@@ -508,12 +508,12 @@ TEST(Determinism, ThreadedScheduleFollowsTheRays) {
   AblationState four = one;
   DepositionSettings s1, s2, s4;
   s2.threads = 2;
-  s2.minTasksPerWave = 0.0;
-  s2.rebuildMinTasksPerWave = 0.0;  // a new graph after every change, however narrow
+  s2.scheduling.minTasksPerWave = 0.0;
+  s2.scheduling.rebuildMinTasksPerWave = 0.0;  // a new graph after every change, however narrow
   s4.threads = 4;
-  s4.segmentSteps = 5;
-  s4.minTasksPerWave = 0.0;
-  s4.rebuildMinTasksPerWave = 0.0;
+  s4.scheduling.segmentSteps = 5;
+  s4.scheduling.minTasksPerWave = 0.0;
+  s4.scheduling.rebuildMinTasksPerWave = 0.0;
   const std::uint64_t builds[] = {1, 1, 1, 2, 3, 4};  // kept while still, new after each change
   for (std::size_t i = 0; i < steps.size(); ++i) {
     const Ledger l1 = one.deposit(steps[i], s1);
@@ -523,15 +523,15 @@ TEST(Determinism, ThreadedScheduleFollowsTheRays) {
     EXPECT_EQ(four.stateHash(), one.stateHash()) << "step " << i;
     EXPECT_EQ(l2.absorbedJ, l1.absorbedJ) << "step " << i;
     EXPECT_EQ(l4.escapedJ, l1.escapedJ) << "step " << i;
-    EXPECT_EQ(two.scheduleBuilds(), builds[i]) << "step " << i;
-    EXPECT_EQ(two.threadedSteps(), i + 1) << "step " << i;
+    EXPECT_EQ(two.scheduler().graphBuilds(), builds[i]) << "step " << i;
+    EXPECT_EQ(two.scheduler().threadedSteps(), i + 1) << "step " << i;
   }
-  EXPECT_EQ(one.scheduleBuilds(), 0U);  // one thread needs no graph
-  EXPECT_EQ(one.scheduleTasksPerWave(), 0.0);
+  EXPECT_EQ(one.scheduler().graphBuilds(), 0U);  // one thread needs no graph
+  EXPECT_EQ(one.scheduler().tasksPerWave(), 0.0);
   // The last graph, a cone's: more than one task per wave (the rays fan out), fewer than it
   // has rays (they share the bricks near the apex).
-  EXPECT_GT(two.scheduleTasksPerWave(), 1.0);
-  EXPECT_LT(two.scheduleTasksPerWave(), double(steps.back().size()));
+  EXPECT_GT(two.scheduler().tasksPerWave(), 1.0);
+  EXPECT_LT(two.scheduler().tasksPerWave(), double(steps.back().size()));
   EXPECT_GT(one.ablatedCount(), 0U);    // the caps were reached: the order mattered
 }
 
@@ -561,15 +561,15 @@ TEST(Determinism, MovingToolWithANarrowGraphRunsOnOneThreadUntilItStops) {
     AblationState two = one;
     DepositionSettings s1, s2;
     s2.threads = 2;
-    s2.minTasksPerWave = 0.0;
-    s2.rebuildMinTasksPerWave = c.rebuildMin;
+    s2.scheduling.minTasksPerWave = 0.0;
+    s2.scheduling.rebuildMinTasksPerWave = c.rebuildMin;
     for (std::size_t i = 0; i < poses.size(); ++i) {
       const auto rays = castRays(b, poses[i], 2.0);
       ASSERT_GE(rays.size(), 512U);
       one.deposit(rays, s1);
       two.deposit(rays, s2);
       EXPECT_EQ(two.stateHash(), one.stateHash()) << "rebuild " << c.rebuildMin << " step " << i;
-      EXPECT_EQ(two.scheduleBuilds(), c.builds[i]) << "rebuild " << c.rebuildMin << " step " << i;
+      EXPECT_EQ(two.scheduler().graphBuilds(), c.builds[i]) << "rebuild " << c.rebuildMin << " step " << i;
     }
     EXPECT_GT(one.ablatedCount(), 0U);
   }
@@ -595,9 +595,9 @@ TEST(Determinism, RaysThatDieEarlyRunOnOneThread) {
     AblationState two = one;
     DepositionSettings s1, s2;
     s2.threads = 2;
-    s2.minTasksPerWave = 0.0;
-    s2.rebuildMinTasksPerWave = 0.0;  // a graph at the first step
-    s2.minLiveStepFraction = c.minLive;
+    s2.scheduling.minTasksPerWave = 0.0;
+    s2.scheduling.rebuildMinTasksPerWave = 0.0;  // a graph at the first step
+    s2.scheduling.minLiveStepFraction = c.minLive;
     for (int i = 0; i < 4; ++i) {
       const Ledger l1 = one.deposit(rays, s1);
       two.deposit(rays, s2);
@@ -608,8 +608,8 @@ TEST(Determinism, RaysThatDieEarlyRunOnOneThread) {
       }
     }
     // The first step has no last step to go by; after it the rule decides.
-    EXPECT_EQ(two.threadedSteps(), c.threaded) << "mu " << c.muPerMm << " minLive " << c.minLive;
-    EXPECT_EQ(one.threadedSteps(), 0U);
+    EXPECT_EQ(two.scheduler().threadedSteps(), c.threaded) << "mu " << c.muPerMm << " minLive " << c.minLive;
+    EXPECT_EQ(one.scheduler().threadedSteps(), 0U);
   }
 }
 
@@ -710,20 +710,20 @@ TEST(Validation, BadParametersAreRejectedNotClamped) {
   // rebuildMinTasksPerWave (never rebuild for a moving tool) and alongRaysBelowTasksPerWave.
   struct Bad {
     const char* field;
-    double DepositionSettings::*member;
+    double SchedulerPolicy::*member;
     std::vector<double> values;
   };
   const std::vector<Bad> bads = {
-      {"minTasksPerWave", &DepositionSettings::minTasksPerWave, {-1.0, std::nan("")}},
-      {"minLiveStepFraction", &DepositionSettings::minLiveStepFraction, {-0.1, 1.5, std::nan("")}},
-      {"rebuildMinTasksPerWave", &DepositionSettings::rebuildMinTasksPerWave, {-1.0, std::nan("")}},
-      {"alongRaysBelowTasksPerWave", &DepositionSettings::alongRaysBelowTasksPerWave,
+      {"minTasksPerWave", &SchedulerPolicy::minTasksPerWave, {-1.0, std::nan("")}},
+      {"minLiveStepFraction", &SchedulerPolicy::minLiveStepFraction, {-0.1, 1.5, std::nan("")}},
+      {"rebuildMinTasksPerWave", &SchedulerPolicy::rebuildMinTasksPerWave, {-1.0, std::nan("")}},
+      {"alongRaysBelowTasksPerWave", &SchedulerPolicy::alongRaysBelowTasksPerWave,
        {-1.0, std::nan("")}},
   };
   for (const Bad& b : bads) {
     for (double v : b.values) {
       ds = {};
-      ds.*b.member = v;
+      ds.scheduling.*b.member = v;
       try {
         st.deposit(std::span(&r, 1), ds);
         ADD_FAILURE() << b.field << " " << v << " accepted";
@@ -733,7 +733,7 @@ TEST(Validation, BadParametersAreRejectedNotClamped) {
     }
   }
   ds = {};
-  ds.segmentSteps = 0;
+  ds.scheduling.segmentSteps = 0;
   try {
     st.deposit(std::span(&r, 1), ds);
     ADD_FAILURE() << "segmentSteps 0 accepted";

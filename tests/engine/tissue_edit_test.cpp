@@ -205,7 +205,7 @@ TEST(TissueEdit, StateHashAfterAnEditIsDeterministicForAnyThreadCount) {
     AblationState st = twoTissues();
     DepositionSettings ds;
     ds.threads = threads;
-    ds.minTasksPerWave = 0.0;  // the threaded schedule, kept across the edit (geometry only)
+    ds.scheduling.minTasksPerWave = 0.0;  // the threaded schedule, kept across the edit (geometry only)
     const auto rays = cone();
     for (int s = 0; s < 6; ++s) {
       if (edit && s == 2) {
@@ -216,7 +216,7 @@ TEST(TissueEdit, StateHashAfterAnEditIsDeterministicForAnyThreadCount) {
     }
     EXPECT_NEAR(st.total().imbalanceJ(), 0.0, 1e-9 * st.total().emittedJ);
     if (threads > 1) {
-      EXPECT_GT(st.threadedSteps(), 0U) << threads << " threads";
+      EXPECT_GT(st.scheduler().threadedSteps(), 0U) << threads << " threads";
     }
     return std::pair{st.stateHash(), st.ablatedCount()};
   };
