@@ -1,5 +1,5 @@
 ablate_add_test(ablate_engine_tests
   SOURCES grid_test.cpp tissue_test.cpp beam_test.cpp deposition_test.cpp
-    tissue_edit_test.cpp
+    tissue_edit_test.cpp scheduler_test.cpp
   LIBS ablate::engine
   LABELS engine)

@@ -47,8 +47,7 @@ class DepositionScheduler {
   };
   Decision decide(const detail::RayWork& work, const DepositionSettings& settings);
   [[nodiscard]] bool diedEarly(const SchedulerPolicy& p) const;
-  void runThreaded(detail::RayWork& work, const DepositionSettings& settings,
-                   bool sameRaysAsLast);
+  void runThreaded(detail::RayWork& work, const DepositionSettings& settings, bool sameRaysAsLast);
 
   std::shared_ptr<const detail::TaskGraph> graph_;  // the last one built
   std::uint64_t graphBuilds_ = 0;

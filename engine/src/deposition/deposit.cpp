@@ -130,8 +130,8 @@ Ledger AblationState::deposit(std::span<const Ray> rays, const DepositionSetting
 }
 
 template <class T>
-Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSettings& s,
-                                  T* energy, DepositionScheduler& scheduler) {
+Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSettings& s, T* energy,
+                                  DepositionScheduler& scheduler) {
   const Grid& g = grid();
   const double stepMm = s.stepMm > 0.0 ? s.stepMm : g.minSpacingMm();
   if (stepMm < 1e-3 * g.minSpacingMm()) {
@@ -143,12 +143,11 @@ Ledger AblationState::depositImpl(std::span<const Ray> rays, const DepositionSet
   }
   const std::size_t sy = std::size_t(g.size.x);
   const detail::BrickMarks marks{brickVersion_.data(), version_ + 1, bricks_, g.size};
-  const detail::Splatter<T> splatter{
-      g.size,   sy,    sy * std::size_t(g.size.y), classes_.data(), energy, thresholdJ_.data(),
-      marks,    s.kernel};
-  const detail::Marcher<T> marcher{splatter,         &g,       muPerMm_.data(),
-                                   alphaFull.data(), brickClass_.data(), stepMm,
-                                   s.cutoffFraction, s.simd};
+  const detail::Splatter<T> splatter{g.size,          sy,      sy * std::size_t(g.size.y),
+                                     classes_.data(), energy,  thresholdJ_.data(),
+                                     marks,           s.kernel};
+  const detail::Marcher<T> marcher{splatter,           &g,     muPerMm_.data(),  alphaFull.data(),
+                                   brickClass_.data(), stepMm, s.cutoffFraction, s.simd};
   StepWork<T> work(rays, detail::MarchLayout{&g, bricks_, s.kernel, stepMm}, marcher);
   scheduler.run(work, s);
   return work.ledger();

@@ -28,7 +28,8 @@ double thresholdPerVoxelJ(const Tissue& t, double voxelMl, const std::string& wh
 // reads a cell's classes from it instead of from the voxels.
 std::vector<std::int16_t> uniformBrickClasses(const ClassVolume& classes, glm::ivec3 bricks) {
   const glm::ivec3 n = classes.grid().size;
-  std::vector<std::int16_t> out(std::size_t(bricks.x) * std::size_t(bricks.y) * std::size_t(bricks.z), -1);
+  std::vector<std::int16_t> out(
+      std::size_t(bricks.x) * std::size_t(bricks.y) * std::size_t(bricks.z), -1);
   const int side = 1 << AblationState::kBrickLog2;
   for (int bz = 0; bz < bricks.z; ++bz) {
     for (int by = 0; by < bricks.y; ++by) {
@@ -46,7 +47,8 @@ std::vector<std::int16_t> uniformBrickClasses(const ClassVolume& classes, glm::i
           }
         }
         if (one) {
-          out[std::size_t(bx) + std::size_t(bricks.x) * (std::size_t(by) + std::size_t(bricks.y) * std::size_t(bz))] =
+          out[std::size_t(bx) +
+              std::size_t(bricks.x) * (std::size_t(by) + std::size_t(bricks.y) * std::size_t(bz))] =
               std::int16_t(c0);
         }
       }

@@ -255,7 +255,8 @@ struct Marcher {
       account(m, splatter.splat(m.c.p0 + t * m.c.dir, m.e, partial, m.markedKey));
     }
     if (m.cutOff) {
-      r.cutoffJ = m.e;  // may be a rounding residue of a few ulp below zero; kept so the ledger closes
+      r.cutoffJ =
+          m.e;  // may be a rounding residue of a few ulp below zero; kept so the ledger closes
       return;
     }
     r.escapedJ = m.e;

@@ -56,7 +56,9 @@ void SchedulerPolicy::validate(const std::string& where) const {
   }
 }
 
-double DepositionScheduler::tasksPerWave() const { return graph_ ? graph_->tasksPerWave : 0.0; }
+double DepositionScheduler::tasksPerWave() const {
+  return graph_ ? graph_->tasksPerWave : 0.0;
+}
 
 void DepositionScheduler::run(detail::RayWork& work, const DepositionSettings& settings) {
   const SchedulerPolicy& p = settings.scheduling;
@@ -135,12 +137,13 @@ void DepositionScheduler::runThreaded(detail::RayWork& work, const DepositionSet
   }
   const auto segSteps = std::int64_t(g.segSteps);
   work.beginSegments();
-  detail::executeTaskGraph(
-      g, settings.threads, p, owners, [&work, segSteps](std::uint32_t r, std::size_t sg, bool last) {
-        const std::int64_t kEnd =
-            last ? std::numeric_limits<std::int64_t>::max() : std::int64_t(sg + 1) * segSteps;
-        work.marchSegment(r, sg == 0, kEnd, last);
-      });
+  detail::executeTaskGraph(g, settings.threads, p, owners,
+                           [&work, segSteps](std::uint32_t r, std::size_t sg, bool last) {
+                             const std::int64_t kEnd =
+                                 last ? std::numeric_limits<std::int64_t>::max()
+                                      : std::int64_t(sg + 1) * segSteps;
+                             work.marchSegment(r, sg == 0, kEnd, last);
+                           });
 }
 
 }  // namespace ablate

@@ -47,8 +47,7 @@ struct BrickMarks {
   }
   // The key of the bricks holding voxels [lo, hi] (hi inside the grid), `first` the index of
   // lo's brick.
-  [[gnu::always_inline]] static std::uint64_t key(std::size_t first, glm::ivec3 lo,
-                                                  glm::ivec3 hi) {
+  [[gnu::always_inline]] static std::uint64_t key(std::size_t first, glm::ivec3 lo, glm::ivec3 hi) {
     const glm::ivec3 ext = (hi >> kBrickLog) - (lo >> kBrickLog);
     return (std::uint64_t(first) << 6) | std::uint64_t(ext.x) | (std::uint64_t(ext.y) << 2) |
            (std::uint64_t(ext.z) << 4);
@@ -103,7 +102,8 @@ struct Splat8Scalar {
       const std::uint8_t c = uniformClass >= 0 ? std::uint8_t(uniformClass) : cl[idx];
       took[v] = absorbInto<T>(en[idx], T(cap[c]), ((wyz[v >> 1] * wx[v & 1]) * alpha[c]) * e);
     }
-    return ((took[0] + took[4]) + (took[2] + took[6])) + ((took[1] + took[5]) + (took[3] + took[7]));
+    return ((took[0] + took[4]) + (took[2] + took[6])) +
+           ((took[1] + took[5]) + (took[3] + took[7]));
   }
 };
 
@@ -120,22 +120,21 @@ struct Splat8Avx2 {
   const float* cap;
 
   [[gnu::target("avx2"), gnu::always_inline]] inline static __m128 loadPlane(const float* p,
-                                                                            std::size_t sy) {
+                                                                             std::size_t sy) {
     // movlps/movhps builtins: two floats from any 4-byte aligned address (a double load
     // would need 8-byte alignment).
     const __m128 lo = _mm_loadl_pi(_mm_setzero_ps(), reinterpret_cast<const __m64*>(p));
     return _mm_loadh_pi(lo, reinterpret_cast<const __m64*>(p + sy));
   }
   [[gnu::target("avx2"), gnu::always_inline]] inline static void storePlane(float* p,
-                                                                           std::size_t sy,
-                                                                           __m128 v) {
+                                                                            std::size_t sy,
+                                                                            __m128 v) {
     _mm_storel_pi(reinterpret_cast<__m64*>(p), v);
     _mm_storeh_pi(reinterpret_cast<__m64*>(p + sy), v);
   }
   // One plane: caps capf, coefficients c = w·α, the ray's energy E in every lane; stores the
   // new energies and returns the uptakes.
-  [[gnu::target("avx2"), gnu::always_inline]] inline static __m256d plane(float* p,
-                                                                          std::size_t sy,
+  [[gnu::target("avx2"), gnu::always_inline]] inline static __m256d plane(float* p, std::size_t sy,
                                                                           __m128 capf, __m256d c,
                                                                           __m256d e) {
     const __m128 ef = loadPlane(p, sy);
@@ -145,9 +144,11 @@ struct Splat8Avx2 {
     return _mm256_sub_pd(_mm256_cvtps_pd(stored), ed);
   }
 
-  [[gnu::target("avx2")]] inline double operator()(
-      float* __restrict en, const std::uint8_t* __restrict cl, std::size_t base, std::size_t sy,
-      std::size_t sz, double e, double fx, double fy, double fz, int uniformClass) const {
+  [[gnu::target("avx2")]] inline double operator()(float* __restrict en,
+                                                   const std::uint8_t* __restrict cl,
+                                                   std::size_t base, std::size_t sy, std::size_t sz,
+                                                   double e, double fx, double fy, double fz,
+                                                   int uniformClass) const {
     __m256d a0, a1;
     __m128 k0, k1;
     std::uint16_t c0 = 0, c1 = 0, c2 = 0, c3 = 0;  // class pairs (dx = 0, 1) of the four rows

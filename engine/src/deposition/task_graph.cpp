@@ -82,8 +82,8 @@ void footprint(const Ray& ray, const MarchLayout& layout, std::int64_t segSteps,
       const glm::dvec3 p = c.p0 + std::min(tA + double(k) * coarseT, tB) * c.dir;
       glm::ivec3 lo, hi;
       for (int a = 0; a < 3; ++a) {
-        lo[a] = std::clamp(int(std::floor(p[a] - half[a])), 0, n[a] - 1) >>
-                AblationState::kBrickLog2;
+        lo[a] =
+            std::clamp(int(std::floor(p[a] - half[a])), 0, n[a] - 1) >> AblationState::kBrickLog2;
         hi[a] = std::clamp(int(std::floor(p[a] + half[a])) + 1, 0, n[a] - 1) >>
                 AblationState::kBrickLog2;
       }
@@ -125,8 +125,8 @@ std::vector<std::uint32_t> linkTasks(const std::vector<RayFootprint>& fps, std::
         predSeen[t - 1] = t;
         g.preds.push_back(t - 1);
       }
-      const auto bricksOf = std::span(fp.bricks).subspan(fp.offsets[sg],
-                                                          fp.offsets[sg + 1] - fp.offsets[sg]);
+      const auto bricksOf =
+          std::span(fp.bricks).subspan(fp.offsets[sg], fp.offsets[sg + 1] - fp.offsets[sg]);
       for (std::uint32_t b : bricksOf) {
         w = std::max(w, lastWave[b]);
         const std::uint32_t p = lastTask[b];
@@ -238,8 +238,8 @@ TaskGraph buildTaskGraph(std::span<const Ray> rays, const MarchLayout& layout,
   const std::uint32_t nWaves = wave.empty() ? 0 : *std::max_element(wave.begin(), wave.end());
   // A wave is one link of the longest chain of tasks, so tasks per wave bounds the speed-up.
   g.tasksPerWave = nWaves > 0 ? double(g.nTasks) / double(nWaves) : 0.0;
-  g.serial = double(nWaves) * p.minTasksPerWave > double(g.nTasks) ||
-             std::size_t(nWaves) == g.nTasks;
+  g.serial =
+      double(nWaves) * p.minTasksPerWave > double(g.nTasks) || std::size_t(nWaves) == g.nTasks;
   if (!g.serial) {
     orderByWave(wave, nWaves, g);
   }

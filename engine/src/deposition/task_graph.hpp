@@ -36,7 +36,8 @@ struct TaskGraph {
   std::size_t nTasks = 0;
   std::vector<std::size_t> taskBase;   // ray r's tasks: [taskBase[r], taskBase[r + 1])
   std::vector<std::uint32_t> taskRay;  // per task
-  std::vector<std::size_t> predStart;  // task t's predecessors: preds[predStart[t] .. predStart[t + 1])
+  std::vector<std::size_t>
+      predStart;  // task t's predecessors: preds[predStart[t] .. predStart[t + 1])
   std::vector<std::uint32_t> preds;
   std::vector<std::uint32_t> order;  // tasks by wave (a task's wave: 1 + its predecessors' latest)
   double tasksPerWave = 0.0;         // nTasks / waves: the bound on its speed-up
