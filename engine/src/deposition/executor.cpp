@@ -76,12 +76,11 @@ class Executor {
         ++h;
       }
       heads_[tid].store(h, std::memory_order_relaxed);
-      bool any = take(tid);
+      bool any = take(tid, ran);
       for (std::size_t o = 1; !any && o < nThreads; ++o) {
-        any = take((tid + o) % nThreads);
+        any = take((tid + o) % nThreads, ran);
       }
       if (any) {
-        ++ran;
         idle = 0;
         continue;
       }
@@ -122,14 +121,16 @@ class Executor {
     return true;
   }
 
-  void run(std::uint32_t t) {
+  // Runs task t (claimed by this thread), counts it in `ran`, and publishes it as done.
+  void run(std::uint32_t t, std::size_t& ran) {
     const std::uint32_t r = g_.taskRay[t];
     runSegment_(r, t - g_.taskBase[r], t + 1 == g_.taskBase[r + 1]);
+    ++ran;
     done_[t].store(true, std::memory_order_release);
   }
 
   // Runs the first ready, unclaimed task in list `w`'s window; false when there is none.
-  bool take(std::size_t w) {
+  bool take(std::size_t w, std::size_t& ran) {
     const std::vector<std::uint32_t>& v = lists_[w];
     std::size_t i = heads_[w].load(std::memory_order_relaxed);
     const std::size_t end = std::min(v.size(), i + p_.lookAheadTasks);
@@ -137,7 +138,7 @@ class Executor {
       const std::uint32_t t = v[i];
       if (!claimed_[t].load(std::memory_order_relaxed) && ready(t) &&
           !claimed_[t].exchange(true, std::memory_order_acq_rel)) {
-        run(t);
+        run(t, ran);
         return true;
       }
     }
