@@ -1,7 +1,10 @@
 # The CPU renderer and slice views: sources of ablate_engine (no image files here).
 target_sources(ablate_engine PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/transfer.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/classification.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/derived.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/renderer.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/ray_march.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/slice.cpp
 )
 

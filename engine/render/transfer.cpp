@@ -6,6 +6,7 @@
 #include <glm/geometric.hpp>
 
 #include "ablate/error.hpp"
+#include "ablate/piecewise_linear.hpp"
 #include "ablate/render.hpp"
 
 namespace ablate::render {
@@ -29,19 +30,9 @@ void validatePoints(const std::vector<P>& pts, const std::string& where, X getX)
 }
 
 double evalScalar(const std::vector<ScalarPoint>& pts, double x) {
-  if (pts.empty()) {
-    return 0.0;
-  }
-  if (x <= pts.front().x) {
-    return pts.front().y;
-  }
-  if (x >= pts.back().x) {
-    return pts.back().y;
-  }
-  const auto it = std::upper_bound(pts.begin(), pts.end(), x,
-                                   [](double v, const ScalarPoint& p) { return v < p.x; });
-  const ScalarPoint& a = *(it - 1);
-  return a.y + (it->y - a.y) * (x - a.x) / (it->x - a.x);
+  return evalPiecewiseLinear(
+      pts, x, [](const ScalarPoint& p) { return p.x; }, [](const ScalarPoint& p) { return p.y; },
+      0.0);
 }
 
 // CT colours shared by the presets: dark red muscle, pale soft tissue, ivory bone.
@@ -63,20 +54,9 @@ double TransferFunction::opacity(double density) const {
   return std::clamp(evalScalar(opacityOverDensity, density), 0.0, 1.0);
 }
 glm::vec3 TransferFunction::color(double hu) const {
-  if (colorOverHu.empty()) {
-    return glm::vec3(1.0F);
-  }
-  if (hu <= colorOverHu.front().hu) {
-    return colorOverHu.front().color;
-  }
-  if (hu >= colorOverHu.back().hu) {
-    return colorOverHu.back().color;
-  }
-  const auto it = std::upper_bound(colorOverHu.begin(), colorOverHu.end(), hu,
-                                   [](double v, const ColorPoint& p) { return v < p.hu; });
-  const ColorPoint& a = *(it - 1);
-  const auto f = float((hu - a.hu) / (it->hu - a.hu));
-  return a.color + (it->color - a.color) * f;
+  return evalPiecewiseLinear(
+      colorOverHu, hu, [](const ColorPoint& p) { return p.hu; },
+      [](const ColorPoint& p) { return p.color; }, glm::vec3(1.0F));
 }
 
 void TransferFunction::validate(const std::string& where) const {

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "ablate/error.hpp"
+#include "ablate/piecewise_linear.hpp"
 
 namespace ablate {
 
@@ -107,21 +108,9 @@ ClassVolume classify(const HuVolume& ct, const LabelVolume* labels, const Tissue
 }
 
 double PiecewiseLinear::operator()(double x) const {
-  if (points.empty()) {
-    return 0.0;
-  }
-  if (x <= points.front().first) {
-    return points.front().second;
-  }
-  if (x >= points.back().first) {
-    return points.back().second;
-  }
-  const auto it = std::upper_bound(points.begin(), points.end(), x,
-                                   [](double v, const auto& p) { return v < p.first; });
-  const auto& [x1, y1] = *it;
-  const auto& [x0, y0] = *(it - 1);
-  const double t = (x - x0) / (x1 - x0);
-  return y0 + t * (y1 - y0);
+  return evalPiecewiseLinear(
+      points, x, [](const auto& p) { return p.first; }, [](const auto& p) { return p.second; },
+      0.0);
 }
 
 }  // namespace ablate

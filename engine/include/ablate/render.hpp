@@ -25,6 +25,7 @@
 #include <glm/vec3.hpp>
 #include <glm/vec4.hpp>
 
+#include "ablate/classification.hpp"
 #include "ablate/deposition.hpp"
 #include "ablate/tissue.hpp"
 #include "ablate/tool_state.hpp"
@@ -167,38 +168,12 @@ struct FrameStats {
   std::uint64_t voxelsDerived = 0;  // voxels re-derived (in an update: those whose energy changed)
 };
 
-// The renderer's derived bytes, shared with the GPU viewer so both classify alike.
-// baseline(V_O) as a byte per HU (index HU + 32768).
-[[nodiscard]] std::vector<std::uint8_t> baselineLut(const TransferFunction& tf);
-struct DerivedVoxel {
-  std::uint8_t density = 0;  // baseline · (1 − fill), 0..255
-  std::uint8_t fill = 0;     // 0: cannot take up energy (air); 1..254: fill 0..1; 255: ablated
-};
-// std::lround for |x| < 2^52, inline and without the libm call: the truncation and the
-// remainder x − trunc(x) are exact there (Sterbenz), so halves round away from zero as lround
-// rounds them, bit for bit.
-[[nodiscard]] constexpr long roundHalfAway(double x) {
-  const auto r = static_cast<long>(x);
-  const double rem = x - static_cast<double>(r);
-  return r + (rem >= 0.5 ? 1 : 0) - (rem <= -0.5 ? 1 : 0);
-}
-// The energy-derived bytes of voxel `v` with baseline byte `base` (OpacitySource::Energy):
-//   fill f = AblationState::fill(v),  density = lround(base · (1 − f)),
-//   fill byte = 255 if ablated, 0 if the threshold is 0, else 1 + min(253, lround(f · 253)).
-// Written out here (AblationState::fill is not inline) because renderers call it for every
-// voxel of every changed brick; tests check it against that formula.
-[[nodiscard]] inline DerivedVoxel deriveVoxel(const AblationState& state, std::size_t v,
-                                              std::uint8_t base) {
-  const double t = state.thresholdJ(v);
-  const bool hasThreshold = t > 0.0;
-  const double f = hasThreshold ? std::min(1.0, state.energyJ(v) / t) : 1.0;
-  DerivedVoxel d;
-  d.density = std::uint8_t(roundHalfAway(double(base) * (1.0 - f)));
-  d.fill = state.ablated(v)
-               ? 255
-               : (hasThreshold ? std::uint8_t(1 + std::min(253L, roundHalfAway(f * 253.0))) : 0);
-  return d;
-}
+// Classification (derived bytes and lookup tables): classification.hpp.
+
+namespace detail {
+struct MarchTables;  // a frame's lookup tables and geometry (engine/render/ray_march.hpp)
+struct View;         // a camera reduced to rays and projection (engine/render/view.hpp)
+}  // namespace detail
 
 class VolumeRenderer {
  public:
@@ -228,7 +203,6 @@ class VolumeRenderer {
   [[nodiscard]] std::size_t derivedBytes() const;
 
  private:
-  struct Prepared;  // lookup tables of a transfer function and settings (renderer.cpp)
   // Voxel index box [lo, hi] of a brick's voxels whose derived bytes changed; empty: lo > hi.
   struct ChangedBox {
     glm::ivec3 lo{1 << 30};
@@ -250,7 +224,13 @@ class VolumeRenderer {
     int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
     [[nodiscard]] bool empty() const { return x0 >= x1 || y0 >= y1; }
   };
-  const Prepared& prepare(const RenderSettings& s);
+  const detail::MarchTables& prepare(const RenderSettings& s);
+  // The screen's tiles, row by row, each with all its pixels.
+  static std::vector<PixelRect> tileGrid(const RenderSettings& s);
+  // Marks in dirty_, and grows `tiles` over, the pixels whose rays can read a voxel of `box`;
+  // false when a corner of the grown box lies behind the eye (then every pixel can).
+  bool markChangedPixels(const ChangedBox& box, const detail::View& view, double dt, int tilePx,
+                         std::vector<PixelRect>& tiles);
   // Renders, per tile, the pixels of its rectangle (tiles are the unit of scheduling), only
   // those set in `pixelMask` when given.
   void renderTiles(const Camera& camera, const RenderSettings& s, const Overlays& o,
@@ -284,7 +264,7 @@ class VolumeRenderer {
   std::vector<double> snapshotD_;
   std::uint32_t snapshotCount_ = 0;   // slots given out
   std::uint32_t snapshotFilled_ = 0;  // slots below this hold their brick's energy
-  std::shared_ptr<const Prepared> prepared_;
+  std::shared_ptr<const detail::MarchTables> prepared_;
   std::optional<TransferFunction> preparedTf_;
   std::optional<RenderSettings> preparedSettings_;
 

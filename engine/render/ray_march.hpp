@@ -1,0 +1,331 @@
+#pragma once
+// One ray of VolumeRenderer's lock-step march (render.hpp has the model): sampling,
+// classification, shading and compositing as named functions. All are inline: the tile loop
+// (ray_march.cpp) is compiled into one body for the portable and the AVX2+FMA code.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <optional>
+
+#include <glm/geometric.hpp>
+#include <glm/mat3x3.hpp>
+
+#include "ablate/classification.hpp"
+#include "ablate/render.hpp"
+#include "brick_walker.hpp"
+#include "lanes.hpp"
+
+namespace ablate::render::detail {
+
+// Everything a frame's ray march reads besides the volumes, built once per frame.
+struct MarchTables {
+  OpacityTable opacity;
+  ColorTable color{};
+  SpecularTable spec{};
+  MixWeights mixWeight{};
+  glm::dmat3 w2i{1.0};
+  glm::dvec3 origin{0.0};
+  glm::mat3 gradToWorld{1.0F};  // index-space gradient -> world-space gradient
+  double stepMm = 1.0;
+};
+
+// The volumes a ray reads: derived bytes padded by one voxel (strides px, pxy), V_O and the
+// classes unpadded (nx, nxy), the brick maxima for empty-space skipping.
+struct MarchVolume {
+  const std::uint8_t* density = nullptr;
+  const std::uint8_t* fill = nullptr;
+  const std::int16_t* hu = nullptr;
+  const std::uint8_t* cls = nullptr;
+  const std::uint8_t* brickMax = nullptr;
+  const std::uint8_t* brickAblated = nullptr;
+  std::ptrdiff_t px = 0, pxy = 0;
+  std::ptrdiff_t nx = 0, nxy = 0;
+  glm::ivec3 n{0};
+  glm::ivec3 bricks{0};
+  glm::dvec3 boxHi{0.0};  // sample positions stay in [0, boxHi], the +1 corner inside
+};
+
+// What a ray march reads: the volumes, the tables, the settings and the in-march overlays.
+struct March {
+  const MarchVolume& vol;
+  const MarchTables& tab;
+  const RenderSettings& s;
+  const Overlays& o;
+};
+
+// A ray in index space with its clip [t0, t1] (mm of travel) and its headlight.
+struct Ray {
+  glm::dvec3 origin;
+  glm::dvec3 dir;  // index units per mm
+  double t0 = 0.0, t1 = 0.0;
+  glm::vec3 lightDir{0.0F};  // towards the eye
+};
+
+// The front-to-back compositing state of a ray.
+struct RayState {
+  glm::vec3 C{0.0F};
+  float A = 0.0F;
+  float depth = -1.0F;  // ray mm where A first reached 0.5
+  glm::vec3 normal{0.0F};
+  bool crossedAblated = false;
+};
+
+// A sample's cell: the voxel below the position, the fractions within it and the trilinear
+// density. Lanes are the four x-lines of the cell, (y, z) = (0,0) (1,0) (0,1) (1,1); each
+// line's word holds its voxels at x − 1, x, x + 1, x + 2. Interpolating along x first and then
+// over the lanes with wYZ is trilinear interpolation.
+struct Cell {
+  int ix = 0, iy = 0, iz = 0;
+  float fx = 0.0F, fy = 0.0F, fz = 0.0F;
+  std::ptrdiff_t q = 0;  // padded index of voxel (ix, iy, iz)
+  F4 wYZ{};
+  I4 core{};
+  F4 c0{}, c1{}, lineW{};  // x and x + 1 of each line, and the value on each x-line
+  float density = 0.0F;    // bytes
+  int nearX = 0, nearY = 0, nearZ = 0;  // the voxel nearest to the position
+};
+
+// Sampling: trilinear density at pc (index space, inside the box).
+inline Cell sampleDensity(const MarchVolume& v, const glm::dvec3& pc) {
+  Cell c;
+  c.ix = int(pc.x), c.iy = int(pc.y), c.iz = int(pc.z);
+  c.fx = float(pc.x - c.ix), c.fy = float(pc.y - c.iy), c.fz = float(pc.z - c.iz);
+  const float fx = c.fx, fy = c.fy, fz = c.fz;
+  c.q = (c.ix + 1) + v.px * (c.iy + 1) + v.pxy * (c.iz + 1);
+  const std::uint8_t* d0 = v.density + c.q;
+  c.wYZ = F4{(1 - fy) * (1 - fz), fy * (1 - fz), (1 - fy) * fz, fy * fz};
+  c.core = words(d0 - 1, d0 - 1 + v.px, d0 - 1 + v.pxy, d0 - 1 + v.px + v.pxy);
+  c.c0 = byteLane(c.core, 1), c.c1 = byteLane(c.core, 2);
+  c.lineW = (1 - fx) * c.c0 + fx * c.c1;
+  c.density = hsum(c.lineW * c.wYZ);
+  c.nearX = c.ix + (fx >= 0.5F ? 1 : 0), c.nearY = c.iy + (fy >= 0.5F ? 1 : 0),
+  c.nearZ = c.iz + (fz >= 0.5F ? 1 : 0);
+  return c;
+}
+
+// V_O in the same cell: its x-line pairs (x, x + 1) and the trilinear HU.
+struct HuCell {
+  const std::int16_t* h0 = nullptr;
+  I4 pairs{};
+  float hu = 0.0F;
+};
+inline HuCell sampleHu(const MarchVolume& v, const Cell& c) {
+  HuCell h;
+  h.h0 = v.hu + (c.ix + v.nx * c.iy + v.nxy * c.iz);
+  h.pairs = words(h.h0, h.h0 + v.nx, h.h0 + v.nxy, h.h0 + v.nx + v.nxy);
+  h.hu = hsum(((1 - c.fx) * shortLane(h.pairs, 0) + c.fx * shortLane(h.pairs, 1)) * c.wYZ);
+  return h;
+}
+
+// Classification: the sample's opacity and its colour (post-classified HU, tumour tint).
+inline float classifyAlpha(const MarchTables& t, const Cell& c) {
+  return t.opacity.alpha[std::size_t(opacityIndex(c.density))];
+}
+inline glm::vec3 classifyColor(const March& m, const HuCell& h, std::uint8_t cNear) {
+  glm::vec3 col = m.tab.color[std::size_t(colorIndex(h.hu))];
+  if (m.o.tumourClass >= 0 && cNear == m.o.tumourClass) {
+    col += (m.o.tumourTint - col) * m.o.tumourTintStrength;
+  }
+  return col;
+}
+
+// Charring: darkens towards the threshold by the fill interpolated over the tissue corners
+// only (air beside a heated surface must not dilute it).
+inline void applyCharring(const March& m, const Cell& c, glm::vec3& col) {
+  const std::ptrdiff_t px = m.vol.px, pxy = m.vol.pxy;
+  const float fx = c.fx;
+  const std::uint8_t* f0 = m.vol.fill + c.q;
+  const std::array<std::ptrdiff_t, 8> off = {0, 1, px, px + 1, pxy, pxy + 1, pxy + px, pxy + px + 1};
+  const std::array<float, 8> w = {(1 - fx) * c.wYZ[0], fx * c.wYZ[0], (1 - fx) * c.wYZ[1],
+                                  fx * c.wYZ[1],       (1 - fx) * c.wYZ[2], fx * c.wYZ[2],
+                                  (1 - fx) * c.wYZ[3], fx * c.wYZ[3]};
+  float fsum = 0.0F, wsum = 0.0F;
+  for (int k = 0; k < 8; ++k) {
+    const std::uint8_t b8 = f0[off[std::size_t(k)]];
+    if (b8 == 0) {
+      continue;
+    }
+    fsum += w[std::size_t(k)] * float(b8 == 255 ? 253 : b8 - 1);
+    wsum += w[std::size_t(k)];
+  }
+  if (wsum > 0.0F) {
+    const float fl = fsum / (wsum * 253.0F);
+    const float dark = std::clamp((fl - m.s.charStartFill) / (1.0F - m.s.charStartFill), 0.0F, 1.0F);
+    col *= 1.0F - m.s.charDarkness * dark;
+  }
+}
+
+// Shading input: central differences per corner, weighted like the value (the gradient of
+// the trilinearly interpolated central-difference field). Per x-line, the interpolated
+// x-difference is (1 − fx)(v[x+1] − v[x−1]) + fx(v[x+2] − v[x]); the y- and z-differences come
+// from the values of the x-lines beside the cell's (lanes y = −1, 2 and z = −1, 2), in the
+// same lane order as wYZ.
+inline glm::vec3 densityGradient(const MarchVolume& v, const Cell& c) {
+  const std::ptrdiff_t px = v.px, pxy = v.pxy;
+  const float fx = c.fx;
+  const std::uint8_t* d0 = v.density + c.q;
+  const I4 ys = words(d0 - 1 - px, d0 - 1 + 2 * px, d0 - 1 - px + pxy,
+                      d0 - 1 + 2 * px + pxy);  // (−1,0) (2,0) (−1,1) (2,1)
+  const I4 zs = words(d0 - 1 - pxy, d0 - 1 + px - pxy, d0 - 1 + 2 * pxy,
+                      d0 - 1 + px + 2 * pxy);  // (0,−1) (1,−1) (0,2) (1,2)
+  const F4 lineDx = (1 - fx) * (c.c1 - byteLane(c.core, 0)) + fx * (byteLane(c.core, 3) - c.c0);
+  const F4 ysW = (1 - fx) * byteLane(ys, 1) + fx * byteLane(ys, 2);
+  const F4 zsW = (1 - fx) * byteLane(zs, 1) + fx * byteLane(zs, 2);
+  const F4 gs = lineGradient(c.lineW, lineDx, ysW, zsW, c.wYZ);
+  return {gs[0], gs[1], gs[2]};
+}
+
+// Gradient of V_O (central differences per corner, trilinearly weighted) in density units:
+// 1000 HU count as the full density range. Neighbours are clamped to the grid.
+inline glm::vec3 huGradientClamped(const MarchVolume& v, const Cell& c) {
+  const glm::ivec3 n = v.n;
+  const auto at = [&](int i, int j, int k) {
+    i = std::clamp(i, 0, n.x - 1);
+    j = std::clamp(j, 0, n.y - 1);
+    k = std::clamp(k, 0, n.z - 1);
+    return float(v.hu[std::size_t(i) +
+                      std::size_t(n.x) * (std::size_t(j) + std::size_t(n.y) * std::size_t(k))]);
+  };
+  glm::vec3 g(0.0F);
+  for (int e = 0; e < 8; ++e) {
+    const int dx = e & 1, dy = (e >> 1) & 1, dz = (e >> 2) & 1;
+    const float w = (dx != 0 ? c.fx : 1.0F - c.fx) * (dy != 0 ? c.fy : 1.0F - c.fy) *
+                    (dz != 0 ? c.fz : 1.0F - c.fz);
+    const int i = c.ix + dx, j = c.iy + dy, k = c.iz + dz;
+    g += w * glm::vec3(at(i + 1, j, k) - at(i - 1, j, k), at(i, j + 1, k) - at(i, j - 1, k),
+                       at(i, j, k + 1) - at(i, j, k - 1));
+  }
+  return g * (255.0F / 1000.0F);
+}
+
+// The same gradient of V_O, away from the border from the x-lines as pairs of int16
+// (x − 1, x) and (x + 1, x + 2) beside the pair (x, x + 1) the colour read.
+inline glm::vec3 huGradient(const MarchVolume& v, const Cell& c, const HuCell& h) {
+  if (!(c.ix >= 1 && c.iy >= 1 && c.iz >= 1 && c.ix + 2 < v.n.x && c.iy + 2 < v.n.y &&
+        c.iz + 2 < v.n.z)) {
+    return huGradientClamped(v, c);
+  }
+  const std::ptrdiff_t nx = v.nx, nxy = v.nxy;
+  const float fx = c.fx;
+  const std::int16_t* h0 = h.h0;
+  const I4 hl = words(h0 - 1, h0 - 1 + nx, h0 - 1 + nxy, h0 - 1 + nx + nxy);
+  const I4 hr = words(h0 + 1, h0 + 1 + nx, h0 + 1 + nxy, h0 + 1 + nx + nxy);
+  const I4 hy = words(h0 - nx, h0 + 2 * nx, h0 - nx + nxy, h0 + 2 * nx + nxy);
+  const I4 hz = words(h0 - nxy, h0 + nx - nxy, h0 + 2 * nxy, h0 + nx + 2 * nxy);
+  const F4 hx0 = shortLane(h.pairs, 0), hx1 = shortLane(h.pairs, 1);
+  const F4 hDx = (1 - fx) * (hx1 - shortLane(hl, 0)) + fx * (shortLane(hr, 1) - hx0);
+  const F4 hg = lineGradient((1 - fx) * hx0 + fx * hx1, hDx,
+                             (1 - fx) * shortLane(hy, 0) + fx * shortLane(hy, 1),
+                             (1 - fx) * shortLane(hz, 0) + fx * shortLane(hz, 1), c.wYZ);
+  return glm::vec3(hg[0], hg[1], hg[2]) * (255.0F / 1000.0F);
+}
+
+// Shading: Phong with a headlight on the world-space gradient gw (the normal's sign does not
+// matter: |n·l|). Returns the outward unit normal, or nothing where the gradient vanishes.
+inline std::optional<glm::vec3> shadePhong(const March& m, const glm::vec3& gw,
+                                           const glm::vec3& lightDir, glm::vec3& col) {
+  const float glen = glm::length(gw);
+  if (!(glen > 1e-3F)) {
+    return std::nullopt;
+  }
+  const float inv = 1.0F / glen;
+  const float ndl = std::min(std::abs(glm::dot(gw, lightDir)) * inv, 1.0F);
+  const float spec = m.tab.spec[std::size_t(specularIndex(ndl))];
+  col = col * (m.s.phong.ambient + m.s.phong.diffuse * ndl) + glm::vec3(spec);
+  return -gw * inv;  // density rises inwards: the normal points out
+}
+
+// Compositing, front to back; true when the ray is opaque enough to stop. The surface normal
+// and depth are those of the sample that takes A to 0.5.
+inline bool composite(const March& m, RayState& r, float alpha, const glm::vec3& col,
+                      const std::optional<glm::vec3>& normal, double tk) {
+  if (normal && r.depth < 0.0F && r.A + (1.0F - r.A) * alpha >= 0.5F) {
+    r.normal = *normal;
+  }
+  r.C += (1.0F - r.A) * alpha * col;
+  r.A += (1.0F - r.A) * alpha;
+  if (r.depth < 0.0F && r.A >= 0.5F) {
+    r.depth = float(tk);
+  }
+  return r.A >= m.s.earlyTerminationAlpha;
+}
+
+// One sample at t = k·dt (the same positions with or without skipping): sampling,
+// classification, shading, compositing. True when the ray is opaque enough to stop.
+inline bool sampleAt(const March& m, const Ray& ray, std::int64_t k, RayState& r,
+                     std::uint64_t& samples) {
+  const double tk = double(k) * m.tab.stepMm;
+  const glm::dvec3 pc = glm::clamp(ray.origin + tk * ray.dir, glm::dvec3(0.0), m.vol.boxHi);
+  ++samples;
+  const Cell c = sampleDensity(m.vol, pc);
+  const MarchVolume& v = m.vol;
+  if (m.o.ablationOutline &&
+      v.fill[(c.nearX + 1) + v.px * (c.nearY + 1) + v.pxy * (c.nearZ + 1)] == 255) {
+    r.crossedAblated = true;
+  }
+  const float alpha = classifyAlpha(m.tab, c);
+  if (alpha <= 0.0F) {
+    return false;
+  }
+  const HuCell h = sampleHu(v, c);
+  const std::uint8_t cNear = v.cls[c.nearX + v.nx * c.nearY + v.nxy * c.nearZ];
+  glm::vec3 col = classifyColor(m, h, cNear);
+  if (m.s.charring) {
+    applyCharring(m, c, col);
+  }
+  std::optional<glm::vec3> normal;
+  if (m.s.shading) {
+    glm::vec3 gi = densityGradient(v, c);
+    if (m.s.gradientMix) {
+      const float wo = m.tab.mixWeight[cNear];
+      if (wo > 0.0F) {
+        gi = (1.0F - wo) * gi + wo * huGradient(v, c, h);
+      }
+    }
+    normal = shadePhong(m, m.tab.gradToWorld * gi, ray.lightDir, col);
+  }
+  return composite(m, r, alpha, col, normal, tk);
+}
+
+// Marches a clipped ray; returns the index k of the last sample the result depends on (where
+// the ray turned opaque, or its last one in the volume). With empty-space skipping, the
+// samples of bricks with no opacity (and, with the outline, nothing ablated) are skipped: a
+// brick's maximum covers a one-voxel halo, so a sample that rounding puts in a neighbouring
+// brick is still covered.
+inline std::int64_t marchRay(const March& m, const Ray& ray, RayState& r, std::uint64_t& samples) {
+  const double dt = m.tab.stepMm;
+  auto k = std::int64_t(std::ceil(ray.t0 / dt));
+  const auto kEnd = std::int64_t(std::floor(ray.t1 / dt));
+  if (!m.s.emptySpaceSkipping) {
+    for (; k <= kEnd; ++k) {
+      if (sampleAt(m, ray, k, r, samples)) {
+        return k;
+      }
+    }
+    return kEnd;
+  }
+  BrickWalker walker(ray.origin, ray.dir, ray.t0, ray.t1 + dt, m.vol.bricks, m.vol.boxHi);
+  while (k <= kEnd) {
+    const std::optional<BrickSegment> seg = walker.next();
+    if (!seg) {
+      break;
+    }
+    const bool visible = m.tab.opacity.brickVisible[m.vol.brickMax[seg->brick]] != 0 ||
+                         (m.o.ablationOutline && m.vol.brickAblated[seg->brick] != 0);
+    if (visible) {
+      for (; k <= kEnd && double(k) * dt < seg->tExit; ++k) {
+        if (sampleAt(m, ray, k, r, samples)) {
+          return k;
+        }
+      }
+    } else {
+      while (k <= kEnd && double(k) * dt < seg->tExit) {
+        k = std::max(k + 1, std::int64_t(seg->tExit / dt));
+      }
+    }
+  }
+  return kEnd;
+}
+
+}  // namespace ablate::render::detail
