@@ -4,18 +4,20 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include <glm/geometric.hpp>
 #include <glm/gtc/type_ptr.hpp>
 
+#include "ablate/classification.hpp"
+#include "raycast_frag.hpp"  // kRaycastFragment, generated from raycast.frag.glsl
+
 namespace ablate::viewer {
 namespace {
 
-constexpr int kOpacityScale = 8;  // as renderer.cpp: opacity LUT entries per density byte
-constexpr int kOpacityLut = 255 * kOpacityScale + 2;
-constexpr int kColorLo = -1024;
-constexpr int kColorLut = 4096;
-constexpr int kSpecLut = 1024;
+using render::kColorLut;
+using render::kOpacityLut;
+using render::kSpecLut;
 
 const char* const kVertex = R"(#version 430 core
 void main() {
@@ -25,198 +27,18 @@ void main() {
 }
 )";
 
-// The ray march of renderer.cpp, sample for sample: same sample positions (k·dt along the ray
-// clipped to the voxel-centre box), trilinear density over the padded bytes, LUT opacity,
-// post-classified colour of the interpolated HU, tint, charring, gradient and Phong.
-const char* const kFragment = R"(#version 430 core
-layout(binding = 0) uniform sampler3D uDensity;  // R8, linear: the trilinear density in one fetch
-layout(binding = 1) uniform usampler3D uFill;
-layout(binding = 2) uniform sampler3D uHu;  // R16_SNORM, linear
-layout(binding = 3) uniform usampler3D uClass;
-uniform vec3 uEyeIdx;
-uniform vec3 uForward;
-uniform vec3 uRight;
-uniform vec3 uUp;
-uniform float uHalfW;
-uniform float uHalfH;
-uniform int uOrtho;
-uniform vec2 uSize;
-uniform mat3 uW2I;
-uniform mat3 uGradToWorld;
-uniform ivec3 uN;
-uniform vec3 uBoxHi;
-uniform float uDt;
-uniform int uFirstPositive;
-uniform int uShading;
-uniform int uGradientMix;
-uniform int uCharring;
-uniform int uSkip;
-uniform float uCharStart;
-uniform float uCharDark;
-uniform float uAmbient;
-uniform float uDiffuse;
-uniform float uEarly;
-uniform vec3 uBackground;
-uniform int uTumour;
-uniform vec3 uTint;
-uniform float uTintStrength;
-uniform int uCount;
-uniform ivec3 uNb;
-// Per 8³ brick: the Chebyshev distance, in bricks, to the nearest brick whose maximum density
-// (over the brick and a one-voxel halo) has opacity; 0 for such a brick itself.
-layout(std430, binding = 1) readonly buffer BrickDistance { uint uBrickDist[]; };
-layout(std430, binding = 0) buffer Counters { uint cSamples; uint cShaded; uint cSkips; };
-// The lookup tables of renderer.cpp's Prepared, in storage buffers: a texelFetch costs Mesa's
-// software rasteriser several times a buffer load (≈ 30 % of a frame for the opacity alone).
-layout(std430, binding = 2) readonly buffer AlphaLut { float uAlpha[]; };
-layout(std430, binding = 3) readonly buffer ColorLut { vec4 uColor[]; };
-layout(std430, binding = 4) readonly buffer SpecLut { float uSpec[]; };
-layout(std430, binding = 5) readonly buffer MixLut { float uMix[]; };
-out vec4 fragColor;
-
-// Trilinear density (bytes) at an unpadded index position; the texture carries a zero ring.
-// Explicit level 0: implicit-LOD fetches are undefined in the ray loop's non-uniform control flow.
-float dLin(vec3 p) { return textureLod(uDensity, (p + 1.5) / vec3(uN + 2), 0.0).r * 255.0; }
-// Trilinear HU; clamp-to-edge repeats the border like renderer.cpp's clamped neighbours.
-float huLin(vec3 p) { return textureLod(uHu, (p + 0.5) / vec3(uN), 0.0).r * 32767.0; }
-
-void main() {
-  float x = gl_FragCoord.x - 0.5;
-  float yTop = uSize.y - gl_FragCoord.y - 0.5;  // the CPU image's row (row 0 at the top)
-  float u = ((x + 0.5) / uSize.x * 2.0 - 1.0) * uHalfW;
-  float v = (1.0 - (yTop + 0.5) / uSize.y * 2.0) * uHalfH;
-  vec3 oi;
-  vec3 dw;
-  if (uOrtho != 0) {
-    oi = uEyeIdx + uW2I * (u * uRight + v * uUp);
-    dw = uForward;
-  } else {
-    oi = uEyeIdx;
-    dw = normalize(uForward + u * uRight + v * uUp);
+// The fragment shader, raycast.frag.glsl, after its #version line and the table constants.
+std::string fragmentSource() {
+  std::string src = "#version 430 core\n";
+  const std::pair<const char*, int> constants[] = {{"kOpacityScale", render::kOpacityScale},
+                                                   {"kColorLo", render::kColorLo},
+                                                   {"kColorLut", render::kColorLut},
+                                                   {"kSpecLut", render::kSpecLut}};
+  for (const auto& [name, value] : constants) {
+    src += std::string("const int ") + name + " = " + std::to_string(value) + ";\n";
   }
-  vec3 di = uW2I * dw;
-  float t0 = 0.0;
-  float t1 = 3.0e38;
-  for (int a = 0; a < 3; ++a) {
-    if (abs(di[a]) < 1e-12) {
-      if (oi[a] < 0.0 || oi[a] > uBoxHi[a]) t1 = -1.0;
-      continue;
-    }
-    float ta = (0.0 - oi[a]) / di[a];
-    float tb = (uBoxHi[a] - oi[a]) / di[a];
-    if (ta > tb) { float tmp = ta; ta = tb; tb = tmp; }
-    t0 = max(t0, ta);
-    t1 = min(t1, tb);
-  }
-  vec3 C = vec3(0.0);
-  float A = 0.0;
-  uint nSamples = 0u, nShaded = 0u, nSkips = 0u;
-  if (t1 > t0) {
-    vec3 lightDir = -dw;
-    int k = int(ceil(t0 / uDt));
-    int kEnd = int(floor(t1 / uDt));
-    // Two loops: the inner one only finds the next sample with opacity (skipping empty
-    // bricks), the outer one shades it. A software rasteriser runs every branch of a loop
-    // body for all lanes (masked), so shading inside the search loop would cost every sample.
-    while (k <= kEnd) {
-      vec3 pc;
-      ivec3 ii;
-      float alpha = 0.0;
-      while (k <= kEnd) {
-        float tk = float(k) * uDt;
-        pc = clamp(oi + tk * di, vec3(0.0), uBoxHi);
-        ii = ivec3(pc);
-        if (uSkip != 0) {
-          // Every brick of the cube [b − (d−1), b + (d−1)] lacks opacity: jump to where the
-          // ray leaves the cube. Skipped samples would all have had alpha 0.
-          ivec3 b = ii >> 3;
-          int d = int(uBrickDist[b.x + uNb.x * (b.y + uNb.y * b.z)]);
-          if (d > 0) {
-            vec3 lo = vec3((b - (d - 1)) * 8);
-            vec3 hi = vec3((b + d) * 8);
-            vec3 tHi = (hi - oi) / di;
-            vec3 tLo = (lo - oi) / di;
-            float tExit = 3.0e38;
-            for (int a = 0; a < 3; ++a) {
-              if (di[a] > 1e-12) tExit = min(tExit, tHi[a]);
-              else if (di[a] < -1e-12) tExit = min(tExit, tLo[a]);
-            }
-            k = max(k + 1, int(ceil(tExit / uDt)));
-            ++nSkips;
-            continue;
-          }
-        }
-        alpha = uAlpha[int(dLin(pc) * 8.0)];
-        ++nSamples;
-        if (alpha > 0.0) break;
-        ++k;
-      }
-      if (k > kEnd) break;
-      vec3 f = pc - vec3(ii);
-      ++nShaded;
-      ivec3 nI = ii + ivec3(greaterThanEqual(f, vec3(0.5)));
-      float huS = huLin(pc);
-      int ci = clamp(int(floor(huS + 0.5)) + 1024, 0, 4095);
-      vec3 col = uColor[ci].rgb;
-      int cNear = int(texelFetch(uClass, nI, 0).r);
-      if (uTumour >= 0 && cNear == uTumour) col += (uTint - col) * uTintStrength;
-      if (uCharring != 0) {
-        float fsum = 0.0;
-        float wsum = 0.0;
-        ivec3 q = ii + 1;
-        for (int c = 0; c < 8; ++c) {
-          ivec3 e = ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
-          uint b8 = texelFetch(uFill, q + e, 0).r;
-          if (b8 == 0u) continue;
-          // The corner's trilinear weight, as renderer.cpp's w[c].
-          vec3 we = mix(1.0 - f, f, vec3(e));
-          float wc = we.x * we.y * we.z;
-          fsum += wc * float(b8 == 255u ? 253u : b8 - 1u);
-          wsum += wc;
-        }
-        if (wsum > 0.0) {
-          float fl = fsum / (wsum * 253.0);
-          float cc = clamp((fl - uCharStart) / (1.0 - uCharStart), 0.0, 1.0);
-          col *= 1.0 - uCharDark * cc;
-        }
-      }
-      if (uShading != 0) {
-        // Σ_c w_c (v[c+e] − v[c−e]) of renderer.cpp is the trilinear field at p ± e.
-        vec3 gi = vec3(dLin(pc + vec3(1, 0, 0)) - dLin(pc - vec3(1, 0, 0)),
-                       dLin(pc + vec3(0, 1, 0)) - dLin(pc - vec3(0, 1, 0)),
-                       dLin(pc + vec3(0, 0, 1)) - dLin(pc - vec3(0, 0, 1)));
-        if (uGradientMix != 0) {
-          float wo = uMix[cNear];
-          if (wo > 0.0) {
-            vec3 gh = vec3(huLin(pc + vec3(1, 0, 0)) - huLin(pc - vec3(1, 0, 0)),
-                           huLin(pc + vec3(0, 1, 0)) - huLin(pc - vec3(0, 1, 0)),
-                           huLin(pc + vec3(0, 0, 1)) - huLin(pc - vec3(0, 0, 1)));
-            gi = (1.0 - wo) * gi + wo * (gh * (255.0 / 1000.0));
-          }
-        }
-        vec3 gw = uGradToWorld * gi;
-        float glen = length(gw);
-        if (glen > 1e-3) {
-          vec3 nrm = -gw / glen;
-          float ndl = abs(dot(nrm, lightDir));
-          float sp = uSpec[min(int(ndl * 1024.0), 1024)];
-          col = col * (uAmbient + uDiffuse * ndl) + vec3(sp);
-        }
-      }
-      C += (1.0 - A) * alpha * col;
-      A += (1.0 - A) * alpha;
-      if (A >= uEarly) break;
-      ++k;
-    }
-  }
-  if (uCount != 0) {
-    atomicAdd(cSamples, nSamples);
-    atomicAdd(cShaded, nShaded);
-    atomicAdd(cSkips, nSkips);
-  }
-  fragColor = vec4(C + (1.0 - A) * uBackground, A);
+  return src + kRaycastFragment;
 }
-)";
 
 GLuint compile(GLenum type, const char* src) {
   const GLuint s = glCreateShader(type);
@@ -261,10 +83,10 @@ GLuint lutBuffer(int n) {
   return b;
 }
 
-template <class T>
-void lutUpload(GLuint b, const std::vector<T>& v) {
+template <class Table>
+void lutUpload(GLuint b, const Table& v) {
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, b);
-  glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, GLsizeiptr(v.size() * sizeof(T)), v.data());
+  glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, GLsizeiptr(v.size() * sizeof(v[0])), v.data());
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
 }
 
@@ -292,13 +114,9 @@ GLuint linkProgram(const char* vertexSrc, const char* fragmentSrc) {
 }
 
 GpuRaycaster::GpuRaycaster(const HuVolume& ct, const ClassVolume& classes, const TissueTable& tissues)
-    : n_(ct.grid().size), grid_(ct.grid()) {
+    : n_(ct.grid().size), grid_(ct.grid()), tissues_(tissues) {
   nb_ = (n_ + (kBrick - 1)) / kBrick;
-  for (const Tissue& t : tissues.tissues) {
-    mixAtten_.push_back(float(t.attenuationPerMm));
-  }
-  mixAtten_.resize(256, 0.0F);
-  program_ = linkProgram(kVertex, kFragment);
+  program_ = linkProgram(kVertex, fragmentSource().c_str());
   glGenVertexArrays(1, &vao_);
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   const glm::ivec3 p = n_ + 2;
@@ -411,27 +229,18 @@ void GpuRaycaster::setTransferFunction(const render::TransferFunction& tf) {
 }
 
 void GpuRaycaster::buildLuts(double stepVoxels) {
-  std::vector<float> alpha(kOpacityLut);
-  for (int i = 0; i < kOpacityLut; ++i) {
-    const double a1 = tf_.opacity(double(i) / (255.0 * kOpacityScale));
-    alpha[std::size_t(i)] = float(1.0 - std::pow(1.0 - a1, stepVoxels));
+  // The CPU renderer's tables, as classification.hpp computes them.
+  opacity_ = render::opacityTable(tf_, stepVoxels);
+  lutUpload(alphaBuf_, opacity_.alpha);
+  const render::ColorTable color = render::colorTable(tf_);
+  std::vector<glm::vec4> color4(color.size());  // std430 pads a vec3 array to vec4
+  for (std::size_t i = 0; i < color.size(); ++i) {
+    color4[i] = glm::vec4(color[i], 1.0F);
   }
-  firstPositive_ = kOpacityLut;
-  for (int i = 0; i < kOpacityLut; ++i) {
-    if (alpha[std::size_t(i)] > 0.0F) {
-      firstPositive_ = i;
-      break;
-    }
-  }
-  lutUpload(alphaBuf_, alpha);
-  std::vector<glm::vec4> color(kColorLut);
-  for (int i = 0; i < kColorLut; ++i) {
-    color[std::size_t(i)] = glm::vec4(tf_.color(double(kColorLo + i)), 1.0F);
-  }
-  lutUpload(colorLutBuf_, color);
+  lutUpload(colorLutBuf_, color4);
   lutsValid_ = true;
   lutStep_ = stepVoxels;
-  distValid_ = false;  // firstPositive_ may have moved
+  distValid_ = false;  // the bricks with opacity may have changed
 }
 
 void GpuRaycaster::updateBrickDistance() {
@@ -443,7 +252,7 @@ void GpuRaycaster::updateBrickDistance() {
   };
   constexpr std::uint32_t kFar = 255;
   for (std::size_t b = 0; b < brickMax_.size(); ++b) {
-    brickDist_[b] = (int(brickMax_[b]) + 1) * kOpacityScale < firstPositive_ ? kFar : 0;
+    brickDist_[b] = opacity_.brickVisible[brickMax_[b]] != 0 ? 0 : kFar;
   }
   const auto pass = [&](int dir) {
     const int z0 = dir > 0 ? 0 : nb_.z - 1, y0 = dir > 0 ? 0 : nb_.y - 1,
@@ -494,20 +303,12 @@ void GpuRaycaster::render(const render::Camera& camera, const render::RenderSett
     updateBrickDistance();
   }
   if (specShininess_ != s.phong.shininess || specStrength_ != s.phong.specular) {
-    std::vector<float> spec(kSpecLut + 1);
-    for (int i = 0; i <= kSpecLut; ++i) {
-      spec[std::size_t(i)] = s.phong.specular * std::pow(float(i) / float(kSpecLut), s.phong.shininess);
-    }
-    lutUpload(specBuf_, spec);
+    lutUpload(specBuf_, render::specularTable(s.phong));
     specShininess_ = s.phong.shininess;
     specStrength_ = s.phong.specular;
   }
   if (mixLength_ != s.gradientMixLengthMm) {
-    std::vector<float> mix(256);
-    for (std::size_t c = 0; c < 256; ++c) {
-      mix[c] = float(std::exp(-double(mixAtten_[c]) * s.gradientMixLengthMm));
-    }
-    lutUpload(mixBuf_, mix);
+    lutUpload(mixBuf_, render::gradientMixWeights(tissues_, s.gradientMixLengthMm));
     mixLength_ = s.gradientMixLengthMm;
   }
   if (fbo_ == 0 || fbW_ != s.widthPx || fbH_ != s.heightPx) {
@@ -527,7 +328,7 @@ void GpuRaycaster::render(const render::Camera& camera, const render::RenderSett
     fbW_ = s.widthPx;
     fbH_ = s.heightPx;
   }
-  // The camera as renderer.cpp's View builds it, in double, handed over as float.
+  // The camera as the CPU renderer's View (engine/render/view.hpp) builds it, in double, handed over as float.
   const glm::dvec3 forward = glm::normalize(camera.targetMm - camera.eyeMm);
   const glm::dvec3 right = glm::normalize(glm::cross(forward, camera.up));
   const glm::dvec3 upv = glm::cross(right, forward);
@@ -566,7 +367,6 @@ void GpuRaycaster::render(const render::Camera& camera, const render::RenderSett
   const glm::dvec3 boxHi = glm::dvec3(n_ - 1) - 1e-4;
   glUniform3f(loc("uBoxHi"), float(boxHi.x), float(boxHi.y), float(boxHi.z));
   glUniform1f(loc("uDt"), float(s.stepVoxels * grid_.minSpacingMm()));
-  glUniform1i(loc("uFirstPositive"), firstPositive_);
   glUniform1i(loc("uShading"), s.shading ? 1 : 0);
   glUniform1i(loc("uGradientMix"), s.gradientMix ? 1 : 0);
   glUniform1i(loc("uCharring"), s.charring ? 1 : 0);

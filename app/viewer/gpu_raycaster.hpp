@@ -1,6 +1,7 @@
 #pragma once
 // GPU ray casting of the two-volume state in a fragment shader, with the CPU renderer's
-// classification, gradient mix, charring, tumour tint and Phong shading (renderer.cpp):
+// classification (its tables, ablate/classification.hpp), gradient mix, charring, tumour tint
+// and Phong shading (engine/render/ray_march.hpp); the shader is raycast.frag.glsl:
 // V_O (HU), the tissue classes and the derived density/fill bytes live in 3D textures; the
 // derived bytes change only brick by brick through glTexSubImage3D. Renders into an RGBA32F
 // framebuffer of RenderSettings' size. Needs a current OpenGL 4.3 core context.
@@ -55,11 +56,11 @@ class GpuRaycaster {
   glm::ivec3 n_{0};
   glm::ivec3 nb_{0};
   Grid grid_;
-  std::vector<float> mixAtten_;  // attenuation per class (per mm)
+  TissueTable tissues_;  // for the gradient-mix weights
   render::TransferFunction tf_;
   bool lutsValid_ = false;
   double lutStep_ = -1.0;
-  int firstPositive_ = 0;
+  render::OpacityTable opacity_;  // the uploaded opacity table (and its bricks with opacity)
   std::vector<std::uint8_t> density_;  // CPU mirror, padded (n + 2), for the brick maxima
   std::vector<std::uint8_t> brickMax_;
   std::vector<std::uint32_t> brickDist_;  // see the shader's uBrickDist

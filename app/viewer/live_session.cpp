@@ -28,9 +28,9 @@ void deriveBrick(const HuVolume& ct, const AblationState& state,
             std::size_t(i - bx * kBrick) +
             std::size_t(kBrick) *
                 (std::size_t(j - by * kBrick) + std::size_t(kBrick) * std::size_t(k - bz * kBrick));
-        // The same bytes as VolumeRenderer::updateBrick, so both renderers classify alike.
-        const std::uint8_t base = baseLut[std::size_t(int(ct[v])) + 32768U];
-        const render::DerivedVoxel dv = render::deriveVoxel(state, v, base);
+        // The CPU renderer's classification (classification.hpp), so both renderers agree.
+        const render::DerivedVoxel dv =
+            render::deriveVoxel(state, v, render::baselineByte(baseLut.data(), ct[v]));
         out.density[q] = dv.density;
         out.fill[q] = dv.fill;
       }

@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "ablate/classification.hpp"
 #include "ablate/devices/recording.hpp"
 #include "ablate/render.hpp"
 #include "ablate/slice.hpp"
@@ -33,7 +34,8 @@ struct BrickBytes {
   std::array<std::uint8_t, std::size_t(kBrick) * kBrick * kBrick> fill{};
 };
 
-// Derives brick `index` exactly as VolumeRenderer::updateBrick (OpacitySource::Energy).
+// Derives brick `index` with the CPU renderer's classification (ablate/classification.hpp:
+// baselineByte, deriveVoxel; OpacitySource::Energy).
 void deriveBrick(const HuVolume& ct, const AblationState& state,
                  const std::vector<std::uint8_t>& baseLut, std::uint32_t index, BrickBytes& out);
 

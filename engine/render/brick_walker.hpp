@@ -29,8 +29,9 @@ class BrickWalker {
               const glm::ivec3& bricks, const glm::dvec3& boxHi)
       : bricks_(bricks), tLimit_(tLimit) {
     const glm::dvec3 pIn = glm::clamp(origin + tEnter * dir, glm::dvec3(0.0), boxHi);
-    b_ = glm::ivec3(int(pIn.x) >> AblationState::kBrickLog2, int(pIn.y) >> AblationState::kBrickLog2,
-                    int(pIn.z) >> AblationState::kBrickLog2);
+    b_ =
+        glm::ivec3(int(pIn.x) >> AblationState::kBrickLog2, int(pIn.y) >> AblationState::kBrickLog2,
+                   int(pIn.z) >> AblationState::kBrickLog2);
     for (int a = 0; a < 3; ++a) {
       if (dir[a] > 1e-12) {
         step_[a] = 1;
@@ -50,10 +51,10 @@ class BrickWalker {
       return std::nullopt;
     }
     const int axis = tMax_.x < tMax_.y ? (tMax_.x < tMax_.z ? 0 : 2) : (tMax_.y < tMax_.z ? 1 : 2);
-    const BrickSegment seg{std::size_t(b_.x) + std::size_t(bricks_.x) *
-                                                   (std::size_t(b_.y) +
-                                                    std::size_t(bricks_.y) * std::size_t(b_.z)),
-                           std::min(tMax_[axis], tLimit_)};
+    const BrickSegment seg{
+        std::size_t(b_.x) + std::size_t(bricks_.x) *
+                                (std::size_t(b_.y) + std::size_t(bricks_.y) * std::size_t(b_.z)),
+        std::min(tMax_[axis], tLimit_)};
     b_[axis] += step_[axis];
     if (b_[axis] < 0 || b_[axis] >= bricks_[axis]) {
       done_ = true;

@@ -43,6 +43,28 @@ bool sameBits(const T* a, const T* b, int n) {
   return diff == 0;
 }
 
+// Adds to `list` (once, by `mark`) the bricks whose maximum covers a voxel of [lo, hi]: brick
+// b's range [8b − 1, 8b + 9] holds voxel i when (i − 2) / 8 < b + 1 and b <= (i + 1) / 8
+// (arithmetic shifts round towards −∞).
+void listBricksCovering(const glm::ivec3& lo, const glm::ivec3& hi, const glm::ivec3& nb,
+                        std::vector<std::uint8_t>& mark, std::vector<std::uint32_t>& list) {
+  const glm::ivec3 b0 = glm::max(glm::ivec3(0), (lo - 2) >> AblationState::kBrickLog2);
+  const glm::ivec3 b1 = glm::min(nb - 1, (hi + 1) >> AblationState::kBrickLog2);
+  for (int z = b0.z; z <= b1.z; ++z) {
+    for (int y = b0.y; y <= b1.y; ++y) {
+      for (int x = b0.x; x <= b1.x; ++x) {
+        const std::uint32_t q =
+            std::uint32_t(x) +
+            std::uint32_t(nb.x) * (std::uint32_t(y) + std::uint32_t(nb.y) * std::uint32_t(z));
+        if (mark[q] == 0) {
+          mark[q] = 1;
+          list.push_back(q);
+        }
+      }
+    }
+  }
+}
+
 }  // namespace
 
 VolumeRenderer::ChangedBox VolumeRenderer::updateBrick(std::uint32_t b, bool incremental,
@@ -222,23 +244,7 @@ void VolumeRenderer::syncDerived(bool all, int threads, std::vector<ChangedBox>*
         continue;
       }
       kept.push_back(box);
-      // Brick b's range [8b − 1, 8b + 9] holds voxel i when (i − 2) / 8 < b + 1 and
-      // b <= (i + 1) / 8 (arithmetic shifts round towards −∞).
-      const glm::ivec3 b0 = glm::max(glm::ivec3(0), (box.lo - 2) >> AblationState::kBrickLog2);
-      const glm::ivec3 b1 = glm::min(nb - 1, (box.hi + 1) >> AblationState::kBrickLog2);
-      for (int z = b0.z; z <= b1.z; ++z) {
-        for (int y = b0.y; y <= b1.y; ++y) {
-          for (int x = b0.x; x <= b1.x; ++x) {
-            const std::uint32_t q =
-                std::uint32_t(x) +
-                std::uint32_t(nb.x) * (std::uint32_t(y) + std::uint32_t(nb.y) * std::uint32_t(z));
-            if (mark[q] == 0) {
-              mark[q] = 1;
-              maxList.push_back(q);
-            }
-          }
-        }
-      }
+      listBricksCovering(box.lo, box.hi, nb, mark, maxList);
     }
   }
   // A few microseconds a brick: after a local step (a few hundred bricks) a thread team's

@@ -81,25 +81,31 @@ struct Cell {
   std::ptrdiff_t q = 0;  // padded index of voxel (ix, iy, iz)
   F4 wYZ{};
   I4 core{};
-  F4 c0{}, c1{}, lineW{};  // x and x + 1 of each line, and the value on each x-line
-  float density = 0.0F;    // bytes
+  F4 c0{}, c1{}, lineW{};               // x and x + 1 of each line, and the value on each x-line
+  float density = 0.0F;                 // bytes
   int nearX = 0, nearY = 0, nearZ = 0;  // the voxel nearest to the position
 };
 
 // Sampling: trilinear density at pc (index space, inside the box).
 inline Cell sampleDensity(const MarchVolume& v, const glm::dvec3& pc) {
   Cell c;
-  c.ix = int(pc.x), c.iy = int(pc.y), c.iz = int(pc.z);
-  c.fx = float(pc.x - c.ix), c.fy = float(pc.y - c.iy), c.fz = float(pc.z - c.iz);
-  const float fx = c.fx, fy = c.fy, fz = c.fz;
+  c.ix = int(pc.x);
+  c.iy = int(pc.y);
+  c.iz = int(pc.z);
+  const auto fx = float(pc.x - c.ix), fy = float(pc.y - c.iy), fz = float(pc.z - c.iz);
+  c.fx = fx;
+  c.fy = fy;
+  c.fz = fz;
   c.q = (c.ix + 1) + v.px * (c.iy + 1) + v.pxy * (c.iz + 1);
   const std::uint8_t* d0 = v.density + c.q;
   c.wYZ = F4{(1 - fy) * (1 - fz), fy * (1 - fz), (1 - fy) * fz, fy * fz};
   c.core = words(d0 - 1, d0 - 1 + v.px, d0 - 1 + v.pxy, d0 - 1 + v.px + v.pxy);
-  c.c0 = byteLane(c.core, 1), c.c1 = byteLane(c.core, 2);
+  c.c0 = byteLane(c.core, 1);
+  c.c1 = byteLane(c.core, 2);
   c.lineW = (1 - fx) * c.c0 + fx * c.c1;
   c.density = hsum(c.lineW * c.wYZ);
-  c.nearX = c.ix + (fx >= 0.5F ? 1 : 0), c.nearY = c.iy + (fy >= 0.5F ? 1 : 0),
+  c.nearX = c.ix + (fx >= 0.5F ? 1 : 0);
+  c.nearY = c.iy + (fy >= 0.5F ? 1 : 0);
   c.nearZ = c.iz + (fz >= 0.5F ? 1 : 0);
   return c;
 }
@@ -136,8 +142,9 @@ inline void applyCharring(const March& m, const Cell& c, glm::vec3& col) {
   const std::ptrdiff_t px = m.vol.px, pxy = m.vol.pxy;
   const float fx = c.fx;
   const std::uint8_t* f0 = m.vol.fill + c.q;
-  const std::array<std::ptrdiff_t, 8> off = {0, 1, px, px + 1, pxy, pxy + 1, pxy + px, pxy + px + 1};
-  const std::array<float, 8> w = {(1 - fx) * c.wYZ[0], fx * c.wYZ[0], (1 - fx) * c.wYZ[1],
+  const std::array<std::ptrdiff_t, 8> off = {0,   1,       px,       px + 1,
+                                             pxy, pxy + 1, pxy + px, pxy + px + 1};
+  const std::array<float, 8> w = {(1 - fx) * c.wYZ[0], fx * c.wYZ[0],       (1 - fx) * c.wYZ[1],
                                   fx * c.wYZ[1],       (1 - fx) * c.wYZ[2], fx * c.wYZ[2],
                                   (1 - fx) * c.wYZ[3], fx * c.wYZ[3]};
   float fsum = 0.0F, wsum = 0.0F;
@@ -151,7 +158,8 @@ inline void applyCharring(const March& m, const Cell& c, glm::vec3& col) {
   }
   if (wsum > 0.0F) {
     const float fl = fsum / (wsum * 253.0F);
-    const float dark = std::clamp((fl - m.s.charStartFill) / (1.0F - m.s.charStartFill), 0.0F, 1.0F);
+    const float dark =
+        std::clamp((fl - m.s.charStartFill) / (1.0F - m.s.charStartFill), 0.0F, 1.0F);
     col *= 1.0F - m.s.charDarkness * dark;
   }
 }

@@ -58,7 +58,8 @@ std::vector<VolumeRenderer::PixelRect> VolumeRenderer::tileGrid(const RenderSett
   for (int ty = 0; ty < th; ++ty) {
     for (int tx = 0; tx < tw; ++tx) {
       tiles[std::size_t(ty) * std::size_t(tw) + std::size_t(tx)] = {
-          tx * tp, ty * tp, std::min(s.widthPx, (tx + 1) * tp), std::min(s.heightPx, (ty + 1) * tp)};
+          tx * tp, ty * tp, std::min(s.widthPx, (tx + 1) * tp),
+          std::min(s.heightPx, (ty + 1) * tp)};
     }
   }
   return tiles;

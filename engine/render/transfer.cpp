@@ -101,24 +101,22 @@ TransferFunction TransferFunction::noEarlyTermination() {
 
 Camera Camera::lookAt(const glm::dvec3& eyeMm, const glm::dvec3& targetMm, const glm::dvec3& up,
                       double fovDeg) {
-  Camera c;
-  c.projection = Projection::Perspective;
-  c.eyeMm = eyeMm;
-  c.targetMm = targetMm;
-  c.up = up;
-  c.fovDeg = fovDeg;
+  const Camera c{.projection = Projection::Perspective,
+                 .eyeMm = eyeMm,
+                 .targetMm = targetMm,
+                 .up = up,
+                 .fovDeg = fovDeg};
   c.validate();
   return c;
 }
 
 Camera Camera::orthographic(const glm::dvec3& eyeMm, const glm::dvec3& targetMm,
                             const glm::dvec3& up, double heightMm) {
-  Camera c;
-  c.projection = Projection::Orthographic;
-  c.eyeMm = eyeMm;
-  c.targetMm = targetMm;
-  c.up = up;
-  c.heightMm = heightMm;
+  const Camera c{.projection = Projection::Orthographic,
+                 .eyeMm = eyeMm,
+                 .targetMm = targetMm,
+                 .up = up,
+                 .heightMm = heightMm};
   c.validate();
   return c;
 }
