@@ -8,12 +8,19 @@ ablate_find_openimageio()
 add_library(ablate_app STATIC
   json_reader.cpp
   scenario.cpp
+  case.cpp
+  stepper.cpp
   session.cpp
+  report.cpp
+  outputs.cpp
+  run.cpp
   hid_factory.cpp
   plot.cpp
   plot_loglog.cpp
   exact_cases.cpp
   study.cpp
+  study_ct.cpp
+  study_write.cpp
 )
 target_include_directories(ablate_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(ablate_app PRIVATE ABLATE_PRESETS_DIR="${PROJECT_SOURCE_DIR}/scenarios/presets")

@@ -22,8 +22,8 @@ int runDemo(int steps, int threads) {
   g.spacingMm = {1.0, 1.0, 1.0};
   g.originMm = {-31.5, -31.5, -31.5};
   TissueTable table;
-  table.tissues.push_back({"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
-  table.tissues.push_back({"liver", 0.25, 1240.0, {0.6F, 0.3F, 0.25F}, 1.0F, false});
+  table.tissues.push_back({"air", 0.0, 0.0, false});
+  table.tissues.push_back({"liver", 0.25, 1240.0, false});
   AblationState state(ClassVolume(g, std::uint8_t{1}), table);
 
   BeamSpec beam;

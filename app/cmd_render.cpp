@@ -34,9 +34,9 @@ int runRender(int steps, int threads, int sizePx, const std::string& outPrefix) 
     }
   }
   TissueTable table;
-  table.tissues.push_back({"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
-  table.tissues.push_back({"liver", 0.25, 1240.0, {0.6F, 0.3F, 0.25F}, 1.0F, false});
-  table.tissues.push_back({"tumour", 0.3, 1240.0, {0.7F, 0.6F, 0.3F}, 1.0F, false});
+  table.tissues.push_back({"air", 0.0, 0.0, false});
+  table.tissues.push_back({"liver", 0.25, 1240.0, false});
+  table.tissues.push_back({"tumour", 0.3, 1240.0, false});
   AblationState state(cls, table);
 
   BeamSpec beam;

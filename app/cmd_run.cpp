@@ -104,7 +104,7 @@ CommandRunner registerRecord(CLI::App& app) {
     }
     Scenario s = parseScenario(o->scenario);
     if (o->device.rfind("hid", 0) == 0) {
-      s.device.type = "hid";
+      s.device.type = DeviceType::Hid;
       s.device.path = o->device.size() > 4 ? o->device.substr(4) : std::string();
     } else if (o->device != "scenario") {
       throw InputError("--device",

@@ -47,8 +47,8 @@ AblationState homogeneousBlock(glm::ivec3 size, double voxelMm, double muPerMm,
   g.size = size;
   g.spacingMm = glm::dvec3(voxelMm);
   TissueTable t;
-  t.tissues.push_back(Tissue{"vacuum", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
-  t.tissues.push_back(Tissue{"tissue", muPerMm, thresholdJPerMl, {1, 1, 1}, 1.0F, false});
+  t.tissues.push_back(Tissue{"vacuum", 0.0, 0.0, false});
+  t.tissues.push_back(Tissue{"tissue", muPerMm, thresholdJPerMl, false});
   return {ClassVolume(g, std::uint8_t{1}), t, precision};
 }
 

@@ -143,6 +143,11 @@ std::string JsonObject::choice(const std::string& key, const std::vector<std::st
   }
   fail(key, "unknown value \"" + v + "\" (expected one of " + list + ")");
 }
+void JsonObject::removed(const std::string& key, const std::string& instead) const {
+  if (has(key)) {
+    fail(key, "was removed from the format (nothing read it); " + instead);
+  }
+}
 std::array<double, 3> JsonObject::vec3(const std::string& key,
                                        std::optional<std::array<double, 3>> fallback) {
   if (!has(key)) {

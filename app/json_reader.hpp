@@ -6,6 +6,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -40,6 +41,13 @@ class JsonObject {
   // One of `choices`; the message lists them.
   std::string choice(const std::string& key, const std::vector<std::string>& choices,
                      std::optional<std::string> fallback = std::nullopt);
+  // A closed set named in the file, parsed once into its enum: `names` pairs each spelling
+  // with its value, and the message for any other spelling lists them.
+  template <class E>
+  E choice(const std::string& key, const std::vector<std::pair<std::string, E>>& names,
+           std::optional<E> fallback = std::nullopt);
+  // A key that left the format: InputError at `key` saying so and what to use instead.
+  void removed(const std::string& key, const std::string& instead) const;
   std::array<double, 3> vec3(const std::string& key,
                              std::optional<std::array<double, 3>> fallback = std::nullopt);
   std::vector<double> numbers(const std::string& key, std::size_t minCount = 0);
@@ -53,6 +61,26 @@ class JsonObject {
   std::string path_;
   std::set<std::string> used_;
 };
+
+template <class E>
+E JsonObject::choice(const std::string& key, const std::vector<std::pair<std::string, E>>& names,
+                     std::optional<E> fallback) {
+  std::vector<std::string> spellings;
+  std::optional<std::string> fallbackName;
+  for (const auto& [name, value] : names) {
+    spellings.push_back(name);
+    if (fallback && value == *fallback) {
+      fallbackName = name;
+    }
+  }
+  const std::string v = choice(key, spellings, fallbackName);
+  for (const auto& [name, value] : names) {
+    if (name == v) {
+      return value;
+    }
+  }
+  fail(key, "unknown value \"" + v + "\"");  // unreachable: choice() checked it
+}
 
 // "a.b" + "c" -> "a.b.c"; "" + "c" -> "c"; index -> "a.b[3]".
 std::string joinPath(const std::string& base, const std::string& key);

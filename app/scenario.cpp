@@ -10,10 +10,14 @@ namespace fs = std::filesystem;
 
 glm::dvec3 Scenario::toWorld(const std::array<double, 3>& p) const {
   // RAS (3D Slicer's display convention) flips the first two axes of LPS.
-  if (space == "RAS") {
+  if (space == Space::RAS) {
     return {-p[0], -p[1], p[2]};
   }
   return {p[0], p[1], p[2]};
+}
+
+std::string where(const Scenario& s, const std::string& path) {
+  return s.file.string() + ": " + path;
 }
 
 fs::path presetPath(const std::string& name) {
@@ -39,19 +43,6 @@ fs::path resolve(const fs::path& scenarioFile, const std::string& p) {
   return (scenarioFile.parent_path() / path).lexically_normal();
 }
 
-glm::vec3 color3(JsonObject& o, const std::string& key, glm::vec3 fallback) {
-  if (!o.has(key)) {
-    return fallback;
-  }
-  const auto v = o.vec3(key);
-  for (double c : v) {
-    if (c < 0.0 || c > 1.0) {
-      o.fail(key, "colour components must lie in [0, 1]");
-    }
-  }
-  return {float(v[0]), float(v[1]), float(v[2])};
-}
-
 TissueRule parseRule(JsonObject o) {
   TissueRule r;
   r.jsonPath = o.path();
@@ -72,8 +63,11 @@ TissueRule parseRule(JsonObject o) {
   r.tissue.name = r.name;
   r.tissue.attenuationPerMm = o.number("attenuationPerMm", std::nullopt, 0.0, 1e6);
   r.tissue.thresholdJPerMl = o.number("thresholdJPerMl", std::nullopt, 0.0, 1e15);
-  r.tissue.color = color3(o, "color", glm::vec3(0.8F));
-  r.tissue.opacity = float(o.number("opacity", 1.0, 0.0, 1e6));
+  // How tissue looks is the renderer's transfer function, chosen per scenario.
+  const std::string look = "how tissue looks comes from render.transfer (\"opaque\" or "
+                           "\"semi-transparent\"): remove the key";
+  o.removed("color", look);
+  o.removed("opacity", look);
   r.tissue.heatSink = o.boolean("heatSink", false);
   if (o.has("source")) {
     (void)o.string("source");  // documentation only
@@ -96,7 +90,10 @@ void parseVolume(JsonObject o, Scenario& s) {
                               : ""));
     }
   } else {
-    s.volume.phantom = o.choice("phantom", {"layered-sphere", "hard-cube", "liver", "slab"});
+    s.volume.phantom = o.choice<PhantomKind>("phantom", {{"layered-sphere", PhantomKind::LayeredSphere},
+                                                         {"hard-cube", PhantomKind::HardCube},
+                                                         {"liver", PhantomKind::Liver},
+                                                         {"slab", PhantomKind::Slab}});
     s.volume.sizeVoxels = o.integer("sizeVoxels", 0, 8, 1024);
     s.volume.spacingMm = o.number("spacingMm", 0.0, 0.0, 100.0);
   }
@@ -189,35 +186,50 @@ void parseTissues(const nlohmann::json& j, const std::string& file, Scenario& s)
   o.finish();
 }
 
-void parseBeam(JsonObject o, Scenario& s) {
-  const std::string type = o.choice("type", {"parallel", "cone", "focused", "needle"});
-  BeamSpec& b = s.beam;
-  const std::string profile = o.choice("profile", {"uniform", "gaussian"}, "uniform");
-  b.profile = profile == "gaussian" ? Profile::Gaussian : Profile::Uniform;
-  if (type == "parallel") {
-    ParallelBeam p;
-    p.aperture = o.choice("aperture", {"disk", "square"}, "disk") == "square"
-                     ? ApertureShape::Square
-                     : ApertureShape::Disk;
-    p.radiusMm = o.number("radiusMm", std::nullopt, 0.0, 1e4, true);
-    b.shape = p;
-  } else if (type == "cone") {
-    ConeBeam c;
-    c.radiusMm = o.number("radiusMm", 0.0, 0.0, 1e4);
-    c.halfAngleDeg = o.number("halfAngleDeg", std::nullopt, 0.0, 89.9, true);
-    b.shape = c;
-  } else if (type == "focused") {
-    FocusedBeam f;
-    f.radiusMm = o.number("radiusMm", std::nullopt, 0.0, 1e4, true);
-    f.focusDepthMm = o.number("focusDepthMm", std::nullopt, 0.0, 1e4, true);
-    b.shape = f;
-  } else {
-    NeedleBeam n;
-    n.tipLengthMm = o.number("tipLengthMm", std::nullopt, 0.0, 1e3);
-    b.shape = n;
+// beam.type: which alternative of BeamShape the beam's keys describe.
+enum class BeamType { Parallel, Cone, Focused, Needle };
+
+BeamShape parseBeamShape(JsonObject& o, BeamType type) {
+  switch (type) {
+    case BeamType::Parallel: {
+      ParallelBeam p;
+      p.aperture = o.choice<ApertureShape>(
+          "aperture", {{"disk", ApertureShape::Disk}, {"square", ApertureShape::Square}},
+          ApertureShape::Disk);
+      p.radiusMm = o.number("radiusMm", std::nullopt, 0.0, 1e4, true);
+      return p;
+    }
+    case BeamType::Cone: {
+      ConeBeam c;
+      c.radiusMm = o.number("radiusMm", 0.0, 0.0, 1e4);
+      c.halfAngleDeg = o.number("halfAngleDeg", std::nullopt, 0.0, 89.9, true);
+      return c;
+    }
+    case BeamType::Focused: {
+      FocusedBeam f;
+      f.radiusMm = o.number("radiusMm", std::nullopt, 0.0, 1e4, true);
+      f.focusDepthMm = o.number("focusDepthMm", std::nullopt, 0.0, 1e4, true);
+      return f;
+    }
+    case BeamType::Needle: break;
   }
+  NeedleBeam n;
+  n.tipLengthMm = o.number("tipLengthMm", std::nullopt, 0.0, 1e3);
+  return n;
+}
+
+void parseBeam(JsonObject o, Scenario& s) {
+  const BeamType type = o.choice<BeamType>("type", {{"parallel", BeamType::Parallel},
+                                                    {"cone", BeamType::Cone},
+                                                    {"focused", BeamType::Focused},
+                                                    {"needle", BeamType::Needle}});
+  BeamSpec& b = s.beam;
+  b.profile = o.choice<Profile>(
+      "profile", {{"uniform", Profile::Uniform}, {"gaussian", Profile::Gaussian}}, Profile::Uniform);
+  b.shape = parseBeamShape(o, type);
   const bool countRays =
-      type == "needle" || (type == "cone" && std::get<ConeBeam>(b.shape).radiusMm == 0.0);
+      std::holds_alternative<NeedleBeam>(b.shape) ||
+      (std::holds_alternative<ConeBeam>(b.shape) && std::get<ConeBeam>(b.shape).radiusMm == 0.0);
   if (countRays) {
     b.rays = o.integer("rays", std::nullopt, 1, 10000000);
     if (b.profile == Profile::Gaussian) {
@@ -232,9 +244,10 @@ void parseBeam(JsonObject o, Scenario& s) {
     }
   }
   s.deposition.stepMm = o.number("stepMm", 0.0, 0.0, 1e3);
-  const std::string kernel = o.choice("kernel", {"trilinear", "gaussian"}, "trilinear");
-  if (kernel == "gaussian") {
-    s.deposition.kernel.type = SplatKernelType::Gaussian;
+  s.deposition.kernel.type = o.choice<SplatKernelType>(
+      "kernel", {{"trilinear", SplatKernelType::Trilinear}, {"gaussian", SplatKernelType::Gaussian}},
+      SplatKernelType::Trilinear);
+  if (s.deposition.kernel.type == SplatKernelType::Gaussian) {
     s.deposition.kernel.sigmaVoxels = o.number("kernelSigmaVoxels", 0.6, 0.0, 4.0, true);
     s.deposition.kernel.radiusVoxels = o.integer("kernelRadiusVoxels", 1, 1, 4);
   }
@@ -252,16 +265,18 @@ void parseBeam(JsonObject o, Scenario& s) {
 
 void parseDevice(JsonObject o, Scenario& s) {
   DeviceSource& d = s.device;
-  d.type = o.choice("type", {"scripted", "recording", "hid"});
+  d.type = o.choice<DeviceType>("type", {{"scripted", DeviceType::Scripted},
+                                         {"recording", DeviceType::Recording},
+                                         {"hid", DeviceType::Hid}});
   d.staleAfterS = o.number("staleAfterMs", 200.0, 0.0, 1e7, true) / 1000.0;
-  if (d.type == "scripted") {
+  if (d.type == DeviceType::Scripted) {
     d.keyframes = o.raw("keyframes");
     try {
       (void)devices::parseKeyframes(d.keyframes, "device.keyframes");
     } catch (const InputError& e) {
       throw InputError(fileLabel(s.file) + ": " + e.where(), e.problem());
     }
-  } else if (d.type == "recording") {
+  } else if (d.type == DeviceType::Recording) {
     d.path = resolve(s.file, o.string("path"));
     if (!fs::exists(d.path)) {
       o.fail("path", "recording not found: " + d.path.string());
@@ -276,7 +291,10 @@ void parseRender(JsonObject o, Scenario& s) {
   RenderSpec& r = s.render;
   r.widthPx = o.integer("widthPx", 384, 8, 8192);
   r.heightPx = o.integer("heightPx", r.widthPx, 8, 8192);
-  r.transfer = o.choice("transfer", {"opaque", "semi-transparent"}, "opaque");
+  r.transfer = o.choice<TransferPreset>("transfer",
+                                        {{"opaque", TransferPreset::Opaque},
+                                         {"semi-transparent", TransferPreset::SemiTransparent}},
+                                        TransferPreset::Opaque);
   if (o.has("framesAtS")) {
     r.framesAtS = o.numbers("framesAtS");
     for (std::size_t i = 0; i < r.framesAtS.size(); ++i) {
@@ -296,7 +314,11 @@ void parseRender(JsonObject o, Scenario& s) {
   if (o.has("camera")) {
     JsonObject c = o.object("camera");
     CameraSpec& cam = r.camera;
-    cam.projection = c.choice("projection", {"perspective", "orthographic"}, "perspective");
+    cam.projection = c.choice<render::Projection>(
+        "projection",
+        {{"perspective", render::Projection::Perspective},
+         {"orthographic", render::Projection::Orthographic}},
+        render::Projection::Perspective);
     cam.fovDeg = c.number("fovDeg", 30.0, 1.0, 170.0);
     cam.up = c.vec3("up", std::array<double, 3>{0.0, 0.0, 1.0});
     if (c.has("eyeMm")) {
@@ -346,7 +368,7 @@ Scenario parseScenario(const nlohmann::json& json, const fs::path& file) {
   (void)version;
   s.name = root.string("name", file.stem().string());
   s.description = root.string("description", "");
-  s.space = root.choice("space", {"LPS", "RAS"}, "LPS");
+  s.space = root.choice<Space>("space", {{"LPS", Space::LPS}, {"RAS", Space::RAS}}, Space::LPS);
   parseVolume(root.object("volume"), s);
   if (root.has("labels")) {
     parseLabels(root.object("labels"), s);
@@ -361,9 +383,9 @@ Scenario parseScenario(const nlohmann::json& json, const fs::path& file) {
   s.dtS = sim.number("dtS", 1.0, 0.0, 3600.0, true);
   s.durationS = sim.number("durationS", std::nullopt, 0.0, 1e6, true);
   s.deposition.cutoffFraction = sim.number("cutoffFraction", 1e-6, 0.0, 0.5);
-  s.precision = sim.choice("precision", {"float", "double"}, "float") == "double"
-                    ? EnergyPrecision::Double
-                    : EnergyPrecision::Float;
+  s.precision = sim.choice<EnergyPrecision>(
+      "precision", {{"float", EnergyPrecision::Float}, {"double", EnergyPrecision::Double}},
+      EnergyPrecision::Float);
   sim.finish();
   if (root.has("render")) {
     parseRender(root.object("render"), s);

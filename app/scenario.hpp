@@ -13,13 +13,22 @@
 
 #include "ablate/beam.hpp"
 #include "ablate/deposition.hpp"
+#include "ablate/error.hpp"
+#include "ablate/render.hpp"
 
 namespace ablate::app {
+
+// The closed sets of the format, parsed once from their spellings (in brackets) by
+// parseScenario; nothing past the scenario boundary compares strings.
+enum class Space { LPS, RAS };                                 // "LPS", "RAS"
+enum class PhantomKind { LayeredSphere, HardCube, Liver, Slab };  // "layered-sphere", ...
+enum class DeviceType { Scripted, Recording, Hid };            // "scripted", "recording", "hid"
+enum class TransferPreset { Opaque, SemiTransparent };         // "opaque", "semi-transparent"
 
 struct VolumeSource {
   std::optional<std::filesystem::path> path;  // resolved against the scenario's folder
   std::string seriesUid;                      // DICOM folders with several series
-  std::string phantom;                        // "layered-sphere", "hard-cube", "liver", "slab"
+  std::optional<PhantomKind> phantom;         // when there is no path
   int sizeVoxels = 0;                         // phantom size (0: the phantom's default)
   double spacingMm = 0.0;                     // phantom spacing (0: default)
 };
@@ -44,12 +53,12 @@ struct TissueRule {
   std::string name;
   std::optional<std::string> label;              // label name (label rules win)
   std::optional<std::array<double, 2>> huRange;  // inclusive HU range
-  Tissue tissue;         // attenuation, threshold, colour, opacity, heat sink
+  Tissue tissue;         // attenuation, threshold, heat sink
   std::string jsonPath;  // where it came from, for errors
 };
 
 struct DeviceSource {
-  std::string type = "scripted";  // "scripted", "recording", "hid"
+  DeviceType type = DeviceType::Scripted;
   nlohmann::json keyframes;       // scripted: parsed by ablate::devices::parseKeyframes
   std::filesystem::path path;     // recording file, or hidraw node for "hid" (may be empty)
   double staleAfterS = 0.2;       // safety interlock
@@ -58,7 +67,7 @@ struct DeviceSource {
 
 struct CameraSpec {
   bool framing = true;  // no explicit eye: frame the grid from `viewDir`
-  std::string projection = "perspective";
+  render::Projection projection = render::Projection::Perspective;
   std::array<double, 3> eyeMm{};
   std::array<double, 3> targetMm{};
   std::array<double, 3> up{0.0, 0.0, 1.0};
@@ -71,7 +80,7 @@ struct RenderSpec {
   int widthPx = 384;
   int heightPx = 384;
   CameraSpec camera;
-  std::string transfer = "opaque";  // "opaque", "semi-transparent"
+  TransferPreset transfer = TransferPreset::Opaque;
   std::vector<double> framesAtS;    // times at which frames are written (end always)
   bool slices = true;
   double windowHu = 400.0;
@@ -90,7 +99,7 @@ struct Scenario {
   std::filesystem::path file;
   std::string name;
   std::string description;
-  std::string space = "LPS";
+  Space space = Space::LPS;
   VolumeSource volume;
   std::optional<LabelsSource> labels;
   std::vector<LesionEntry> lesions;
@@ -107,6 +116,18 @@ struct Scenario {
   // Maps a point or direction given in the scenario's space to LPS world coordinates.
   [[nodiscard]] glm::dvec3 toWorld(const std::array<double, 3>& p) const;
 };
+
+// "FILE: PATH": where an error about a scenario field points.
+[[nodiscard]] std::string where(const Scenario& s, const std::string& path);
+// Runs `f`, rethrowing an InputError from a library call as the scenario field it came from.
+template <class F>
+auto atField(const Scenario& s, const std::string& path, F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const InputError& e) {
+    throw InputError(where(s, path), e.what());
+  }
+}
 
 // Parses and checks a scenario file (no volume is read). Throws InputError.
 [[nodiscard]] Scenario parseScenario(const std::filesystem::path& file);

@@ -14,17 +14,35 @@
 
 namespace ablate::study {
 
+// What a setting family changes against the convergence family (trilinear, rays h/2, step h/2,
+// double, 1 thread). The study decides by it, never by comparing a family's knobs, which
+// sweeps and tables a family takes part in.
+enum class Variation {
+  None,                 // the convergence family itself: its observed order is printed
+  Precision,            // float energy instead of double
+  Threads,              // 2 threads: must give the same state as 1
+  RaySpacing,           // rays at another fixed multiple of h
+  RaySpacingQuadratic,  // rays at factor · h² / 1 mm (shrinking faster than h)
+  Resolution,           // rays and step together at another multiple of h
+  Kernel,               // a Gaussian splat kernel
+  StepAndPrecision,     // step h in float
+};
+
 // A setting family: one curve of the plot, swept over voxel size.
 struct Family {
   std::string name;
-  exact::Knobs knobs;                // voxelMm is overwritten per point
-  bool raySpacingQuadratic = false;  // ray spacing = factor · h² / 1 mm (shrinks faster than h)
-  bool convergence = false;          // the family whose observed order is printed per case
+  exact::Knobs knobs;  // voxelMm is overwritten per point
+  Variation variation = Variation::None;
+  [[nodiscard]] bool convergence() const { return variation == Variation::None; }
+  [[nodiscard]] bool raySpacingQuadratic() const {
+    return variation == Variation::RaySpacingQuadratic;
+  }
 };
 
 struct Row {
   std::string caseName;
   std::string family;
+  Variation variation = Variation::None;  // the family's
   exact::Knobs knobs;
   double raySpacingMm = 0.0;
   double stepMm = 0.0;

@@ -60,6 +60,7 @@ add_library(ablate_viewer STATIC
   live_session.cpp
   gpu_raycaster.cpp
   viewer.cpp
+  viewer_ui.cpp
 )
 target_include_directories(ablate_viewer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ablate_viewer

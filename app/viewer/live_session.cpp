@@ -38,41 +38,17 @@ void deriveBrick(const HuVolume& ct, const AblationState& state,
   }
 }
 
-namespace {
-std::int64_t stepCount(const app::Scenario& s, const LiveOptions& o) {
-  const auto steps = std::int64_t(std::llround(o.durationS.value_or(s.durationS) / s.dtS));
-  if (steps < 1) {
-    throw InputError(s.file.string() + ": simulation.durationS", "shorter than one time step dtS");
-  }
-  return steps;
-}
-}  // namespace
-
-LiveSession::LiveSession(const app::Scenario& s, const app::Case& c,
-                         std::unique_ptr<devices::ToolDevice> device, LiveOptions options,
+LiveSession::LiveSession(app::Session& session, LiveOptions options,
                          const render::TransferFunction& tf)
-    : s_(s),
-      c_(c),
-      opt_(std::move(options)),
-      stepper_(s, c, std::move(device), opt_.threads,
-               [this](const std::string& m) { events_.push_back(m); }),
-      stepsTotal_(stepCount(s, opt_)),
-      beam_(s.beam),
+    : session_(session),
+      s_(session.scenario()),
+      c_(session.scenarioCase()),
+      opt_(options),
+      stepper_(session.stepper()),
+      stepsTotal_(session.stepsTotal()),
+      beam_(s_.beam),
       baseLut_(render::baselineLut(tf)),
       pendingSlot_(stepper_.state().brickVersion().size(), -1) {
-  if (opt_.slices && c.tumourLabel > 0) {
-    const Mask tumour = labelMask(c.labels, std::uint8_t(c.tumourLabel));
-    const Mask shell = marginShell(tumour, s.score.marginMm);
-    margin_.resize(shell.size());
-    for (std::size_t i = 0; i < margin_.size(); ++i) {
-      margin_[i] = (shell[i] != 0 || tumour[i] != 0) ? 1 : 0;
-    }
-  }
-  if (opt_.recorder != nullptr) {
-    devices::RecordingDevice* rec = opt_.recorder;
-    stepper_.setTissueEditSink([rec](const devices::TissueEdit& e) { rec->record(e); });
-  }
-  stepper_.scheduleTissueEdits(std::move(opt_.tissueEdits));
   status_.stepsTotal = stepsTotal_;
   status_.deviceName = stepper_.deviceName();
   status_.tissues = stepper_.state().tissues().tissues;
@@ -265,7 +241,7 @@ void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool with
   s.healthyAblatedMl = double(stepper_.zone().healthy()) * voxelMl;
   s.emittedJ = stepper_.state().total().emittedJ;
   s.absorbedJ = stepper_.state().total().absorbedJ;
-  s.events = events_;
+  s.events = session_.events();
   s.deviceName = stepper_.deviceName();
   s.tissues = stepper_.state().tissues().tissues;
   s.tissueEditsApplied = editsApplied_;
@@ -298,19 +274,7 @@ void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool with
 }
 
 void LiveSession::renderSlices(const ToolState& tool) {
-  std::array<render::Image, 3> imgs;
-  const std::array<render::SliceAxis, 3> axes = {
-      render::SliceAxis::Axial, render::SliceAxis::Coronal, render::SliceAxis::Sagittal};
-  for (std::size_t a = 0; a < 3; ++a) {
-    render::SliceSettings ss;
-    ss.axis = axes[a];
-    ss.throughMm = tool.tipMm;
-    ss.windowHu = s_.render.windowHu;
-    ss.levelHu = s_.render.levelHu;
-    ss.tumourClass = c_.tumourClass;
-    imgs[a] =
-        render::renderSlice(c_.ct, stepper_.state(), ss, margin_.empty() ? nullptr : &margin_);
-  }
+  std::array<render::Image, 3> imgs = session_.slices(tool.tipMm);
   const std::lock_guard lock(mu_);
   slices_ = std::move(imgs);
   ++slicesVersion_;

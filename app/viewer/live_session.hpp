@@ -1,6 +1,6 @@
 #pragma once
-// The viewer's simulation thread: a SessionStepper (the same stepping `ablate run` uses)
-// advanced at the scenario's fixed time step on its own thread. After every step it derives
+// The viewer's simulation thread: an app::Session (the same set-up and stepping `ablate run`
+// uses) advanced at the scenario's fixed time step on its own thread. After every step it derives
 // the renderer's per-voxel bytes (density, fill) for the bricks that step changed and
 // publishes them, with the live score, under a short lock; the render thread takes the latest
 // bytes per brick and never reads the AblationState itself, so it never blocks a step.
@@ -63,22 +63,14 @@ struct LiveStatus {
 };
 
 struct LiveOptions {
-  int threads = 1;
-  std::optional<double> durationS;  // overrides simulation.durationS
-  double speed = 1.0;               // simulated s per wall s; <= 0: as fast as possible
-  bool slices = true;               // publish the three slice views
-  // The recorder wrapping the session's device (owned by it), which then also records tissue
-  // edits; and the edits of a replayed recording, applied at their times.
-  devices::RecordingDevice* recorder = nullptr;
-  std::vector<devices::TissueEdit> tissueEdits;
+  double speed = 1.0;  // simulated s per wall s; <= 0: as fast as possible
+  bool slices = true;  // publish the three slice views
 };
 
 class LiveSession {
  public:
-  // `s` and `c` must outlive the session. Starts the thread.
-  LiveSession(const app::Scenario& s, const app::Case& c,
-              std::unique_ptr<devices::ToolDevice> device, LiveOptions options,
-              const render::TransferFunction& tf);
+  // `session` must outlive this; only this steps it from now on. Starts the thread.
+  LiveSession(app::Session& session, LiveOptions options, const render::TransferFunction& tf);
   ~LiveSession();
   LiveSession(const LiveSession&) = delete;
   LiveSession& operator=(const LiveSession&) = delete;
@@ -113,11 +105,11 @@ class LiveSession {
   void publishStatus(const app::SessionStepper::Step* step, bool withScore);
   void renderSlices(const ToolState& tool);
 
+  app::Session& session_;
   const app::Scenario& s_;
   const app::Case& c_;
   LiveOptions opt_;
-  std::vector<std::string> events_;  // sim thread only, copied into status_
-  app::SessionStepper stepper_;
+  app::SessionStepper& stepper_;  // session_'s; stepped on the simulation thread only
   std::int64_t stepsTotal_ = 0;
   BeamSpec beam_;  // the beam in use or queued (guarded by mu_)
   std::vector<std::uint8_t> baseLut_;
@@ -125,7 +117,6 @@ class LiveSession {
   // Per brick: a hash of the bytes last handed to the renderer. A brick whose energy changed
   // too little to alter a byte is not uploaded again (far rays deposit traces everywhere).
   std::vector<std::uint64_t> publishedHash_;
-  std::vector<std::uint8_t> margin_;  // tumour ∪ margin shell for the slice contours
 
   mutable std::mutex mu_;
   std::condition_variable cv_;

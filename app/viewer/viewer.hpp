@@ -66,7 +66,7 @@ class Viewer {
 
   [[nodiscard]] GLFWwindow* window() const { return window_; }
   [[nodiscard]] LiveSession& session() { return *session_; }
-  [[nodiscard]] const app::Case& scenarioCase() const { return case_; }
+  [[nodiscard]] const app::Case& scenarioCase() const { return setup_->scenarioCase(); }
   [[nodiscard]] const render::Camera& camera() const { return camera_; }
   [[nodiscard]] const render::RenderSettings& renderSettings() const { return settings_; }
   [[nodiscard]] const render::Overlays& overlays() const { return overlays_; }
@@ -86,13 +86,20 @@ class Viewer {
 
  private:
   struct Ui;
-  void drawUi();
+  void drawUi();  // the panels and slice views (viewer_ui.cpp)
+  void drawScorePanel(const LiveStatus& st);
+  void drawDevicePanel(const LiveStatus& st);
+  void drawTransferPanel();
+  void drawTissuePanel(const LiveStatus& st);
+  void drawBeamPanel();
+  void drawKeysPanel();
+  void drawSliceViews();
   void drawTool();
   void applyTransfer(const render::TransferFunction& tf);
 
   const app::Scenario& scenario_;
   ViewerOptions opt_;
-  app::Case case_;
+  std::unique_ptr<app::Session> setup_;  // the case, device and stepper (session_ steps it)
   GLFWwindow* window_ = nullptr;
   std::unique_ptr<GpuRaycaster> gpu_;
   std::unique_ptr<LiveSession> session_;

@@ -16,14 +16,6 @@ void Tissue::validate(const std::string& where) const {
     throw InputError(where + ".thresholdJPerMl",
                      "must be finite and >= 0 J/mL, got " + std::to_string(thresholdJPerMl));
   }
-  if (!(opacity >= 0.0F) || !std::isfinite(opacity)) {
-    throw InputError(where + ".opacity", "must be finite and >= 0");
-  }
-  for (int c = 0; c < 3; ++c) {
-    if (!(color[c] >= 0.0F && color[c] <= 1.0F)) {
-      throw InputError(where + ".color", "components must lie in [0, 1]");
-    }
-  }
 }
 
 int TissueTable::find(const std::string& name) const {

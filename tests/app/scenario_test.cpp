@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 
 #include <gtest/gtest.h>
 
@@ -62,7 +63,7 @@ std::string errorOf(const json& j) {
 
 TEST(Scenario, ValidScenarioParses) {
   const Scenario s = parseScenario(writeScenario(validScenario()));
-  EXPECT_EQ(s.volume.phantom, "liver");
+  EXPECT_EQ(s.volume.phantom, PhantomKind::Liver);
   EXPECT_EQ(s.preset, "rf-liver");
   EXPECT_TRUE(std::holds_alternative<NeedleBeam>(s.beam.shape));
   EXPECT_EQ(s.beam.rays, 64);
@@ -148,6 +149,47 @@ TEST(Scenario, BadNumbersAreRejectedNotClamped) {
   j["tissues"]["rules"] = json::array(
       {{{"name", "x"}, {"huRange", {0, 10}}, {"attenuationPerMm", -1}, {"thresholdJPerMl", 10}}});
   EXPECT_NE(errorOf(j).find("tissues.rules[0].attenuationPerMm"), std::string::npos) << errorOf(j);
+}
+
+TEST(Scenario, RemovedTissueLookKeysAreErrorsNamingThePath) {
+  // A rule's "color" and "opacity" never reached the renderer: they left the format, and a
+  // file that still has them is told so, with the file, the JSON path and what to use.
+  for (const char* key : {"color", "opacity"}) {
+    json j = validScenario();
+    json rule = {{"name", "x"}, {"huRange", {0, 10}}, {"attenuationPerMm", 0.1},
+                 {"thresholdJPerMl", 10}};
+    rule[key] = std::string(key) == "color" ? json({0.5, 0.5, 0.5}) : json(0.5);
+    j["tissues"]["rules"] = json::array({rule});
+    const std::string e = errorOf(j);
+    EXPECT_NE(e.find(std::string("case.json: tissues.rules[0].") + key + ": was removed"),
+              std::string::npos)
+        << e;
+    EXPECT_NE(e.find("render.transfer"), std::string::npos) << e;
+  }
+}
+
+TEST(Scenario, RemovedKeyInAPresetNamesThePresetFile) {
+  const fs::path dir = tempDir() / "presets";
+  fs::create_directories(dir);
+  std::ofstream(dir / "old.json") << R"({"preset": "old", "tissues": [
+    {"name": "air", "huRange": [-32768, 32767], "attenuationPerMm": 0, "thresholdJPerMl": 0,
+     "opacity": 0.0}]})";
+  // One thread here: the environment is safe to change, and is put back after.
+  const char* was = std::getenv("ABLATE_PRESETS_DIR");  // NOLINT(concurrency-mt-unsafe)
+  const std::optional<std::string> before = was != nullptr ? std::optional<std::string>(was)
+                                                           : std::nullopt;
+  ASSERT_EQ(::setenv("ABLATE_PRESETS_DIR", dir.c_str(), 1), 0);  // NOLINT(concurrency-mt-unsafe)
+  json j = validScenario();
+  j["tissues"] = {{"preset", "old"}};
+  const std::string e = errorOf(j);
+  if (before) {
+    ::setenv("ABLATE_PRESETS_DIR", before->c_str(), 1);  // NOLINT(concurrency-mt-unsafe)
+  } else {
+    ::unsetenv("ABLATE_PRESETS_DIR");  // NOLINT(concurrency-mt-unsafe)
+  }
+  EXPECT_NE(e.find((dir / "old.json").string() + ": tissues[0].opacity: was removed"),
+            std::string::npos)
+      << e;
 }
 
 TEST(Scenario, BrokenJsonNamesTheFile) {

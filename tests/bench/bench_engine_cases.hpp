@@ -47,8 +47,8 @@ inline std::shared_ptr<AblationState> softVolume(glm::ivec3 n, double muPerMm = 
   g.size = n;
   g.spacingMm = glm::dvec3(1.0);
   TissueTable t;
-  t.tissues.push_back({"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
-  t.tissues.push_back({"soft", muPerMm, 1e9, {1, 1, 1}, 1.0F, false});
+  t.tissues.push_back({"air", 0.0, 0.0, false});
+  t.tissues.push_back({"soft", muPerMm, 1e9, false});
   return std::make_shared<AblationState>(ClassVolume(g, std::uint8_t{1}), t);
 }
 

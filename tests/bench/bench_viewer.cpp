@@ -38,9 +38,13 @@ int main(int argc, char** argv) {
     }
   }
   const app::Scenario s = app::parseScenario(scen);
-  const app::Case c = app::loadCase(s);
-  app::SessionStepper stepper(s, c, app::makeDevice(s), 2);
-  const auto steps = std::int64_t(std::llround(seconds / s.dtS));
+  app::SessionOptions so;
+  so.threads = 2;
+  so.durationS = seconds;
+  app::Session session(s, std::move(so));
+  const app::Case& c = session.scenarioCase();
+  app::SessionStepper& stepper = session.stepper();
+  const std::int64_t steps = session.stepsTotal();
   for (std::int64_t k = 0; k < steps; ++k) {
     (void)stepper.step();
   }
@@ -65,9 +69,7 @@ int main(int argc, char** argv) {
   glfwMakeContextCurrent(w);
   std::printf("GL_RENDERER %s\n", reinterpret_cast<const char*>(glGetString(GL_RENDERER)));
   {
-    const render::TransferFunction tf = s.render.transfer == "opaque"
-                                            ? render::TransferFunction::opaqueSurface()
-                                            : render::TransferFunction::semiTransparent();
+    const render::TransferFunction tf = app::scenarioTransfer(s);
     viewer::GpuRaycaster gpu(c.ct, c.classes, stepper.state().tissues());
     gpu.setTransferFunction(tf);
     const std::vector<std::uint8_t> lut = render::baselineLut(tf);
@@ -77,12 +79,8 @@ int main(int argc, char** argv) {
     }
     gpu.uploadBricks(bricks);
     const render::Camera cam = app::scenarioCamera(s, c.ct.grid());
-    render::RenderSettings base;
-    base.widthPx = base.heightPx = size;
-    base.gradientMix = s.render.gradientMix;
-    base.charring = s.render.charring;
-    render::Overlays o;
-    o.tumourClass = c.tumourClass;
+    const render::RenderSettings base = session.renderSettings(size, size);
+    const render::Overlays o = session.overlays();
 
     struct Variant {
       const char* name;

@@ -13,10 +13,10 @@ namespace ablate::benchscenes {
 
 inline TissueRules ctRules() {
   TissueRules r;
-  r.table.tissues = {{"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false},
-                     {"fat", 0.05, 2000.0, {1.0F, 0.9F, 0.6F}, 1.0F, false},
-                     {"soft", 0.25, 1240.0, {0.8F, 0.3F, 0.25F}, 1.0F, false},
-                     {"bone", 0.02, 8000.0, {1, 1, 1}, 1.0F, false}};
+  r.table.tissues = {{"air", 0.0, 0.0, false},
+                     {"fat", 0.05, 2000.0, false},
+                     {"soft", 0.25, 1240.0, false},
+                     {"bone", 0.02, 8000.0, false}};
   r.huRules = {{-1024.0, -400.0, 0}, {-399.0, -30.0, 1}, {-29.0, 199.0, 2}, {200.0, 3071.0, 3}};
   return r;
 }

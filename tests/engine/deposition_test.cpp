@@ -621,10 +621,10 @@ TEST(Determinism, VectorAndScalarKernelsGiveTheSameBits) {
   g.size = {40, 36, 32};
   g.spacingMm = {1.0, 0.8, 1.2};
   TissueTable t;
-  t.tissues.push_back(Tissue{"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
-  t.tissues.push_back(Tissue{"soft", 0.08, 2.0, {1, 1, 1}, 1.0F, false});
-  t.tissues.push_back(Tissue{"tumour", 0.2, 0.5, {1, 0, 0}, 1.0F, false});
-  t.tissues.push_back(Tissue{"bone", 0.6, 40.0, {1, 1, 1}, 1.0F, false});
+  t.tissues.push_back(Tissue{"air", 0.0, 0.0, false});
+  t.tissues.push_back(Tissue{"soft", 0.08, 2.0, false});
+  t.tissues.push_back(Tissue{"tumour", 0.2, 0.5, false});
+  t.tissues.push_back(Tissue{"bone", 0.6, 40.0, false});
   ClassVolume cls(g, std::uint8_t{1});
   std::uint32_t rng = 12345;
   for (int z = 0; z < g.size.z; ++z) {

@@ -15,8 +15,8 @@ inline AblationState homogeneousState(glm::ivec3 size, double spacingMm, double 
   g.spacingMm = glm::dvec3(spacingMm);
   g.originMm = originMm;
   TissueTable t;
-  t.tissues.push_back(Tissue{"vacuum", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
-  t.tissues.push_back(Tissue{"tissue", muPerMm, thresholdJPerMl, {1, 1, 1}, 1.0F, false});
+  t.tissues.push_back(Tissue{"vacuum", 0.0, 0.0, false});
+  t.tissues.push_back(Tissue{"tissue", muPerMm, thresholdJPerMl, false});
   return AblationState(ClassVolume(g, std::uint8_t{1}), t, precision);
 }
 

@@ -59,9 +59,9 @@ AblationState twoTissues() {
     }
   }
   TissueTable t;
-  t.tissues.push_back(Tissue{"vacuum", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
-  t.tissues.push_back(Tissue{"liver", 0.1, 20.0, {1, 0, 0}, 1.0F, false});
-  t.tissues.push_back(Tissue{"tumour", 0.1, 20.0, {0, 1, 0}, 1.0F, false});
+  t.tissues.push_back(Tissue{"vacuum", 0.0, 0.0, false});
+  t.tissues.push_back(Tissue{"liver", 0.1, 20.0, false});
+  t.tissues.push_back(Tissue{"tumour", 0.1, 20.0, false});
   return AblationState(std::move(cls), std::move(t));
 }
 

@@ -39,9 +39,8 @@ const json& tissue(const json& preset, const std::string& name) {
 }  // namespace
 
 TEST(Presets, EveryFileHasTheDocumentedShapeAndPhysicalValues) {
-  const std::set<std::string> allowed = {
-      "name",    "label",    "huRange", "attenuationPerMm", "thresholdJPerMl", "color",
-      "opacity", "heatSink", "source"};
+  const std::set<std::string> allowed = {"name",            "label",    "huRange", "attenuationPerMm",
+                                         "thresholdJPerMl", "heatSink", "source"};
   for (const auto& name : kPresets) {
     SCOPED_TRACE(name);
     const json p = load(name);
@@ -79,26 +78,17 @@ TEST(Presets, EveryFileHasTheDocumentedShapeAndPhysicalValues) {
       EXPECT_LE(mu, 1.0);  // at most 63% absorbed per mm
       EXPECT_GE(thr, 0.0);
       EXPECT_LE(thr, 1e6);
-      const auto c = t.at("color").get<std::vector<double>>();
-      ASSERT_EQ(c.size(), 3U);
-      for (double x : c) {
-        EXPECT_TRUE(x >= 0.0 && x <= 1.0);
-      }
-      const double op = t.at("opacity").get<double>();
-      EXPECT_TRUE(op >= 0.0 && op <= 1.0);
       const bool sink = t.at("heatSink").get<bool>();
       if (sink) {
         EXPECT_GT(thr, 0.0) << "a heat sink must take energy in";
       }
       EXPECT_GT(t.at("source").get<std::string>().size(), 40U) << "each value needs its source";
-      table.tissues.push_back(
-          {t["name"], mu, thr, {float(c[0]), float(c[1]), float(c[2])}, float(op), sink});
+      table.tissues.push_back({t["name"], mu, thr, sink});
     }
     EXPECT_NO_THROW(table.validate(name));  // the engine accepts the values
-    // Background first: air, never ablated, invisible.
+    // Background first: air, never ablated.
     EXPECT_EQ(ts[0]["name"], "air");
     EXPECT_EQ(ts[0]["thresholdJPerMl"].get<double>(), 0.0);
-    EXPECT_EQ(ts[0]["opacity"].get<double>(), 0.0);
     // HU rules cover every int16 HU exactly once (first match would otherwise hide a rule).
     std::sort(ranges.begin(), ranges.end());
     ASSERT_FALSE(ranges.empty());

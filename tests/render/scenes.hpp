@@ -55,10 +55,10 @@ inline Scene layeredSphere(int n = 49, double muPerMm = 0.4, double thresholdJPe
     }
   }
   TissueTable t;
-  t.tissues.push_back({"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
+  t.tissues.push_back({"air", 0.0, 0.0, false});
   for (int l = 0; l < 4; ++l) {
     t.tissues.push_back(
-        {"layer" + std::to_string(l), muPerMm, thresholdJPerMl, {1, 1, 1}, 1.0F, false});
+        {"layer" + std::to_string(l), muPerMm, thresholdJPerMl, false});
   }
   Scene s{std::move(ct), nullptr};
   s.state = std::make_unique<AblationState>(std::move(cls), t);
@@ -87,9 +87,9 @@ inline Scene hardCubeInSoftCube(int n = 48, double outerHalfMm = 18.0, double in
     }
   }
   TissueTable t;
-  t.tissues.push_back({"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
-  t.tissues.push_back({"soft", 0.3, 500.0, {1, 0, 0}, 1.0F, false});
-  t.tissues.push_back({"hard", 0.001, 1.0e6, {1, 1, 1}, 1.0F, false});
+  t.tissues.push_back({"air", 0.0, 0.0, false});
+  t.tissues.push_back({"soft", 0.3, 500.0, false});
+  t.tissues.push_back({"hard", 0.001, 1.0e6, false});
   Scene s{std::move(ct), nullptr};
   s.state = std::make_unique<AblationState>(std::move(cls), t);
   return s;
@@ -126,9 +126,9 @@ inline Scene softBlock(int n = 49, double hardSphereMm = 0.0) {
     }
   }
   TissueTable t;
-  t.tissues.push_back({"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
-  t.tissues.push_back({"soft", 0.3, 500.0, {1, 0, 0}, 1.0F, false});
-  t.tissues.push_back({"hard", 0.001, 1.0e6, {1, 1, 1}, 1.0F, false});
+  t.tissues.push_back({"air", 0.0, 0.0, false});
+  t.tissues.push_back({"soft", 0.3, 500.0, false});
+  t.tissues.push_back({"hard", 0.001, 1.0e6, false});
   Scene s{std::move(ct), nullptr};
   s.state = std::make_unique<AblationState>(std::move(cls), t);
   return s;

@@ -277,11 +277,11 @@ TEST(Finite, NoNaNOrInfAfterAnyStepOfAHardScene) {
   g.size = {20, 20, 20};
   g.spacingMm = glm::dvec3(0.8);
   TissueTable table;
-  table.tissues.push_back({"air", 0.0, 0.0, {0, 0, 0}, 0.0F, false});
-  table.tissues.push_back({"opaque", 10.0, 1e-12, {1, 1, 1}, 1.0F, false});
-  table.tissues.push_back({"clear", 1e-9, 1e12, {1, 1, 1}, 1.0F, false});
-  table.tissues.push_back({"vessel", 0.4, 50.0, {1, 0, 0}, 1.0F, true});
-  table.tissues.push_back({"soft", 0.1, 1e3, {1, 1, 1}, 1.0F, false});
+  table.tissues.push_back({"air", 0.0, 0.0, false});
+  table.tissues.push_back({"opaque", 10.0, 1e-12, false});
+  table.tissues.push_back({"clear", 1e-9, 1e12, false});
+  table.tissues.push_back({"vessel", 0.4, 50.0, true});
+  table.tissues.push_back({"soft", 0.1, 1e3, false});
   std::mt19937 rng(7);  // seeded: the scene is the same every run
   std::uniform_int_distribution<int> pick(0, 4);
   ClassVolume cls(g, std::uint8_t{0});

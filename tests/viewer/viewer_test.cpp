@@ -345,7 +345,7 @@ TEST(Viewer, TissueThresholdEditAppliesBetweenStepsIsRecordedAndReplays) {
   EXPECT_EQ(rec.tissueEdits[0].thresholdJPerMl, lowered);
   EXPECT_EQ(rec.tissueEdits[0].timeS, double(editedAt) * s.dtS);
   app::Scenario replay = s;
-  replay.device.type = "recording";
+  replay.device.type = app::DeviceType::Recording;
   replay.device.path = file;
   app::RunOptions ro2;
   ro2.writeOutputs = false;

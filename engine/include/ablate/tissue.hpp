@@ -1,13 +1,12 @@
 #pragma once
-// Tissue response: what each voxel does with energy (attenuation, latent threshold) and how
-// it looks (colour, opacity). Voxels carry one byte of tissue class; the per-class values live
-// in a table, so the engine's state stays at a few bytes per voxel.
+// Tissue response: what each voxel does with energy (attenuation, latent threshold). How it
+// looks is the renderer's transfer functions' business, not the tissue's. Voxels carry one byte
+// of tissue class; the per-class values live in a table, so the engine's state stays at a few
+// bytes per voxel.
 #include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <glm/vec3.hpp>
 
 #include "ablate/volume.hpp"
 
@@ -21,8 +20,6 @@ struct Tissue {
   std::string name;
   double attenuationPerMm = 0.0;  // μ: a step of length Δs absorbs α = 1 − exp(−μ·Δs)
   double thresholdJPerMl = 0.0;   // latent energy at which the tissue is ablated, J per mL
-  glm::vec3 color{1.0F};          // linear RGB of intact tissue
-  float opacity = 1.0F;           // opacity of intact tissue per unit length (renderer)
   bool heatSink = false;          // absorbs energy but never counts as ablated (vessels)
   void validate(const std::string& where) const;  // throws InputError naming the field
 };

@@ -1,0 +1,82 @@
+#include "outputs.hpp"
+
+#include <cstdio>
+#include <fstream>
+#include <utility>
+
+#include "ablate/images.hpp"
+#include "ablate/io.hpp"
+#include "ablate/scoring.hpp"
+#include "session.hpp"
+
+namespace ablate::app {
+namespace fs = std::filesystem;
+
+void writeTextAtomic(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) {
+      throw InputError(path.string(), "cannot write the file");
+    }
+    out << text;
+    out.flush();
+    if (!out) {
+      throw InputError(path.string(), "write failed");
+    }
+  }
+  fs::rename(tmp, path);
+}
+
+Timeline::Timeline()
+    : csv_("timeS,energyOn,powerW,deliveredJ,absorbedJ,escapedJ,cutoffJ,ablatedMl,"
+           "tumourAblatedMl,coverage,healthyAblatedMl\n") {}
+
+void Timeline::add(double tEndS, bool energyOn, double powerW, const Ledger& l, double tumourMl,
+                   double healthyMl, double coverage) {
+  char row[512];
+  std::snprintf(row, sizeof row, "%.6g,%d,%.6g,%.17g,%.17g,%.17g,%.17g,%.9g,%.9g,%.9g,%.9g\n",
+                tEndS, energyOn ? 1 : 0, energyOn ? powerW : 0.0, l.emittedJ, l.absorbedJ,
+                l.escapedJ, l.cutoffJ, tumourMl + healthyMl, tumourMl, coverage, healthyMl);
+  csv_ += row;
+  coverage_.push_back({tEndS, coverage * 100.0});
+  healthy_.push_back({tEndS, healthyMl});
+}
+
+std::vector<std::string> Timeline::write(const fs::path& outDir) const {
+  writeTextAtomic(outDir / "timeline.csv", csv_);
+  writePlot(outDir / "timeline.png", "coverage (%) and healthy tissue ablated (mL) over time (s)",
+            {{"coverage %", {0.1F, 0.8F, 0.2F}, coverage_},
+             {"healthy mL", {0.9F, 0.3F, 0.2F}, healthy_}});
+  return {"timeline.csv", "timeline.png"};
+}
+
+std::string frameName(double tS) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "frame_%07.1fs.png", tS);
+  return buf;
+}
+
+std::vector<std::string> writeVolumes(const fs::path& outDir, const AblationState& state) {
+  io::writeVolume(outDir / "ablation.nrrd", ablatedMask(state));
+  io::writeVolume(outDir / "energy.nrrd", state.energyVolume());
+  return {"ablation.nrrd", "energy.nrrd"};
+}
+
+std::vector<std::string> writeSlices(const fs::path& outDir, const Session& session,
+                                     const glm::dvec3& tipMm) {
+  const std::array<render::Image, 3> views = session.slices(tipMm);
+  const std::array<const char*, 3> names = {"axial", "coronal", "sagittal"};
+  std::vector<std::string> files;
+  for (std::size_t a = 0; a < views.size(); ++a) {
+    files.push_back(std::string("slice_") + names[a] + ".png");
+    images::writePng(outDir / files.back(), views[a]);
+  }
+  return files;
+}
+
+void writeReport(const fs::path& outDir, const nlohmann::json& report) {
+  writeTextAtomic(outDir / "report.json", report.dump(2) + "\n");
+}
+
+}  // namespace ablate::app

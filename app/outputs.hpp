@@ -1,0 +1,48 @@
+#pragma once
+// The files `ablate run` writes into its output folder, one writer each: timeline.csv and
+// timeline.png, frame_<t>s.png, slice_<axis>.png, ablation.nrrd and energy.nrrd, report.json.
+// Every writer throws InputError naming the file it could not write.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "ablate/deposition.hpp"
+#include "ablate/render.hpp"
+#include "plot.hpp"
+
+namespace ablate::app {
+
+class Session;
+
+// Writes through a temporary file renamed into place, so a reader never sees half a file.
+void writeTextAtomic(const std::filesystem::path& path, const std::string& text);
+
+// The session's course, one row per step: energy ledger, ablated volumes and coverage.
+class Timeline {
+ public:
+  Timeline();
+  // The row for the step ending at `tEndS`; powerW counts only while energy was on.
+  void add(double tEndS, bool energyOn, double powerW, const Ledger& total, double tumourMl,
+           double healthyMl, double coverage);
+  // timeline.csv and timeline.png; returns their names.
+  std::vector<std::string> write(const std::filesystem::path& outDir) const;
+
+ private:
+  std::string csv_;
+  std::vector<PlotPoint> coverage_, healthy_;
+};
+
+// "frame_0012.5s.png": the name of the frame written at `tS`.
+[[nodiscard]] std::string frameName(double tS);
+// ablation.nrrd (the ablated mask) and energy.nrrd of a state; returns their names.
+std::vector<std::string> writeVolumes(const std::filesystem::path& outDir,
+                                      const AblationState& state);
+// slice_axial.png, slice_coronal.png and slice_sagittal.png through `tipMm`; their names.
+std::vector<std::string> writeSlices(const std::filesystem::path& outDir, const Session& session,
+                                     const glm::dvec3& tipMm);
+// report.json.
+void writeReport(const std::filesystem::path& outDir, const nlohmann::json& report);
+
+}  // namespace ablate::app

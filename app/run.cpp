@@ -1,0 +1,171 @@
+// `ablate run`'s batch loop: a Session stepped to its end, frames rendered on the CPU at the
+// requested times, the timeline kept per step, then the score and every output written.
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+
+#include "ablate/images.hpp"
+#include "outputs.hpp"
+#include "session.hpp"
+
+namespace ablate::app {
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// The frames of a run: at the requested times within it and always at its end, rendered
+// incrementally by the CPU renderer with the ablated zone outlined.
+class FrameWriter {
+ public:
+  FrameWriter(const Session& session, const RunOptions& opt)
+      : session_(session),
+        out_(opt.outDir),
+        write_(opt.writeOutputs),
+        renderer_(session.scenarioCase().ct, session.state(), scenarioTransfer(session.scenario())),
+        camera_(scenarioCamera(session.scenario(), session.scenarioCase().ct.grid())),
+        overlays_(session.overlays()) {
+    const RenderSpec& rs = session.scenario().render;
+    settings_ = session.renderSettings(opt.renderSizePx.value_or(rs.widthPx),
+                                       opt.renderSizePx.value_or(rs.heightPx));
+    settings_.threads = opt.threads;
+    overlays_.ablationOutline = true;
+    const double dtS = session.scenario().dtS;
+    for (double t : rs.framesAtS) {
+      if (t < session.endS() - 0.5 * dtS) {
+        times_.push_back(t);
+      }
+    }
+    times_.push_back(session.endS());
+  }
+
+  // Frames asked for at the start show the untouched case (the tool is not known yet).
+  void writeStart() {
+    while (next_ < times_.size() && times_[next_] < 0.5 * session_.scenario().dtS) {
+      write(0.0, nullptr);
+      ++next_;
+    }
+  }
+  // Frames due by the end of the step ending at `tEndS`, with the tool where it then was.
+  void writeDue(double tEndS, const ToolState& pose) {
+    while (next_ < times_.size() && times_[next_] <= tEndS + 0.5 * session_.scenario().dtS) {
+      write(tEndS, &pose);
+      ++next_;
+    }
+  }
+  [[nodiscard]] const std::vector<std::string>& written() const { return written_; }
+  [[nodiscard]] double msPerFrame() const { return frames_ > 0 ? renderMs_ / frames_ : 0.0; }
+
+ private:
+  void write(double tS, const ToolState* pose) {
+    if (!write_) {
+      return;
+    }
+    overlays_.tool = pose != nullptr ? std::optional<ToolState>(*pose) : std::nullopt;
+    const auto r0 = Clock::now();
+    const render::Image& img = renderer_.renderIncremental(camera_, settings_, overlays_);
+    renderMs_ += msSince(r0);
+    ++frames_;
+    const std::string name = frameName(tS);
+    images::writePng(out_ / name, img);
+    if (std::find(written_.begin(), written_.end(), name) == written_.end()) {
+      written_.push_back(name);
+    }
+  }
+
+  const Session& session_;
+  fs::path out_;
+  bool write_;
+  render::VolumeRenderer renderer_;
+  render::Camera camera_;
+  render::RenderSettings settings_;
+  render::Overlays overlays_;
+  std::vector<double> times_;
+  std::size_t next_ = 0;
+  std::vector<std::string> written_;
+  double renderMs_ = 0.0;
+  int frames_ = 0;
+};
+
+// The progress bar on stderr after step k (0-based) of `steps`.
+void drawProgress(std::int64_t k, std::int64_t steps, double tEndS, double endS,
+                  double coverage) {
+  const int w = 30;
+  const int done = int(double(w) * double(k + 1) / double(steps));
+  std::fprintf(stderr, "\r[%s%s] %3d%%  t = %.1f / %.1f s  coverage %5.1f%%",
+               std::string(std::size_t(done), '#').c_str(),
+               std::string(std::size_t(w - done), ' ').c_str(), int(100 * (k + 1) / steps), tEndS,
+               endS, coverage * 100.0);
+  std::fflush(stderr);
+}
+
+}  // namespace
+
+RunResult runScenario(const Scenario& s, RunOptions opt) {
+  const auto t0 = Clock::now();
+  SessionOptions so;
+  so.threads = opt.threads;
+  so.durationS = opt.durationS;
+  so.device = std::move(opt.device);
+  so.recordTo = opt.recordTo;
+  so.log = opt.log;
+  Session session(s, std::move(so));
+  if (opt.writeOutputs) {
+    fs::create_directories(opt.outDir);
+  }
+  SessionStepper& stepper = session.stepper();
+  const double voxelMl = session.scenarioCase().ct.grid().voxelVolumeMl();
+  const std::int64_t steps = session.stepsTotal();
+  FrameWriter frames(session, opt);
+  Timeline timeline;
+  ToolState lastPose;
+  double depositMs = 0.0;
+  const bool tty = opt.progress && isatty(STDERR_FILENO) == 1;
+
+  frames.writeStart();
+  for (std::int64_t k = 0; k < steps; ++k) {
+    const SessionStepper::Step st = stepper.step();
+    lastPose = st.sample.state;
+    depositMs += st.depositMs;
+    const double tEnd = double(k + 1) * s.dtS;
+    timeline.add(tEnd, st.energyOn, st.sample.state.powerW, session.state().total(),
+                 double(stepper.zone().tumour()) * voxelMl,
+                 double(stepper.zone().healthy()) * voxelMl, stepper.coverage());
+    frames.writeDue(tEnd, st.sample.state);
+    if (tty) {
+      drawProgress(k, steps, tEnd, session.endS(), stepper.coverage());
+    }
+  }
+  if (tty) {
+    std::fprintf(stderr, "\n");
+  }
+
+  const Score score = scoreState(s, session.scenarioCase(), session.state());
+  nlohmann::json report =
+      reportJson(session, score,
+                 {depositMs / double(steps), frames.msPerFrame(), opt.threads,
+                  std::chrono::duration<double>(Clock::now() - t0).count()});
+  std::vector<std::string> written = frames.written();
+  if (opt.writeOutputs) {
+    for (const auto& files : {writeVolumes(opt.outDir, session.state()), timeline.write(opt.outDir)}) {
+      written.insert(written.end(), files.begin(), files.end());
+    }
+    if (s.render.slices) {
+      const auto files = writeSlices(opt.outDir, session, lastPose.tipMm);
+      written.insert(written.end(), files.begin(), files.end());
+    }
+    report["outputs"] = written;
+    writeReport(opt.outDir, report);
+  }
+  const auto reportFile =
+      opt.writeOutputs ? std::optional<fs::path>(opt.outDir / "report.json") : std::nullopt;
+  return {report, summaryText(session, score, opt.threads, reportFile, written.size() - 1)};
+}
+
+}  // namespace ablate::app

@@ -1,0 +1,299 @@
+// The viewer's ImGui panels (status, score, device, transfer functions, tissues, beam, keys)
+// and the slice views below the volume view.
+#include <algorithm>
+#include <cstdint>
+#include <type_traits>
+#include <variant>
+
+#include "gl.hpp"
+// GLFW after the GL header: it then includes no GL header of its own.
+#define GLFW_INCLUDE_NONE
+#include <GLFW/glfw3.h>
+#include <imgui.h>
+#include <imgui_impl_glfw.h>
+#include <imgui_impl_opengl3.h>
+
+#include "viewer_ui.hpp"
+
+namespace ablate::viewer {
+namespace {
+
+const char* statusName(devices::DeviceStatus s) {
+  switch (s) {
+    case devices::DeviceStatus::Ok: return "ok";
+    case devices::DeviceStatus::Timeout: return "stale (timed out)";
+    case devices::DeviceStatus::Disconnected: return "disconnected";
+    case devices::DeviceStatus::Ended: return "ended";
+  }
+  return "?";
+}
+
+}  // namespace
+
+void Viewer::drawUi() {
+  ImGui_ImplOpenGL3_NewFrame();
+  ImGui_ImplGlfw_NewFrame();
+  ImGui::NewFrame();
+  const LiveStatus st = session_->status();
+  const float panelX = float(opt_.viewPx) + 4.0F;
+  ImGui::SetNextWindowPos(ImVec2(panelX, 4.0F), ImGuiCond_Once);
+  ImGui::SetNextWindowSize(ImVec2(410.0F, 740.0F), ImGuiCond_Once);
+  ImGui::Begin("Ablate");
+  ImGui::Text("%s", scenario_.name.c_str());
+  ImGui::Text("t = %.1f / %.1f s (step %lld of %lld)%s", st.timeS, double(st.stepsTotal) * scenario_.dtS,
+              static_cast<long long>(st.steps), static_cast<long long>(st.stepsTotal),
+              st.finished ? "  finished" : "");
+  ImGui::ProgressBar(st.stepsTotal > 0 ? float(st.steps) / float(st.stepsTotal) : 0.0F);
+  if (ImGui::Button(ui_->paused ? "Resume (P)" : "Pause (P)")) {
+    ui_->paused = !ui_->paused;
+    session_->setPaused(ui_->paused);
+  }
+  ImGui::SameLine();
+  if (ImGui::Button("Score now")) {
+    session_->requestScore();
+  }
+  ImGui::Text("%.1f frames/s (%.1f ms mean)", times_.meanMs > 0 ? 1000.0 / times_.meanMs : 0.0, times_.meanMs);
+
+  drawScorePanel(st);
+  drawDevicePanel(st);
+  drawTransferPanel();
+  drawTissuePanel(st);
+  drawBeamPanel();
+  drawKeysPanel();
+  ImGui::End();
+
+  drawSliceViews();
+  ImGui::Render();
+  int fbW = 0, fbH = 0;
+  glfwGetFramebufferSize(window_, &fbW, &fbH);
+  glViewport(0, 0, fbW, fbH);
+  ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+}
+
+
+void Viewer::drawScorePanel(const LiveStatus& st) {
+  if (ImGui::CollapsingHeader("Score", ImGuiTreeNodeFlags_DefaultOpen)) {
+    ImGui::Text("coverage        %.1f %%", st.coverage * 100.0);
+    ImGui::Text("tumour ablated  %.3f mL", st.tumourAblatedMl);
+    ImGui::Text("healthy ablated %.3f mL", st.healthyAblatedMl);
+    ImGui::Text("energy          %.1f J delivered, %.1f J absorbed", st.emittedJ, st.absorbedJ);
+    if (st.score) {
+      const auto& m = (*st.score)["minMarginMm"];
+      if (m.is_number()) {
+        ImGui::Text("minimal margin  %+.1f mm (at t = %.1f s)", m.get<double>(), st.scoreAtS);
+      } else {
+        ImGui::Text("minimal margin  n/a (at t = %.1f s)", st.scoreAtS);
+      }
+    } else {
+      ImGui::TextDisabled("minimal margin: press Score now");
+    }
+  }
+}
+
+void Viewer::drawDevicePanel(const LiveStatus& st) {
+  if (ImGui::CollapsingHeader("Device", ImGuiTreeNodeFlags_DefaultOpen)) {
+    const bool connected = st.deviceStatus != devices::DeviceStatus::Disconnected;
+    ImGui::Text("%s", st.deviceName.c_str());
+    ImGui::Text("connected %s   armed %s   energy %s   stale %s", connected ? "yes" : "no",
+                connected && st.deviceStatus == devices::DeviceStatus::Ok ? "yes" : "no",
+                st.energyOn ? "ON" : "off", st.deviceStatus == devices::DeviceStatus::Timeout ? "yes" : "no");
+    ImGui::Text("status %s, %.0f W, tip (%.1f, %.1f, %.1f) mm", statusName(st.deviceStatus), st.tool.powerW,
+                st.tool.tipMm.x, st.tool.tipMm.y, st.tool.tipMm.z);
+    if (opt_.recordTo) {
+      ImGui::Text("recording to %s", opt_.recordTo->string().c_str());
+    }
+    if (opt_.replay) {
+      ImGui::Text("replaying %s", opt_.replay->string().c_str());
+    }
+    for (const std::string& e : st.events) {
+      ImGui::TextWrapped("%s", e.c_str());
+    }
+  }
+}
+
+void Viewer::drawTransferPanel() {
+  if (ImGui::CollapsingHeader("Transfer functions", ImGuiTreeNodeFlags_DefaultOpen)) {
+    render::TransferFunction& tf = ui_->edit;
+    bool changed = false;
+    ImGui::TextUnformatted("opacity per voxel over density");
+    for (std::size_t i = 0; i < tf.opacityOverDensity.size(); ++i) {
+      ImGui::PushID(int(i));
+      float xy[2] = {float(tf.opacityOverDensity[i].x), float(tf.opacityOverDensity[i].y)};
+      if (ImGui::SliderFloat2("density, opacity", xy, 0.0F, 1.0F)) {
+        tf.opacityOverDensity[i] = {double(xy[0]), double(xy[1])};
+        changed = true;
+      }
+      ImGui::PopID();
+    }
+    ImGui::TextUnformatted("colour over HU");
+    for (std::size_t i = 0; i < tf.colorOverHu.size(); ++i) {
+      ImGui::PushID(int(100 + i));
+      float hu = float(tf.colorOverHu[i].hu);
+      if (ImGui::DragFloat("HU", &hu, 2.0F, -1024.0F, 3071.0F)) {
+        tf.colorOverHu[i].hu = double(hu);
+        changed = true;
+      }
+      ImGui::SameLine();
+      changed |= ImGui::ColorEdit3("##c", &tf.colorOverHu[i].color.x, ImGuiColorEditFlags_NoInputs);
+      ImGui::PopID();
+    }
+    ImGui::TextUnformatted("baseline density over HU");
+    for (std::size_t i = 0; i < tf.baselineOverHu.size(); ++i) {
+      ImGui::PushID(int(200 + i));
+      float xy[2] = {float(tf.baselineOverHu[i].x), float(tf.baselineOverHu[i].y)};
+      if (ImGui::DragFloat2("HU, baseline", xy, 1.0F)) {
+        tf.baselineOverHu[i] = {double(xy[0]), std::clamp(double(xy[1]), 0.0, 1.0)};
+        changed = true;
+      }
+      ImGui::PopID();
+    }
+    if (changed) {
+      try {
+        applyTransfer(tf);
+        ui_->transferError.clear();
+      } catch (const InputError& e) {
+        ui_->transferError = e.what();  // keep editing; the last valid function stays shown
+      }
+    }
+    if (!ui_->transferError.empty()) {
+      ImGui::TextColored(ImVec4(1, 0.4F, 0.3F, 1), "%s", ui_->transferError.c_str());
+    }
+    ImGui::Checkbox("shading", &settings_.shading);
+    ImGui::SameLine();
+    ImGui::Checkbox("gradient mix", &settings_.gradientMix);
+    ImGui::SameLine();
+    ImGui::Checkbox("charring", &settings_.charring);
+  }
+}
+
+void Viewer::drawTissuePanel(const LiveStatus& st) {
+  if (ImGui::CollapsingHeader("Tissues (absorption, threshold)")) {
+    // Live: an edit applies on the simulation thread before its next step (and is recorded
+    // with --record); energy already absorbed stays, ablated voxels follow the threshold.
+    ImGui::TextDisabled("mu: absorption per mm; threshold: J/mL (from the next step)");
+    for (std::size_t c = 0; c < st.tissues.size(); ++c) {
+      const Tissue& t = st.tissues[c];
+      double mu = t.attenuationPerMm, thr = t.thresholdJPerMl;
+      ImGui::PushID(int(300 + c));
+      ImGui::Text("%s%s", t.name.c_str(), t.heatSink ? "  (heat sink)" : "");
+      constexpr double kZero = 0.0, kMuMax = 10.0, kThrMax = 1e5;
+      ImGui::PushItemWidth(120.0F);
+      bool changed =
+          ImGui::DragScalar("mu /mm", ImGuiDataType_Double, &mu, 0.001F, &kZero, &kMuMax, "%.4f");
+      ImGui::SameLine();
+      changed |=
+          ImGui::DragScalar("J/mL", ImGuiDataType_Double, &thr, 1.0F, &kZero, &kThrMax, "%.0f");
+      ImGui::PopItemWidth();
+      ImGui::PopID();
+      if (changed) {
+        try {
+          session_->setTissueResponse(int(c), mu, thr);
+          ui_->tissueError.clear();
+        } catch (const InputError& e) {
+          ui_->tissueError = e.what();
+        }
+      }
+    }
+    if (!ui_->tissueError.empty()) {
+      ImGui::TextColored(ImVec4(1, 0.4F, 0.3F, 1), "%s", ui_->tissueError.c_str());
+    }
+  }
+}
+
+void Viewer::drawBeamPanel() {
+  if (ImGui::CollapsingHeader("Beam")) {
+    BeamSpec& b = ui_->beam;
+    ImGui::Text("type %s", beamTypeName(b.shape));
+    std::visit(
+        [](auto& shape) {
+          using T = std::decay_t<decltype(shape)>;
+          float v = 0.0F;
+          if constexpr (std::is_same_v<T, ParallelBeam>) {
+            v = float(shape.radiusMm);
+            if (ImGui::DragFloat("radius mm", &v, 0.5F, 0.5F, 200.0F)) {
+              shape.radiusMm = double(v);
+            }
+          } else if constexpr (std::is_same_v<T, ConeBeam>) {
+            v = float(shape.halfAngleDeg);
+            if (ImGui::DragFloat("half angle deg", &v, 0.5F, 0.5F, 89.0F)) {
+              shape.halfAngleDeg = double(v);
+            }
+          } else if constexpr (std::is_same_v<T, FocusedBeam>) {
+            v = float(shape.focusDepthMm);
+            if (ImGui::DragFloat("focus depth mm", &v, 0.5F, 1.0F, 300.0F)) {
+              shape.focusDepthMm = double(v);
+            }
+          } else {
+            v = float(shape.tipLengthMm);
+            if (ImGui::DragFloat("active tip mm", &v, 0.5F, 1.0F, 60.0F)) {
+              shape.tipLengthMm = double(v);
+            }
+          }
+        },
+        b.shape);
+    float sp = float(b.raySpacingMm);
+    if (ImGui::DragFloat("ray spacing mm", &sp, 0.05F, 0.1F, 5.0F)) {
+      b.raySpacingMm = double(sp);
+    }
+    ImGui::DragInt("rays", &b.rays, 8.0F, 0, 100000);
+    if (ImGui::Button("Apply beam")) {
+      try {
+        session_->setBeam(b);
+        ui_->beamError.clear();
+      } catch (const InputError& e) {
+        ui_->beamError = e.what();
+      }
+    }
+    if (!ui_->beamError.empty()) {
+      ImGui::TextColored(ImVec4(1, 0.4F, 0.3F, 1), "%s", ui_->beamError.c_str());
+    }
+  }
+}
+
+void Viewer::drawKeysPanel() {
+  if (ImGui::CollapsingHeader("Keys")) {
+    ImGui::TextWrapped(
+        "[ / ]: opacity ramp down / up the density. Wheel: opacity x1.25 per notch. Left drag: orbit. "
+        "P: pause. Esc: close. With --keyboard: A/D, W/S, Q/E move the tip 1 mm (Shift: 5 mm) along "
+        "x, y, z; arrows tilt 5 deg; Space held: energy; +/-: power 5 W.");
+  }
+}
+
+void Viewer::drawSliceViews() {
+  // Below the volume view.
+  std::array<render::Image, 3> imgs;
+  const std::uint64_t ver = session_->slices(nullptr);
+  if (ver != ui_->slicesSeen) {
+    (void)session_->slices(&imgs);
+    for (std::size_t a = 0; a < 3; ++a) {
+      if (imgs[a].width == 0) {
+        continue;
+      }
+      glBindTexture(GL_TEXTURE_2D, ui_->sliceTex[a]);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, imgs[a].width, imgs[a].height, 0, GL_RGBA, GL_FLOAT,
+                   imgs[a].pixels.data());
+      ui_->sliceSize[a] = {imgs[a].width, imgs[a].height};
+    }
+    ui_->slicesSeen = ver;
+  }
+  int fbW = 0, fbH = 0;
+  glfwGetFramebufferSize(window_, &fbW, &fbH);
+  const float sliceY = float(opt_.viewPx) + 4.0F;
+  const float side = std::max(80.0F, std::min(float(opt_.viewPx) / 3.0F - 8.0F, float(fbH) - sliceY - 30.0F));
+  const char* names[3] = {"axial", "coronal", "sagittal"};
+  for (std::size_t a = 0; a < 3; ++a) {
+    if (ui_->sliceSize[a].x == 0) {
+      continue;
+    }
+    ImGui::SetNextWindowPos(ImVec2(4.0F + float(a) * (side + 8.0F), sliceY), ImGuiCond_Once);
+    ImGui::Begin(names[a], nullptr, ImGuiWindowFlags_AlwaysAutoResize);
+    const float aspect = float(ui_->sliceSize[a].y) / float(ui_->sliceSize[a].x);
+    // ImGui 1.86 takes a GL texture name as its void* ImTextureID.
+    ImGui::Image(reinterpret_cast<ImTextureID>(static_cast<std::uintptr_t>(ui_->sliceTex[a])),  // NOLINT(performance-no-int-to-ptr)
+                 ImVec2(side, side * aspect));
+    ImGui::End();
+  }
+}
+}  // namespace ablate::viewer
