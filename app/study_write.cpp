@@ -8,6 +8,7 @@
 #include <glm/vec3.hpp>
 
 #include "ablate/error.hpp"
+#include "outputs.hpp"
 #include "plot_loglog.hpp"
 #include "study_internal.hpp"
 
@@ -54,19 +55,17 @@ std::string kernelName(const SplatKernel& k) {
   return "gaussian(sigma=" + gen(k.sigmaVoxels, 2) + ",r=" + std::to_string(k.radiusVoxels) + ")";
 }
 
-void writeText(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) {
-      throw InputError(path.string(), "cannot write the file");
-    }
-    out << text;
-    if (!out.flush()) {
-      throw InputError(path.string(), "write failed");
+// A case's Pareto front, fastest first.
+std::vector<const Row*> paretoFront(const std::vector<Row>& rows, const std::string& caseName) {
+  std::vector<const Row*> front;
+  for (const Row& x : rows) {
+    if (x.caseName == caseName && x.pareto) {
+      front.push_back(&x);
     }
   }
-  fs::rename(tmp, path);
+  std::sort(front.begin(), front.end(),
+            [](const Row* a, const Row* b) { return a->secondsPerSimS < b->secondsPerSimS; });
+  return front;
 }
 
 std::string csvOf(const StudyResult& r) {
@@ -128,14 +127,7 @@ std::string markdownOf(const StudyResult& r, const std::string& machine) {
        << "\n\n| family | h (mm) | rays (mm) | step (mm) | rel. error | Dice | ms per sim. s | "
           "knee |\n"
        << "|---|---|---|---|---|---|---|---|\n";
-    std::vector<const Row*> front;
-    for (const Row& x : r.rows) {
-      if (x.caseName == c && x.pareto) {
-        front.push_back(&x);
-      }
-    }
-    std::sort(front.begin(), front.end(),
-              [](const Row* a, const Row* b) { return a->secondsPerSimS < b->secondsPerSimS; });
+    const std::vector<const Row*> front = paretoFront(r.rows, c);
     for (const Row* p : front) {
       const Row& x = *p;
       os << "| " << x.family << " | " << gen(x.knobs.voxelMm, 4) << " | "
@@ -166,8 +158,8 @@ void writeStudy(const StudyResult& r, const fs::path& outDir, const std::string&
   if (ec) {
     throw InputError(outDir.string(), "cannot create the output folder: " + ec.message());
   }
-  writeText(outDir / "speed_vs_error.csv", csvOf(r));
-  writeText(outDir / "speed_vs_error.md", markdownOf(r, machine));
+  app::writeTextAtomic(outDir / "speed_vs_error.csv", csvOf(r));
+  app::writeTextAtomic(outDir / "speed_vs_error.md", markdownOf(r, machine));
 
   std::vector<std::string> cases;
   std::vector<std::string> famNames;
@@ -196,14 +188,7 @@ void writeStudy(const StudyResult& r, const fs::path& outDir, const std::string&
         p.curves.push_back(std::move(curve));
       }
     }
-    std::vector<const Row*> front;
-    for (const Row& x : r.rows) {
-      if (x.caseName == c && x.pareto) {
-        front.push_back(&x);
-      }
-    }
-    std::sort(front.begin(), front.end(),
-              [](const Row* a, const Row* b) { return a->secondsPerSimS < b->secondsPerSimS; });
+    const std::vector<const Row*> front = paretoFront(r.rows, c);
     for (const Row* x : front) {
       p.front.push_back({x->plotError(), x->secondsPerSimS});
       if (x->knee) {

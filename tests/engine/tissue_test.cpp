@@ -9,10 +9,10 @@ using namespace ablate;
 namespace {
 TissueRules rules() {
   TissueRules r;
-  r.table.tissues = {{"air", 0, 0, {0, 0, 0}, 0, false},
-                     {"soft", 0.1, 1000, {1, 0, 0}, 1, false},
-                     {"bone", 0.01, 1e6, {1, 1, 1}, 1, false},
-                     {"tumour", 0.1, 800, {0, 1, 0}, 1, false}};
+  r.table.tissues = {{"air", 0, 0, false},
+                     {"soft", 0.1, 1000, false},
+                     {"bone", 0.01, 1e6, false},
+                     {"tumour", 0.1, 800, false}};
   r.huRules = {{-1024, -200, 0}, {-199, 300, 1}, {301, 3000, 2}};
   r.labelRules = {{7, 3}};
   return r;
