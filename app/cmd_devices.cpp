@@ -144,6 +144,10 @@ int runDevices(const DevicesOptions& o) {
   HidRecording rec;
   if (!o.reports.empty()) {
     rec = readHidRecorder(o.reports);
+    if (rec.reports.empty()) {
+      throw InputError(o.reports, "no \"E: <seconds> <length> <bytes...>\" report lines; "
+                                  "expected hid-recorder output");
+    }
   }
   std::vector<std::uint8_t> bytes =
       o.descriptor.empty() ? rec.descriptor : readDescriptorFile(o.descriptor);

@@ -1,6 +1,9 @@
 #include "json_reader.hpp"
 
+#include "ablate/regular_file.hpp"
+
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -184,20 +187,147 @@ void JsonObject::finish() const {
   }
 }
 
-nlohmann::json readJsonFile(const std::string& file) {
-  std::ifstream in(file);
-  if (!in) {
-    throw InputError(file, "cannot open the file");
+namespace {
+
+// Builds the document like nlohmann's own DOM parser, and in addition refuses duplicate keys,
+// numbers beyond double and nesting deeper than the cap, each naming the file and JSON path.
+class StrictSax {
+ public:
+  using json = nlohmann::json;
+  explicit StrictSax(std::string file) : file_(std::move(file)) {}
+
+  bool null() { return put(nullptr); }
+  bool boolean(bool v) { return put(v); }
+  bool number_integer(json::number_integer_t v) { return put(v); }
+  bool number_unsigned(json::number_unsigned_t v) { return put(v); }
+  bool number_float(json::number_float_t v, const json::string_t& text) {
+    if (!std::isfinite(v)) {
+      overflow(text);
+    }
+    return put(v);
   }
-  try {
-    return nlohmann::json::parse(in, nullptr, true, /*ignore_comments=*/false);
-  } catch (const nlohmann::json::parse_error& e) {
+  bool string(json::string_t& v) { return put(std::move(v)); }
+  bool binary(json::binary_t& v) { return put(std::move(v)); }
+  bool start_object(std::size_t /*size*/) { return open(json::object()); }
+  bool start_array(std::size_t /*size*/) { return open(json::array()); }
+  bool end_object() { return close(); }
+  bool end_array() { return close(); }
+  bool key(json::string_t& k) {
+    Frame& f = stack_.back();
+    if (f.node->contains(k)) {
+      throw InputError(where(file_, joinPath(pathTo(stack_.size() - 1, false), k)),
+                       "duplicate key (each key may appear once in an object)");
+    }
+    f.key = k;
+    return true;
+  }
+  template <class Exception>
+  bool parse_error(std::size_t /*position*/, const std::string& token, const Exception& e) {
+    if (e.id == 406) {  // out_of_range: a number that does not fit a double
+      overflow(token);
+    }
     std::string msg = e.what();
     if (const auto p = msg.find("parse error"); p != std::string::npos) {
       msg = msg.substr(p);
     }
-    throw InputError(file, "not valid JSON: " + msg);
+    throw InputError(file_, "not valid JSON: " + msg);
   }
+
+  json result() { return std::move(root_); }
+
+ private:
+  struct Frame {
+    json* node;
+    std::string key;  // objects: the member being read
+  };
+
+  [[noreturn]] void overflow(const std::string& text) const {
+    const std::string shown = text.size() > 40 ? text.substr(0, 37) + "..." : text;
+    throw InputError(where(file_, pathTo(stack_.size(), true)),
+                     "number " + shown + " is beyond the range of a double");
+  }
+  // JSON path of the value being read in frame `depth` - 1 ("" at the top).
+  [[nodiscard]] std::string pathTo(std::size_t depth, bool pending) const {
+    std::string p;
+    for (std::size_t i = 0; i < depth; ++i) {
+      const Frame& f = stack_[i];
+      if (f.node->is_object()) {
+        p = joinPath(p, f.key);
+      } else {
+        const bool innermost = i + 1 == depth;
+        const std::size_t n = f.node->size();
+        p = indexPath(p, innermost && pending ? n : n - 1);
+      }
+    }
+    return p;
+  }
+  template <class V>
+  json* insert(V&& v) {
+    if (stack_.empty()) {
+      root_ = json(std::forward<V>(v));
+      return &root_;
+    }
+    json& parent = *stack_.back().node;
+    if (parent.is_object()) {
+      return &(parent[stack_.back().key] = json(std::forward<V>(v)));
+    }
+    parent.push_back(json(std::forward<V>(v)));
+    return &parent.back();
+  }
+  template <class V>
+  bool put(V&& v) {
+    insert(std::forward<V>(v));
+    return true;
+  }
+  bool open(json container) {
+    if (stack_.size() >= kJsonLimits.maxDepth) {
+      throw InputError(where(file_, pathTo(stack_.size(), true)),
+                       "nested deeper than " + std::to_string(kJsonLimits.maxDepth) +
+                           " objects/arrays (the cap)");
+    }
+    stack_.push_back({insert(std::move(container)), {}});
+    return true;
+  }
+  bool close() {
+    stack_.pop_back();
+    return true;
+  }
+
+  std::string file_;
+  json root_;
+  std::vector<Frame> stack_;
+};
+
+}  // namespace
+
+nlohmann::json parseJsonText(const std::string& text, const std::string& file) {
+  if (text.size() > kJsonLimits.maxBytes) {
+    throw InputError(file, "JSON text of " + std::to_string(text.size()) +
+                               " bytes is over the cap of " + std::to_string(kJsonLimits.maxBytes));
+  }
+  StrictSax sax(file);
+  nlohmann::json::sax_parse(text, &sax, nlohmann::json::input_format_t::json, true,
+                            /*ignore_comments=*/false);
+  return sax.result();
+}
+
+nlohmann::json readJsonFile(const std::string& file) {
+  requireRegularFile(file, "JSON");
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(file, ec);
+  if (!ec && size > kJsonLimits.maxBytes) {
+    throw InputError(file, "file of " + std::to_string(size) + " bytes is over the cap of " +
+                               std::to_string(kJsonLimits.maxBytes) + " bytes for JSON input");
+  }
+  std::ifstream in(file, std::ios::binary);
+  if (!in) {
+    throw InputError(file, "cannot open the file");
+  }
+  std::string text;
+  text.resize(std::size_t(ec ? 0 : size));
+  in.read(text.data(), std::streamsize(text.size()));
+  text.resize(std::size_t(in.gcount()));
+  return parseJsonText(text, file);
 }
 
 }  // namespace ablate::app

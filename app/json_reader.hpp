@@ -57,7 +57,18 @@ class JsonObject {
 // "a.b" + "c" -> "a.b.c"; "" + "c" -> "c"; index -> "a.b[3]".
 std::string joinPath(const std::string& base, const std::string& key);
 std::string indexPath(const std::string& base, std::size_t index);
-// Parses a JSON file; InputError naming the file (and line/column) when it cannot.
+// Caps on JSON input (also in scenarios/README.md): a scenario or preset is a few KB.
+struct JsonLimits {
+  std::size_t maxBytes = std::size_t(16) << 20;  // bytes of one file or text
+  std::size_t maxDepth = 64;                     // nested objects/arrays
+};
+inline constexpr JsonLimits kJsonLimits{};
+
+// Parses JSON text strictly: syntax errors name the file, line and column; duplicate keys,
+// numbers beyond double (1e400) and nesting or size over kJsonLimits are errors naming the file
+// and the JSON path.
+nlohmann::json parseJsonText(const std::string& text, const std::string& file);
+// The same for a file, refused by type unless it is a regular file (a FIFO would block).
 nlohmann::json readJsonFile(const std::string& file);
 
 }  // namespace ablate::app

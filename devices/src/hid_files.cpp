@@ -6,11 +6,13 @@
 #include <sstream>
 
 #include "ablate/error.hpp"
+#include "ablate/regular_file.hpp"
 
 namespace ablate::devices {
 namespace {
 
-std::string slurp(const std::filesystem::path& file) {
+std::string slurp(const std::filesystem::path& file, const std::string& what) {
+  requireRegularFile(file, what);
   std::ifstream in(file, std::ios::binary);
   if (!in) {
     throw InputError(file.string(), "cannot open file");
@@ -59,7 +61,7 @@ std::vector<std::uint8_t> parseHexBytes(const std::string& text, const std::stri
 }
 
 std::vector<std::uint8_t> readDescriptorFile(const std::filesystem::path& file) {
-  const std::string data = slurp(file);
+  const std::string data = slurp(file, "HID report descriptor");
   bool text = !data.empty();
   for (const char c : data) {
     if (!(std::isxdigit(static_cast<unsigned char>(c)) || std::isspace(static_cast<unsigned char>(c)) ||
@@ -173,7 +175,7 @@ HidRecording parseHidRecorder(const std::string& text, const std::string& where)
 }
 
 HidRecording readHidRecorder(const std::filesystem::path& file) {
-  return parseHidRecorder(slurp(file), file.string());
+  return parseHidRecorder(slurp(file, "hid-recorder reports"), file.string());
 }
 
 }  // namespace ablate::devices

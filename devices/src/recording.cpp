@@ -1,13 +1,15 @@
 #include "ablate/devices/recording.hpp"
 
 #include <cerrno>
-#include <system_error>
 #include <fstream>
+#include <iostream>
+#include <system_error>
 
 #include <nlohmann/json.hpp>
 
 #include "ablate/devices/hid_files.hpp"
 #include "ablate/error.hpp"
+#include "ablate/regular_file.hpp"
 
 namespace ablate::devices {
 namespace {
@@ -94,6 +96,35 @@ TissueEdit tissueEditFromJson(const nlohmann::json& j, const std::string& where)
   }
 }
 
+// A value as JSON, cut to 40 characters for an error message.
+std::string shown(const nlohmann::json& j) {
+  const std::string text = j.dump();
+  return text.size() > 40 ? text.substr(0, 37) + "..." : text;
+}
+
+// The first line: {"format": "ablate-tool-recording", "version": 1, "device": NAME}.
+std::string checkHeader(const nlohmann::json& j, const std::string& where) {
+  const std::string expected = std::string("; expected an ") + kFormat + " version 1 header";
+  if (!j.is_object()) {
+    throw InputError(where, std::string("the header is not an object") + expected);
+  }
+  const auto format = j.find("format");
+  if (format == j.end() || !format->is_string() || *format != kFormat) {
+    throw InputError(where, "format: " + (format == j.end() ? "missing" : shown(*format)) +
+                                expected);
+  }
+  const auto version = j.find("version");
+  if (version == j.end() || !version->is_number_integer() || *version != 1) {
+    throw InputError(where, "version: " + (version == j.end() ? "missing" : shown(*version)) +
+                                expected);
+  }
+  const auto device = j.find("device");
+  if (device != j.end() && !device->is_string()) {
+    throw InputError(where, "device: expected a string, got " + shown(*device));
+  }
+  return device == j.end() ? std::string() : device->get<std::string>();
+}
+
 }  // namespace
 
 std::string_view toString(DeviceStatus s) {
@@ -166,6 +197,7 @@ DeviceSample RecordingDevice::poll(double timeS) {
 }
 
 Recording readRecording(const std::filesystem::path& file) {
+  requireRegularFile(file, "tool recording");
   std::ifstream in(file, std::ios::binary);
   if (!in) {
     throw InputError(file.string(), "cannot open recording");
@@ -178,6 +210,10 @@ Recording readRecording(const std::filesystem::path& file) {
     const std::string where = file.string() + ":" + std::to_string(lineNo);
     if (in.eof()) {  // no newline after it: the writer died mid-line
       rec.truncated = true;
+      if (lineNo > 1) {
+        std::cerr << "warning: " << where << ": torn last line (the recorder stopped mid-line) "
+                  << "dropped; replaying the " << rec.samples.size() << " complete sample(s)\n";
+      }
       break;
     }
     nlohmann::json j;
@@ -187,10 +223,7 @@ Recording readRecording(const std::filesystem::path& file) {
       throw InputError(where, std::string("not JSON: ") + e.what());
     }
     if (lineNo == 1) {
-      if (!j.is_object() || j.value("format", "") != kFormat || j.value("version", 0) != 1) {
-        throw InputError(where, std::string("not an ") + kFormat + " version 1 header");
-      }
-      rec.deviceName = j.value("device", "");
+      rec.deviceName = checkHeader(j, where);
       continue;
     }
     if (j.is_object() && j.contains("tissueEdit")) {

@@ -8,6 +8,8 @@ find_package(ZLIB REQUIRED)
 add_library(ablate_io OBJECT
   itk_io.cpp
   inv3.cpp
+  preflight.cpp
+  dicom_check.cpp
 )
 target_include_directories(ablate_io SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
 target_include_directories(ablate_io PRIVATE $<TARGET_PROPERTY:ablate_engine,INTERFACE_INCLUDE_DIRECTORIES>)

@@ -1,6 +1,7 @@
 // CT and label-map IO through ITK (NIfTI, NRRD, MetaImage, DICOM via GDCM). ITK stays in this
 // object library; the public header speaks only in ablate volumes.
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cctype>
 #include <cmath>
@@ -9,6 +10,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
@@ -16,9 +18,6 @@
 
 #include <unistd.h>
 
-#include <zlib.h>
-
-#include <gdcmDirectory.h>
 #include <gdcmScanner.h>
 #include <gdcmTag.h>
 #include <gdcmTrace.h>
@@ -36,6 +35,7 @@
 
 #include "ablate/error.hpp"
 #include "ablate/io.hpp"
+#include "ablate/regular_file.hpp"
 #include "io_detail.hpp"
 
 namespace ablate::io {
@@ -117,13 +117,33 @@ itk::ImageIOBase::Pointer makeIo(Format f) {
   return nullptr;
 }
 
-void requireFile(const fs::path& path) {
+void requireFile(const fs::path& path, Format f) {
+  requireRegularFile(path, std::string(formatName(f)) + " image");
+  std::error_code ec;
+  if (fs::file_size(path, ec) == 0) {
+    throw InputError(path.string(), "file is empty");
+  }
+}
+
+// ITK's exception text spans lines and quotes object addresses: keep its first line, which
+// says what failed, and drop the "itk::ERROR: NrrdImageIO(0x...):" prefix.
+std::string firstLine(const itk::ExceptionObject& e) {
+  std::string d = e.GetDescription();
+  d = d.substr(0, d.find('\n'));
+  if (const auto p = d.find("): "); p != std::string::npos && d.find("(0x") < p) {
+    d = d.substr(p + 3);
+  }
+  return d;
+}
+
+// A folder (DICOM) or a regular file; a FIFO or device is refused by type before it is opened.
+void requireFileOrFolder(const fs::path& path) {
   std::error_code ec;
   if (!fs::exists(path, ec)) {
-    throw InputError(path.string(), "file not found");
+    throw InputError(path.string(), "file or folder not found");
   }
-  if (!fs::is_directory(path, ec) && fs::file_size(path, ec) == 0) {
-    throw InputError(path.string(), "file is empty");
+  if (!fs::is_directory(path, ec)) {
+    requireRegularFile(path, "an image file or a DICOM folder");
   }
 }
 
@@ -167,245 +187,47 @@ void setGeometry(ImageT& image, const Grid& g) {
   image.SetDirection(dir);
 }
 
-// ITK's NIfTI reader accepts truncated files silently (znzread short reads), so check that
-// the (possibly gzip) stream is intact and holds vox_offset + every voxel's bytes.
-void checkNiftiComplete(const fs::path& path) {
-  const std::string where = path.string();
-  gzFile f = gzopen(where.c_str(), "rb");
-  if (f == nullptr) {
-    throw InputError(where, "cannot open");
-  }
-  std::vector<unsigned char> buf(1U << 16);
-  std::vector<unsigned char> head;
-  std::uint64_t total = 0;
-  int got = 0;
-  while ((got = gzread(f, buf.data(), unsigned(buf.size()))) > 0) {
-    if (head.size() < 540) {
-      head.insert(head.end(), buf.begin(),
-                  buf.begin() + std::min<int>(got, int(540 - head.size())));
-    }
-    total += std::uint64_t(got);
-  }
-  int err = Z_OK;
-  const char* msg = gzerror(f, &err);
-  const std::string zmsg = msg == nullptr ? "" : msg;
-  gzclose(f);
-  if (got < 0 || (err != Z_OK && err != Z_STREAM_END)) {
-    throw InputError(where, "cannot read NIfTI: corrupted or truncated gzip stream (" + zmsg + ")");
-  }
-  auto rd = [&](std::size_t off, std::size_t n, bool swap) {
-    std::uint64_t v = 0;
-    for (std::size_t b = 0; b < n; ++b) {
-      const std::size_t idx = swap ? off + n - 1 - b : off + b;
-      v |= std::uint64_t(head[idx]) << (8 * b);
-    }
-    return v;
-  };
-  if (head.size() < 348) {
-    throw InputError(where, "cannot read NIfTI: file shorter than a NIfTI header");
-  }
-  std::uint64_t voxels = 1, voxOffset = 0, bitpix = 0;
-  const auto sz = rd(0, 4, false);
-  const bool swap = sz == 0x5C010000U || sz == 0x1C020000U;
-  const auto hdr = rd(0, 4, swap);
-  if (hdr == 348) {
-    const auto dims = rd(40, 2, swap);
-    if (dims < 1 || dims > 7) {
-      throw InputError(where, "cannot read NIfTI: bad dim[0]");
-    }
-    for (std::size_t d = 1; d <= dims; ++d) {
-      voxels *= std::max<std::uint64_t>(1, rd(40 + 2 * d, 2, swap));
-    }
-    bitpix = rd(72, 2, swap);
-    float off = 0.0F;
-    const auto bits = std::uint32_t(rd(108, 4, swap));
-    std::memcpy(&off, &bits, 4);
-    voxOffset = std::uint64_t(std::max(352.0F, off));
-  } else if (hdr == 540 && head.size() >= 540) {
-    const auto dims = rd(16, 8, swap);
-    if (dims < 1 || dims > 7) {
-      throw InputError(where, "cannot read NIfTI: bad dim[0]");
-    }
-    for (std::size_t d = 1; d <= dims; ++d) {
-      voxels *= std::max<std::uint64_t>(1, rd(16 + 8 * d, 8, swap));
-    }
-    bitpix = rd(14, 2, swap);
-    voxOffset = rd(168, 8, swap);
-  } else {
-    throw InputError(where, "cannot read NIfTI: not a NIfTI-1 or NIfTI-2 header");
-  }
-  const std::uint64_t need = voxOffset + voxels * (bitpix / 8);
-  if (total < need) {
-    throw InputError(where, "cannot read NIfTI: truncated, " + std::to_string(total) +
-                                " bytes of " + std::to_string(need) + " expected");
-  }
-}
-
-// Bytes a zlib/gzip stream inflates to; `complete` is false when it ends early or is corrupt.
-std::uint64_t inflatedSize(std::istream& in, bool& complete) {
-  z_stream z{};
-  complete = false;
-  if (inflateInit2(&z, 15 + 32) != Z_OK) {
-    return 0;  // 15 + 32: zlib or gzip header
-  }
-  std::vector<unsigned char> inBuf(1U << 16), outBuf(1U << 16);
-  std::uint64_t total = 0;
-  int rc = Z_OK;
-  while (rc != Z_STREAM_END) {
-    in.read(reinterpret_cast<char*>(inBuf.data()), std::streamsize(inBuf.size()));
-    z.avail_in = unsigned(in.gcount());
-    z.next_in = inBuf.data();
-    if (z.avail_in == 0) {
-      break;
-    }
-    do {
-      z.avail_out = unsigned(outBuf.size());
-      z.next_out = outBuf.data();
-      rc = inflate(&z, Z_NO_FLUSH);
-      if (rc != Z_OK && rc != Z_STREAM_END && rc != Z_BUF_ERROR) {
-        inflateEnd(&z);
-        return total;
-      }
-      total += outBuf.size() - z.avail_out;
-    } while (z.avail_out == 0 && rc != Z_STREAM_END);
-  }
-  complete = rc == Z_STREAM_END;
-  inflateEnd(&z);
-  return total;
-}
-
-// ITK's NRRD reader leaks and reports little on short data; check the data is all there first.
-void checkNrrdComplete(const fs::path& path, const itk::ImageIOBase& io) {
-  std::ifstream f(path, std::ios::binary);
-  std::string line, encoding = "raw", dataFile;
-  bool skips = false;
-  while (std::getline(f, line)) {
-    if (!line.empty() && line.back() == '\r') {
-      line.pop_back();
-    }
-    if (line.empty()) {
-      break;  // the blank line ends the header
-    }
-    const std::size_t colon = line.find(':');
-    if (line[0] == '#' || colon == std::string::npos || line.compare(colon, 2, ":=") == 0) {
-      continue;
-    }
-    const std::string key = lower(line.substr(0, colon));
-    std::string value = line.substr(colon + 1);
-    while (!value.empty() && value.front() == ' ') {
-      value.erase(value.begin());
-    }
-    if (key == "encoding") {
-      encoding = lower(value);
-    }
-    if (key == "data file" || key == "datafile") {
-      dataFile = value;
-    }
-    if (key == "line skip" || key == "lineskip" || key == "byte skip" || key == "byteskip") {
-      skips = true;
-    }
-  }
-  if (skips || (encoding != "raw" && encoding != "gzip" && encoding != "gz")) {
-    return;  // left to ITK
-  }
-  std::ifstream detached;
-  std::istream* data = &f;
-  fs::path dataPath = path;
-  if (!dataFile.empty()) {
-    if (dataFile.find(' ') != std::string::npos || dataFile.find('%') != std::string::npos ||
-        lower(dataFile) == "list") {
-      return;  // file lists and patterns: left to ITK
-    }
-    dataPath =
-        fs::path(dataFile).is_absolute() ? fs::path(dataFile) : path.parent_path() / dataFile;
-    detached.open(dataPath, std::ios::binary);
-    if (!detached) {
-      throw InputError(path.string(), "cannot read NRRD data file " + dataPath.string());
-    }
-    data = &detached;
-  }
-  const std::uint64_t need = io.GetImageSizeInBytes();
-  std::uint64_t have = 0;
-  bool complete = true;
-  if (encoding == "raw") {
-    const auto start = data->tellg();
-    data->seekg(0, std::ios::end);
-    have = std::uint64_t(data->tellg() - start);
-  } else {
-    have = inflatedSize(*data, complete);
-  }
-  if (!complete || have < need) {
+// The geometry ITK derived from a header, checked before any voxel is read (a NaN spacing or
+// a singular direction would reach vnl), and the bytes the voxels need.
+std::uint64_t checkedImageBytes(const itk::ImageIOBase& io, const fs::path& path) {
+  const unsigned dims = io.GetNumberOfDimensions();
+  if (dims < 2 || dims > 3) {
     throw InputError(path.string(),
-                     std::string("cannot read NRRD: ") +
-                         (complete ? "truncated" : "truncated or corrupted gzip data") + ", " +
-                         std::to_string(have) + " bytes of " + std::to_string(need) +
-                         " expected in " + dataPath.string());
+                     "expected a 2-D or 3-D image, got " + std::to_string(dims) + " dimensions");
   }
+  Grid g;
+  double bytes = double(io.GetComponentSize()) * double(io.GetNumberOfComponents());
+  for (unsigned a = 0; a < 3; ++a) {
+    const bool axis = a < dims;
+    g.size[int(a)] = axis ? int(std::min<std::size_t>(io.GetDimensions(a), 1U << 31)) : 1;
+    g.spacingMm[int(a)] = axis ? io.GetSpacing(a) : 1.0;
+    g.originMm[int(a)] = axis ? io.GetOrigin(a) : 0.0;
+    const std::vector<double> column = axis ? io.GetDirection(a) : std::vector<double>{};
+    for (unsigned r = 0; r < 3; ++r) {
+      g.direction[int(a)][int(r)] = r < column.size() ? column[r] : double(a == r);
+    }
+    bytes *= axis ? double(io.GetDimensions(a)) : 1.0;
+  }
+  g.validate(path.string().c_str());
+  if (!(bytes < 0x1p62)) {
+    throw InputError(path.string(), "image size overflows (" + std::to_string(bytes) + " bytes)");
+  }
+  return std::uint64_t(bytes);
 }
 
-// MetaIO only warns on short data files; check uncompressed data sizes here.
-void checkMetaComplete(const fs::path& path, const itk::ImageIOBase& io) {
-  std::ifstream f(path, std::ios::binary);
-  std::string line, dataFile;
-  bool compressed = false;
-  std::streamoff headerEnd = 0;
-  while (std::getline(f, line)) {
-    const std::size_t eq = line.find('=');
-    if (eq == std::string::npos) {
-      continue;
-    }
-    std::string key = line.substr(0, eq), value = line.substr(eq + 1);
-    auto trim = [](std::string& x) {
-      while (!x.empty() && std::isspace(static_cast<unsigned char>(x.back()))) {
-        x.pop_back();
-      }
-      while (!x.empty() && std::isspace(static_cast<unsigned char>(x.front()))) {
-        x.erase(x.begin());
-      }
-    };
-    trim(key);
-    trim(value);
-    if (key == "CompressedData") {
-      compressed = lower(value) == "true";
-    }
-    if (key == "ElementDataFile") {
-      dataFile = value;
-      headerEnd = f.tellg();
-      break;
-    }
-  }
-  if (compressed || dataFile.empty()) {
-    return;
-  }
-  const std::uintmax_t need = io.GetImageSizeInBytes();
-  std::error_code ec;
-  std::uintmax_t have = 0;
-  fs::path data = path;
-  if (dataFile == "LOCAL") {
-    have = fs::file_size(path, ec) - std::uintmax_t(std::max<std::streamoff>(0, headerEnd));
-  } else if (dataFile.find(' ') == std::string::npos && dataFile.find('%') == std::string::npos &&
-             dataFile != "LIST") {
-    data = fs::path(dataFile).is_absolute() ? fs::path(dataFile) : path.parent_path() / dataFile;
-    have = fs::file_size(data, ec);
-    if (ec) {
-      throw InputError(path.string(),
-                       "cannot read MetaImage data file " + data.string() + ": " + ec.message());
-    }
-  } else {
-    return;  // file lists and patterns: left to MetaIO
-  }
-  if (have < need) {
-    throw InputError(path.string(), "cannot read MetaImage: truncated, " + std::to_string(have) +
-                                        " bytes of " + std::to_string(need) + " expected in " +
-                                        data.string());
-  }
-}
-
-// Reads header only, checks a scalar 2-D/3-D image (or `maxComponents` components).
+// Reads header only, checks a scalar 2-D/3-D image (or `maxComponents` components) whose
+// geometry is finite and whose data files hold every voxel.
 itk::ImageIOBase::Pointer readHeader(const fs::path& path, Format f, unsigned maxComponents = 1) {
-  requireFile(path);
+  requireFile(path, f);
+  std::optional<detail::MetaHeader> meta;
   if (f == Format::Nifti) {
-    checkNiftiComplete(path);
+    detail::checkNiftiFile(path);
+  }
+  if (f == Format::Meta) {
+    meta = detail::checkMetaHeader(path);
+  }
+  if (f == Format::Nrrd || f == Format::SegNrrd) {
+    detail::checkNrrdData(path, 0);
   }
   auto io = makeIo(f);
   try {
@@ -415,19 +237,15 @@ itk::ImageIOBase::Pointer readHeader(const fs::path& path, Format f, unsigned ma
     }
     io->ReadImageInformation();
   } catch (const itk::ExceptionObject& e) {
-    throw InputError(path.string(), std::string("cannot read ") + formatName(f) +
-                                        " header: " + e.GetDescription());
+    throw InputError(path.string(),
+                     std::string("cannot read ") + formatName(f) + " header: " + firstLine(e));
   }
-  if (f == Format::Meta) {
-    checkMetaComplete(path, *io);
+  const std::uint64_t need = checkedImageBytes(*io, path);
+  if (meta) {
+    detail::checkMetaData(path, *meta, need);
   }
   if (f == Format::Nrrd || f == Format::SegNrrd) {
-    checkNrrdComplete(path, *io);
-  }
-  const unsigned dims = io->GetNumberOfDimensions();
-  if (dims < 2 || dims > 3) {
-    throw InputError(path.string(),
-                     "expected a 2-D or 3-D image, got " + std::to_string(dims) + " dimensions");
+    detail::checkNrrdData(path, need);
   }
   if (io->GetNumberOfComponents() < 1 || io->GetNumberOfComponents() > maxComponents) {
     throw InputError(path.string(),
@@ -449,7 +267,7 @@ typename ImageT::Pointer readImage(const fs::path& path, Format f, itk::ImageIOB
     reader->Update();
   } catch (const itk::ExceptionObject& e) {
     throw InputError(path.string(), std::string("cannot read ") + formatName(f) +
-                                        " voxels (truncated or corrupted?): " + e.GetDescription());
+                                        " voxels (truncated or corrupted?): " + firstLine(e));
   }
   typename ImageT::Pointer image = reader->GetOutput();
   image->DisconnectPipeline();
@@ -512,28 +330,64 @@ std::string trimmed(const char* s) {
   return r;
 }
 
+// The folder's files, sorted; subfolders are skipped, a FIFO or device is refused by type
+// (the scanner would block on it).
+std::vector<std::string> dicomFolderFiles(const fs::path& dir) {
+  std::vector<std::string> files;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (e.is_directory(ec)) {
+      continue;
+    }
+    requireRegularFile(e.path(), "DICOM file in a series folder");
+    files.push_back(e.path().string());
+  }
+  if (ec) {
+    throw InputError(dir.string(), "cannot list the folder: " + ec.message());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// A DICOM Part 10 file: "DICM" after the 128-byte preamble.
+bool hasDicomMagic(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::array<char, 132> head{};
+  in.read(head.data(), head.size());
+  return in.gcount() == 132 && std::string(head.data() + 128, 4) == "DICM";
+}
+
 HuVolume readDicomFolder(const fs::path& dir, const CtReadOptions& opt) {
   const std::string where = dir.string();
   // GDCM's warnings go to stderr and may quote header contents: keep them out of user logs.
   gdcm::Trace::WarningOff();
   gdcm::Trace::DebugOff();
   gdcm::Trace::ErrorOff();
-  gdcm::Directory d;
-  d.Load(dir.string(), false);
+  const std::vector<std::string> entries = dicomFolderFiles(dir);
   const gdcm::Tag tSeries(0x0020, 0x000e), tPos(0x0020, 0x0032), tOrient(0x0020, 0x0037),
       tModality(0x0008, 0x0060), tFrames(0x0028, 0x0008);
   gdcm::Scanner scanner;
   for (const auto& t : {tSeries, tPos, tOrient, tModality, tFrames}) {
     scanner.AddTag(t);
   }
-  if (d.GetFilenames().empty() || !scanner.Scan(d.GetFilenames())) {
+  if (entries.empty() || !scanner.Scan(entries)) {
     throw InputError(where, "folder holds no files readable as DICOM");
   }
 
   std::map<std::string, std::vector<std::string>> bySeries;
-  for (const auto& f : scanner.GetKeys()) {
+  for (const auto& f : entries) {
+    if (!scanner.IsKey(f.c_str())) {
+      if (hasDicomMagic(f)) {
+        throw InputError(f, "cannot parse as DICOM (truncated or corrupted)");
+      }
+      continue;  // not DICOM (notes, DICOMDIR-less extras)
+    }
     if (scanner.GetValue(f.c_str(), tPos) == nullptr) {
-      continue;  // not an image slice
+      if (trimmed(scanner.GetValue(f.c_str(), tModality)) == "CT") {
+        throw InputError(f, "CT file without ImagePositionPatient (truncated?); expected an "
+                            "image slice");
+      }
+      continue;  // not an image slice (structured report, presentation state, ...)
     }
     bySeries[trimmed(scanner.GetValue(f.c_str(), tSeries))].push_back(f);
   }
@@ -656,13 +510,14 @@ HuVolume readDicomFolder(const fs::path& dir, const CtReadOptions& opt) {
   for (const auto& s : slices) {
     names.push_back(s.file);
   }
+  detail::checkDicomSlices(names);
   reader->SetFileNames(names);
   try {
     reader->Update();
   } catch (const itk::ExceptionObject& e) {
     throw InputError(where, std::string("cannot read DICOM pixel data (truncated, corrupted or an "
                                         "unsupported transfer syntax?): ") +
-                                e.GetDescription());
+                                firstLine(e));
   }
   FloatImage::Pointer image = reader->GetOutput();
   Grid g = gridOf(*image);
@@ -826,10 +681,7 @@ void writeTyped(const fs::path& path, const Volume<T>& volume) {
 }  // namespace
 
 HuVolume readCt(const fs::path& path, const CtReadOptions& opt) {
-  std::error_code ec;
-  if (!fs::exists(path, ec)) {
-    throw InputError(path.string(), "file or folder not found");
-  }
+  requireFileOrFolder(path);
   const Format f = formatOf(path);
   switch (f) {
     case Format::Dicom:
@@ -853,10 +705,7 @@ LabelMap readLabels(const fs::path& path, const Grid& ctGrid) {
 }
 
 LabelMap readLabels(const fs::path& path) {
-  std::error_code ec;
-  if (!fs::exists(path, ec)) {
-    throw InputError(path.string(), "file or folder not found");
-  }
+  requireFileOrFolder(path);
   const Format f = formatOf(path);
   if (f == Format::Dicom || f == Format::Inv3) {
     throw InputError(path.string(), std::string(formatName(f)) +

@@ -4,7 +4,7 @@ find_package(nlohmann_json CONFIG REQUIRED)
 
 # The DICOM fixtures are written with ITK/GDCM by the test itself (never shared data copies).
 ablate_add_test(ablate_io_tests
-  SOURCES io_test.cpp dicom_test.cpp phantom_lesion_test.cpp
+  SOURCES io_test.cpp dicom_test.cpp phantom_lesion_test.cpp corrupt_input_test.cpp
   LIBS ablate::engine ${ITK_LIBRARIES} ZLIB::ZLIB
   LABELS io)
 target_include_directories(ablate_io_tests SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
