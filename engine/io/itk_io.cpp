@@ -383,9 +383,10 @@ HuVolume readDicomFolder(const fs::path& dir, const CtReadOptions& opt) {
       continue;  // not DICOM (notes, DICOMDIR-less extras)
     }
     if (scanner.GetValue(f.c_str(), tPos) == nullptr) {
-      if (trimmed(scanner.GetValue(f.c_str(), tModality)) == "CT") {
-        throw InputError(f, "CT file without ImagePositionPatient (truncated?); expected an "
-                            "image slice");
+      const std::string modality = trimmed(scanner.GetValue(f.c_str(), tModality));
+      if (modality == "CT" || (modality.empty() && hasDicomMagic(f))) {
+        throw InputError(f, "DICOM file without Modality or ImagePositionPatient (truncated?); "
+                            "expected a CT image slice");
       }
       continue;  // not an image slice (structured report, presentation state, ...)
     }

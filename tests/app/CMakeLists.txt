@@ -13,3 +13,16 @@ ablate_add_test(ablate_app_privacy_tests
   LIBS ablate_app ${ITK_LIBRARIES} ZLIB::ZLIB
   LABELS app)
 target_include_directories(ablate_app_privacy_tests SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
+
+# libFuzzer on the scenario loader (strict JSON reader + parseScenario), built with clang by
+# the script and run beside the HID fuzz test. It links the project's static libraries, so not
+# in the sanitize build (their g++ sanitizer runtime would clash with clang's).
+find_program(ABLATE_CLANGXX clang++)
+if(ABLATE_CLANGXX AND NOT ABLATE_SANITIZE)
+  add_test(NAME app_fuzz_scenario
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz_scenario.sh ${PROJECT_SOURCE_DIR}
+                   ${PROJECT_BINARY_DIR} 20)
+  set_tests_properties(app_fuzz_scenario PROPERTIES LABELS "app;devices" TIMEOUT 300)
+else()
+  message(STATUS "clang++ not found or a sanitize build: the scenario fuzz test is not registered")
+endif()
