@@ -1,7 +1,11 @@
 // Each slice of a DICOM series checked before ITK's series reader, which drops nothing but
 // pads a short slice: a truncated or short slice is an error naming its file and position.
 #include <algorithm>
+#include <array>
 #include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -25,7 +29,53 @@ unsigned attribute(const gdcm::DataSet& ds) {
   a.SetFromDataElement(ds.GetDataElement(tag));
   return unsigned(a.GetValue());
 }
+// Bytes present in `file` after the header of the (7fe0,0010) element that declares
+// `declared` bytes: the tag, then "OW"/"OB", 2 reserved bytes and a 4-byte length (explicit
+// VR), or the 4-byte length alone (implicit VR).
+std::uint64_t pixelBytesInFile(const std::string& file, std::uint64_t declared) {
+  std::ifstream in(file, std::ios::binary);
+  const std::string data{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  const std::string tag("\xE0\x7F\x10\x00", 4);
+  auto u32 = [&](std::size_t at) {
+    std::uint64_t v = 0;
+    for (std::size_t b = 0; b < 4; ++b) {
+      v |= std::uint64_t(static_cast<unsigned char>(data[at + b])) << (8 * b);
+    }
+    return v;
+  };
+  for (std::size_t at = data.find(tag); at != std::string::npos; at = data.find(tag, at + 1)) {
+    const bool explicitVr = at + 12 <= data.size() &&
+                            (data.compare(at + 4, 2, "OW") == 0 || data.compare(at + 4, 2, "OB") == 0);
+    const std::size_t start = at + (explicitVr ? 12 : 8);
+    if (start <= data.size() && u32(start - 4) == declared) {
+      return data.size() - start;
+    }
+  }
+  return declared;  // not found as written (another byte order): trust the parsed length
+}
+
 }  // namespace
+
+void checkDicomMeta(const std::string& file, std::uint64_t fileBytes) {
+  std::ifstream in(file, std::ios::binary);
+  std::array<unsigned char, 144> head{};
+  in.read(reinterpret_cast<char*>(head.data()), head.size());
+  const auto got = std::size_t(in.gcount());
+  if (got < 132 || std::memcmp(head.data() + 128, "DICM", 4) != 0) {
+    return;  // not a DICOM Part 10 file
+  }
+  if (got < 144) {
+    throw InputError(file, "truncated DICOM file (" + std::to_string(fileBytes) + " bytes)");
+  }
+  // (0002,0000) UL: the length of the file meta information that follows it.
+  const bool groupLength = head[132] == 2 && head[133] == 0 && head[134] == 0 && head[135] == 0 &&
+                           head[136] == 'U' && head[137] == 'L';
+  const std::uint64_t length = std::uint64_t(head[140]) | std::uint64_t(head[141]) << 8 |
+                               std::uint64_t(head[142]) << 16 | std::uint64_t(head[143]) << 24;
+  if (groupLength && fileBytes < 144 + length) {
+    throw InputError(file, "truncated DICOM file: it ends inside its file meta information");
+  }
+}
 
 void checkDicomSlices(const std::vector<std::string>& files) {
   const std::string count = std::to_string(files.size());
@@ -59,6 +109,15 @@ void checkDicomSlices(const std::vector<std::string>& files) {
       throw InputError(where, "Rows, Columns or BitsAllocated missing or not a whole byte count");
     }
     const std::uint64_t need = std::uint64_t(rows) * cols * samples * (bits / 8);
+    // GDCM keeps the declared length of a value cut short by the end of the file: count the
+    // bytes that are really there after the pixel data element's header.
+    const std::uint64_t present = pixelBytesInFile(files[i], bytes->GetLength());
+    if (present < need) {
+      throw InputError(where, "truncated: pixel data holds " + std::to_string(present) +
+                                  " of the " + std::to_string(need) + " bytes Rows x Columns (" +
+                                  std::to_string(rows) + " x " + std::to_string(cols) +
+                                  ") needs");
+    }
     if (bytes->GetLength() < need) {
       throw InputError(where, "pixel data holds " + std::to_string(bytes->GetLength()) +
                                   " bytes; Rows x Columns (" + std::to_string(rows) + " x " +

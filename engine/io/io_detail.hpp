@@ -34,6 +34,9 @@ void checkMetaData(const std::filesystem::path& path, const MetaHeader& header,
 // the header, which opens them) and holding at least `needBytes`.
 void checkNrrdData(const std::filesystem::path& path, std::uint64_t needBytes);
 
+// A DICOM Part 10 file (one with "DICM" at byte 128) is not cut inside its file meta
+// information, where GDCM asserts instead of failing.
+void checkDicomMeta(const std::string& file, std::uint64_t fileBytes);
 // Each slice file of a DICOM series parses and holds Rows x Columns x samples x bits of pixel
 // data (uncompressed transfer syntaxes); the error names the file and the slice.
 void checkDicomSlices(const std::vector<std::string>& files);

@@ -340,6 +340,7 @@ std::vector<std::string> dicomFolderFiles(const fs::path& dir) {
       continue;
     }
     requireRegularFile(e.path(), "DICOM file in a series folder");
+    detail::checkDicomMeta(e.path().string(), e.file_size(ec));
     files.push_back(e.path().string());
   }
   if (ec) {

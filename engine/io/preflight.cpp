@@ -10,6 +10,7 @@
 #include <cstring>
 #include <fstream>
 #include <istream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -239,7 +240,8 @@ std::uint64_t dataBytes(const fs::path& header, const std::vector<fs::path>& fil
     have += inflatedSize(in, complete);
     if (!complete) {
       throw InputError(header.string(),
-                       "compressed data in " + f.string() + " is corrupted or truncated");
+                       "cannot read: compressed data in " + f.string() +
+                           " is corrupted or truncated");
     }
   }
   return have;
@@ -295,11 +297,11 @@ struct NiftiReader {
 
 // Offsets of the NIfTI-1 (348-byte) and NIfTI-2 (540-byte) header fields used here.
 struct NiftiLayout {
-  std::size_t dim, dimWidth, bitpix, pixdim, voxOffset, qformCode, sformCode, quatern, srow;
+  std::size_t dim, dimWidth, datatype, bitpix, pixdim, voxOffset, qformCode, sformCode, quatern, srow;
   bool wide;  // doubles (NIfTI-2) or floats (NIfTI-1)
 };
-constexpr NiftiLayout kNifti1{40, 2, 72, 76, 108, 252, 254, 256, 280, false};
-constexpr NiftiLayout kNifti2{16, 8, 14, 104, 168, 344, 348, 352, 400, true};
+constexpr NiftiLayout kNifti1{40, 2, 70, 72, 76, 108, 252, 254, 256, 280, false};
+constexpr NiftiLayout kNifti2{16, 8, 12, 14, 104, 168, 344, 348, 352, 400, true};
 
 void checkNiftiGeometry(const NiftiReader& r, const NiftiLayout& l, std::size_t dims,
                         const std::string& where) {
@@ -339,30 +341,94 @@ void checkNiftiGeometry(const NiftiReader& r, const NiftiLayout& l, std::size_t 
 
 }  // namespace
 
+namespace {
+
+// Finds the first non-finite float32/float64 voxel in a byte stream fed chunk by chunk:
+// nifti1_io turns NaN and inf into 0 silently, the NRRD reader passes them on to be refused.
+class NonFiniteScan {
+ public:
+  NonFiniteScan(std::uint64_t begin, std::uint64_t end, unsigned width, bool swap)
+      : begin_(begin), end_(end), width_(width), swap_(swap) {}
+  void feed(const unsigned char* p, std::size_t n, std::uint64_t pos) {
+    if (width_ == 0 || found_) {
+      return;
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint64_t at = pos + i;
+      if (at < begin_ || at >= end_) {
+        continue;
+      }
+      part_[len_++] = p[i];
+      if (len_ == width_) {
+        len_ = 0;
+        if (swap_) {
+          std::reverse(part_.begin(), part_.begin() + width_);
+        }
+        double v = 0.0;
+        if (width_ == 4) {
+          float x = 0.0F;
+          std::memcpy(&x, part_.data(), 4);
+          v = double(x);
+        } else {
+          std::memcpy(&v, part_.data(), 8);
+        }
+        if (!std::isfinite(v)) {
+          found_ = true;
+          index_ = (at + 1 - begin_) / width_ - 1;
+          return;
+        }
+      }
+    }
+  }
+  [[nodiscard]] bool found() const { return found_; }
+  [[nodiscard]] std::uint64_t index() const { return index_; }
+
+ private:
+  std::uint64_t begin_, end_;
+  unsigned width_;
+  bool swap_;
+  std::array<unsigned char, 8> part_{};
+  unsigned len_ = 0;
+  bool found_ = false;
+  std::uint64_t index_ = 0;
+};
+
+// Reads up to `n` bytes into `out`; false on a gzip error.
+bool gzFill(gzFile f, std::vector<unsigned char>& out, std::size_t n) {
+  out.resize(n);
+  std::size_t got = 0;
+  while (got < n) {
+    const int r = gzread(f, out.data() + got, unsigned(n - got));
+    if (r < 0) {
+      return false;
+    }
+    if (r == 0) {
+      break;
+    }
+    got += std::size_t(r);
+  }
+  out.resize(got);
+  return true;
+}
+
+}  // namespace
+
 void checkNiftiFile(const fs::path& path) {
   const std::string where = path.string();
   requireRegularFile(path, "NIfTI image");
-  gzFile f = gzopen(where.c_str(), "rb");
+  std::unique_ptr<gzFile_s, int (*)(gzFile)> f(gzopen(where.c_str(), "rb"), gzclose);
   if (f == nullptr) {
     throw InputError(where, "cannot open");
   }
-  std::vector<unsigned char> buf(1U << 16);
+  auto gzFailed = [&] {
+    int err = Z_OK;
+    const char* msg = gzerror(f.get(), &err);
+    return InputError(where, "cannot read NIfTI: corrupted or truncated gzip stream (" +
+                                 std::string(msg == nullptr ? "" : msg) + ")");
+  };
   std::vector<unsigned char> head;
-  std::uint64_t total = 0;
-  int got = 0;
-  while ((got = gzread(f, buf.data(), unsigned(buf.size()))) > 0) {
-    if (head.size() < 540) {
-      head.insert(head.end(), buf.begin(),
-                  buf.begin() + std::min<int>(got, int(540 - head.size())));
-    }
-    total += std::uint64_t(got);
-  }
-  int err = Z_OK;
-  const char* msg = gzerror(f, &err);
-  const std::string zmsg = msg == nullptr ? "" : msg;
-  gzclose(f);
-  if (got < 0 || (err != Z_OK && err != Z_STREAM_END)) {
-    throw InputError(where, "cannot read NIfTI: corrupted or truncated gzip stream (" + zmsg + ")");
+  if (!gzFill(f.get(), head, 540)) {
+    throw gzFailed();
   }
   if (head.size() < 348) {
     throw InputError(where, "cannot read NIfTI: file shorter than a NIfTI header");
@@ -393,15 +459,31 @@ void checkNiftiFile(const fs::path& path) {
   checkNiftiGeometry(r, l, std::size_t(dims), where);
   const std::uint64_t bitpix = r.u(l.bitpix, 2);
   const double off = l.wide ? double(r.s(l.voxOffset, 8)) : r.f(l.voxOffset, false);
-  if (!std::isfinite(off) || off < 0.0 || off > double(total)) {
+  if (!std::isfinite(off) || off < 0.0 || off > 0x1p62) {
     throw InputError(where, "cannot read NIfTI: vox_offset " + std::to_string(off) +
-                                " lies outside the file");
+                                " is not a byte offset");
   }
   const std::uint64_t voxOffset = std::uint64_t(std::max(hdr == 348 ? 352.0 : 544.0, off));
   const std::uint64_t need = voxOffset + voxels * (bitpix / 8);
+  const std::uint64_t datatype = r.u(l.datatype, 2);  // 16: float32, 64: float64
+  NonFiniteScan scan(voxOffset, need, datatype == 16 ? 4 : datatype == 64 ? 8 : 0, r.swap);
+  scan.feed(head.data(), head.size(), 0);
+  std::uint64_t total = head.size();
+  std::vector<unsigned char> buf;
+  do {
+    if (!gzFill(f.get(), buf, 1U << 16)) {
+      throw gzFailed();
+    }
+    scan.feed(buf.data(), buf.size(), total);
+    total += buf.size();
+  } while (!buf.empty());
   if (total < need) {
     throw InputError(where, "cannot read NIfTI: truncated, " + std::to_string(total) +
                                 " bytes of " + std::to_string(need) + " expected");
+  }
+  if (scan.found()) {
+    throw InputError(where, "image contains a non-finite value (voxel " +
+                                std::to_string(scan.index()) + " is NaN or infinite)");
   }
 }
 
@@ -413,6 +495,7 @@ struct MetaFields {
   int ndims = 0;
   std::string dataSpec;
   bool compressed = false;
+  long long compressedSize = -1;
   long long headerSize = 0;
 };
 
@@ -434,6 +517,12 @@ void checkMetaField(const std::string& key, const std::string& value, MetaFields
   const bool matrix = key == "TransformMatrix" || key == "Rotation" || key == "Orientation";
   if (key == "CompressedData") {
     m.compressed = lower(value) == "true";
+  } else if (key == "CompressedDataSize") {
+    const auto v = numbersOf(value, where, field);
+    if (v.size() != 1 || v[0] != std::floor(v[0]) || v[0] < 1.0 || v[0] > 0x1p62) {
+      throw InputError(where, field + " = " + value + ": expected a byte count");
+    }
+    m.compressedSize = static_cast<long long>(v[0]);
   } else if (key == "HeaderSize") {
     const auto v = numbersOf(value, where, field);
     if (v.size() != 1 || v[0] != std::floor(v[0]) || v[0] < -1.0 || v[0] > 1e15) {
@@ -507,6 +596,10 @@ MetaHeader checkMetaHeader(const fs::path& path) {
   }
   if (m.ndims == 0 || !dims || m.dataSpec.empty()) {
     throw InputError(where, "MetaImage header lacks NDims, DimSize or ElementDataFile");
+  }
+  if (m.compressed && m.compressedSize < 0 && m.dataSpec == "LOCAL") {
+    throw InputError(where, "CompressedData = True without CompressedDataSize (MetaIO cannot "
+                            "read it)");
   }
   MetaHeader h;
   h.compressed = m.compressed;

@@ -25,6 +25,7 @@
 namespace fs = std::filesystem;
 using ablate::Grid;
 using ablate::InputError;
+using ::testing::AnyOf;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
@@ -170,7 +171,11 @@ TEST(CorruptImages, NonFiniteNiftiVoxelsAreRejectedLikeNrrd) {
       const std::string e = ctError(p);
       expectOneLineNaming(e, p);
       EXPECT_THAT(e, HasSubstr("non-finite")) << ext;
-      EXPECT_THAT(labelsError(p), HasSubstr(p.string() + ": label value")) << ext;
+      const std::string l = labelsError(p);
+      expectOneLineNaming(l, p);
+      EXPECT_THAT(l, AnyOf(HasSubstr("non-finite"), HasSubstr("label value nan"),
+                           HasSubstr("label value inf"), HasSubstr("label value -nan")))
+          << ext;
     }
   }
 }
@@ -238,7 +243,11 @@ TEST(CorruptImages, MetaImageImpossibleDimensionsAreOneError) {
 // Class 1: garbage or short compressed MetaImage data is an error, not exit 0.
 TEST(CorruptImages, MetaImageGarbageCompressedDataIsOneError) {
   const fs::path p = dir() / "garbage.mha";
-  const std::string head = kMhaHead + "CompressedData = True\nElementDataFile = LOCAL\n";
+  auto headOf = [](std::size_t n) {
+    return kMhaHead + "CompressedData = True\nCompressedDataSize = " + std::to_string(n) +
+           "\nElementDataFile = LOCAL\n";
+  };
+  std::string head = headOf(200);
   std::string garbage(200, '\0');
   for (std::size_t i = 0; i < garbage.size(); ++i) {
     garbage[i] = char((i * 7919U) % 251U);
@@ -255,17 +264,19 @@ TEST(CorruptImages, MetaImageGarbageCompressedDataIsOneError) {
   compress(reinterpret_cast<Bytef*>(z.data()), &n, reinterpret_cast<const Bytef*>(raw.data()),
            uLong(raw.size()));
   z.resize(n);
-  writeMha(p, head, z.substr(0, z.size() / 2));
+  writeMha(p, headOf(z.size() / 2), z.substr(0, z.size() / 2));
   EXPECT_THAT(ctError(p), HasSubstr("is corrupted or truncated"));
   uLongf m = compressBound(10);
   std::string small(m, '\0');
   compress(reinterpret_cast<Bytef*>(small.data()), &m, reinterpret_cast<const Bytef*>(raw.data()),
            10);
   small.resize(m);
-  writeMha(p, head, small);
+  writeMha(p, headOf(small.size()), small);
   EXPECT_THAT(ctError(p), HasSubstr(p.string() + ": cannot read MetaImage: truncated, 10 bytes of "
                                                  "48 expected"));
-  writeMha(p, head, z);  // the intact stream reads
+  writeMha(p, kMhaHead + "CompressedData = True\nElementDataFile = LOCAL\n", z);
+  EXPECT_THAT(ctError(p), HasSubstr("without CompressedDataSize"));  // MetaIO reads zeros
+  writeMha(p, headOf(z.size()), z);  // the intact stream reads
   EXPECT_EQ(ablate::io::readCt(p).at(3, 2, 1), 0x0202);
 }
 
