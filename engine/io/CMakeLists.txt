@@ -9,6 +9,7 @@ add_library(ablate_io OBJECT
   itk_io.cpp
   inv3.cpp
   preflight.cpp
+  nifti_check.cpp
   dicom_check.cpp
 )
 target_include_directories(ablate_io SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})

@@ -1,6 +1,7 @@
 #pragma once
 // Internal to engine/io: readers that do not go through ITK, and the checks that run before
 // ITK sees a file (ITK aborts on a NaN sform, spins on a negative NDims, pads short data).
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -9,6 +10,20 @@
 #include "ablate/tissue.hpp"
 
 namespace ablate::io::detail {
+
+// Limits on what a header may make the checks read (stated in scenarios/README.md).
+struct HeaderPolicy {
+  std::size_t maxHeaderBytes = 1U << 20;   // a MetaImage/NRRD header, up to its data
+  std::size_t maxDataFiles = 100000;       // files in a LIST or a %d pattern
+  long long maxDimension = 1LL << 31;      // voxels along one axis
+};
+constexpr HeaderPolicy kPolicy{};
+
+// InputError(where, "FIELD: expected finite numbers, got ...") for a non-finite value.
+void requireFinite(const std::vector<double>& v, const std::string& where,
+                   const std::string& field);
+// A 3x3 (row-major) matrix is invertible: |det| not tiny against the product of its row norms.
+bool invertible3(const std::array<double, 9>& m);
 // InVesalius project (.inv3): a gzip tar with main.plist and raw int16 matrix.dat.
 HuVolume readInv3(const std::filesystem::path& path);
 

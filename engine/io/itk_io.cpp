@@ -218,6 +218,8 @@ std::uint64_t checkedImageBytes(const itk::ImageIOBase& io, const fs::path& path
 // Reads header only, checks a scalar 2-D/3-D image (or `maxComponents` components) whose
 // geometry is finite and whose data files hold every voxel.
 itk::ImageIOBase::Pointer readHeader(const fs::path& path, Format f, unsigned maxComponents = 1) {
+  // ITK's warnings are several lines with object addresses; the checks here say it in one.
+  itk::Object::GlobalWarningDisplayOff();
   requireFile(path, f);
   std::optional<detail::MetaHeader> meta;
   if (f == Format::Nifti) {
@@ -670,7 +672,7 @@ void writeTyped(const fs::path& path, const Volume<T>& volume) {
   } catch (const itk::ExceptionObject& e) {
     std::error_code ec;
     fs::remove(tmp, ec);
-    throw InputError(where, std::string("cannot write: ") + e.GetDescription());
+    throw InputError(where, std::string("cannot write: ") + firstLine(e));
   }
   std::error_code ec;
   fs::rename(tmp, path, ec);
