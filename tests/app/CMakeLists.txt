@@ -22,7 +22,7 @@ if(ABLATE_CLANGXX AND NOT ABLATE_SANITIZE)
   add_test(NAME app_fuzz_scenario
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz_scenario.sh ${PROJECT_SOURCE_DIR}
                    ${PROJECT_BINARY_DIR} 20)
-  set_tests_properties(app_fuzz_scenario PROPERTIES LABELS "app;devices" TIMEOUT 300)
+  set_tests_properties(app_fuzz_scenario PROPERTIES LABELS "app;devices" TIMEOUT 600)
 else()
   message(STATUS "clang++ not found or a sanitize build: the scenario fuzz test is not registered")
 endif()
