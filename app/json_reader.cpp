@@ -312,6 +312,10 @@ nlohmann::json parseJsonText(const std::string& text, const std::string& file) {
 }
 
 nlohmann::json readJsonFile(const std::string& file) {
+  std::error_code missing;
+  if (!std::filesystem::exists(file, missing)) {
+    throw InputError(file, "cannot open the file: not found");
+  }
   requireRegularFile(file, "JSON");
   std::error_code ec;
   const std::uintmax_t size = std::filesystem::file_size(file, ec);

@@ -163,7 +163,7 @@ TEST(StrictJson, ScenarioThatIsNotARegularFileIsRefusedByType) {
   EXPECT_THAT(jsonError(fifo), HasSubstr(fifo.string() + ": is a FIFO (named pipe)"));
   EXPECT_THAT(jsonError(dir()), HasSubstr(dir().string() + ": is a folder"));
   EXPECT_THAT(jsonError("/dev/zero"), HasSubstr("/dev/zero: is a device"));
-  EXPECT_THAT(jsonError(dir() / "absent.json"), HasSubstr("absent.json: file not found"));
+  EXPECT_THAT(jsonError(dir() / "absent.json"), HasSubstr("absent.json: cannot open the file: not found"));
   const Exit e = runCli("validate " + dir().string());
   EXPECT_EQ(e.code, 2);
   EXPECT_THAT(e.err, HasSubstr(dir().string() + ": is a folder"));
