@@ -10,6 +10,7 @@
 
 #include "ablate/error.hpp"
 #include "session.hpp"
+#include "shared_data.hpp"
 
 using namespace ablate;
 using namespace ablate::app;
@@ -70,7 +71,7 @@ TEST(Scenario, ValidScenarioParses) {
   EXPECT_EQ(s.score.critical, std::vector<std::string>{"vessel"});
   EXPECT_DOUBLE_EQ(s.score.marginMm, 5.0);  // default
   const Case c = loadCase(s);
-  EXPECT_GT(c.tumourLabel, 0);
+  EXPECT_EQ(c.tumourLabel, 3);  // the liver phantom's labels: body 1, liver 2, tumour 3, vessel 4
   EXPECT_GE(c.tumourClass, 0);
   EXPECT_EQ(c.criticalLabels.count("vessel"), 1u);
 }
@@ -194,15 +195,27 @@ TEST(Scenario, SchemaNamesEveryTopLevelKeyTheParserAccepts) {
 }
 
 TEST(Scenario, EveryLibraryScenarioParses) {
-  int n = 0;
+  int n = 0, files = 0, missing = 0;
   for (const auto& e : fs::directory_iterator(fs::path(ABLATE_SOURCE_DIR) / "scenarios")) {
     if (e.path().extension() != ".json" || e.path().filename() == "scenario.schema.json") continue;
+    ++files;
     const json j = json::parse(std::ifstream(e.path()));
     if (j.at("volume").contains("path") &&
-        !fs::exists(e.path().parent_path() / j["volume"]["path"].get<std::string>()))
-      continue;  // the Debian head CT before cmake/setup-debian.sh ran (covered by run_test)
+        !fs::exists(e.path().parent_path() / j["volume"]["path"].get<std::string>())) {
+      // The Debian head CT before cmake/setup-debian.sh ran: a skip in a user's clone, a
+      // failure under CI.
+      ++missing;
+      if (ablate::testing::sharedDataRequired())
+        ADD_FAILURE() << e.path() << ": volume.path missing (ABLATE_REQUIRE_SHARED_DATA=1): run "
+                      << "cmake/setup-debian.sh";
+      continue;
+    }
     EXPECT_NO_THROW((void)parseScenario(e.path())) << e.path();
     ++n;
   }
-  EXPECT_GE(n, 5);
+  // The library: default, hard-cube, head-strip, hifu-liver, layered-sphere, liver-rf and
+  // vessel-heat-sink; every one parses unless its CT is missing outside CI.
+  EXPECT_EQ(files, 7);
+  EXPECT_EQ(n + missing, files);
+  if (ablate::testing::sharedDataRequired()) EXPECT_EQ(n, files);
 }

@@ -23,7 +23,7 @@ if(ABLATE_CLANGXX)
   add_test(NAME devices_fuzz_hid
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}
                    ${ABLATE_SHARED_DIR} 20)
-  set_tests_properties(devices_fuzz_hid PROPERTIES LABELS devices TIMEOUT 300)
+  set_tests_properties(devices_fuzz_hid PROPERTIES LABELS "devices;fuzz" TIMEOUT 300)
 else()
   message(WARNING "clang++ not found: the HID fuzz test is not registered")
 endif()
@@ -40,10 +40,20 @@ if(ABLATE_HAVE_HIDAPI AND PKG_CONFIG_FOUND)
     target_link_libraries(devices_umockdev_test PRIVATE ablate::devices PkgConfig::UMOCKDEV ablate_defaults
                                                         GTest::gtest GTest::gtest_main)
     target_compile_definitions(devices_umockdev_test PRIVATE ABLATE_SHARED_DIR="${ABLATE_SHARED_DIR}")
-    add_test(NAME devices_umockdev_hidapi COMMAND ${ABLATE_UMOCKDEV_WRAPPER} $<TARGET_FILE:devices_umockdev_test>)
-    # The preload library comes before the sanitizer runtime; ASan must be told that is fine.
-    set_tests_properties(devices_umockdev_hidapi PROPERTIES LABELS "devices;shared-data" TIMEOUT 120
-                         ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0")
+    # One ctest test per family (labels `umockdev`, `hotplug`), so .ci/run can count them
+    # (tests/expected-labels.txt). A filter matching nothing would pass: "Running 0 tests" fails it.
+    function(ablate_umockdev_test tname filter family)
+      add_test(NAME ${tname} COMMAND ${ABLATE_UMOCKDEV_WRAPPER} $<TARGET_FILE:devices_umockdev_test>
+                                     --gtest_filter=${filter})
+      # The preload library comes before the sanitizer runtime; ASan must be told that is fine.
+      set_tests_properties(${tname} PROPERTIES LABELS "devices;shared-data;${family}" TIMEOUT 120
+                           ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0"
+                           FAIL_REGULAR_EXPRESSION "Running 0 tests")
+    endfunction()
+    ablate_umockdev_test(devices_umockdev_hidapi "HidapiUnderUmockdev.*" umockdev)
+    if(ABLATE_HAVE_LIBUSB)
+      ablate_umockdev_test(devices_umockdev_hotplug "LibusbUnderUmockdev.*" hotplug)
+    endif()
   else()
     message(STATUS "umockdev not found: the hidapi end-to-end test is not built")
   endif()

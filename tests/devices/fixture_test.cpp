@@ -7,6 +7,7 @@
 
 #include "ablate/devices/hid_descriptor.hpp"
 #include "ablate/devices/hid_files.hpp"
+#include "ablate/devices/hid_live.hpp"
 #include "ablate/devices/hid_tool.hpp"
 #include "ablate/devices/open.hpp"
 #include "ablate/error.hpp"
@@ -215,12 +216,20 @@ TEST(OpenDevice, SpecsOpenTheRightSourceOrNameTheProblem) {
   }
   EXPECT_EQ(reports, 1273U);
   EXPECT_EQ(dev->poll(40.0).status, DeviceStatus::Ended);
-  for (const char* bad : {"tablet", "replay:", "hid:/dev/no-such-hidraw", "replay:/no/such/file.jsonl"}) {
+  // Each error starts with what it could not open and says why.
+  const std::pair<const char*, const char*> bad[] = {
+      {"tablet", "tablet: unknown device (expected hid, hid:PATH, replay:FILE or hidrec:FILE)"},
+      {"replay:", "replay:: unknown device"},
+      {"hid:/dev/no-such-hidraw",
+       hidBackendAvailable() ? "/dev/no-such-hidraw: cannot open to read its report descriptor"
+                             : "/dev/no-such-hidraw: this build has no hidapi backend"},
+      {"replay:/no/such/file.jsonl", "/no/such/file.jsonl: cannot open recording"}};
+  for (const auto& [spec, message] : bad) {
     try {
-      (void)openDevice(bad);
-      ADD_FAILURE() << bad << " opened";
+      (void)openDevice(spec);
+      ADD_FAILURE() << spec << " opened";
     } catch (const ablate::InputError& e) {
-      EXPECT_FALSE(std::string(e.what()).empty());
+      EXPECT_EQ(std::string(e.what()).rfind(message, 0), 0U) << spec << ": " << e.what();
     }
   }
 }

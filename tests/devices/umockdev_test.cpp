@@ -221,10 +221,19 @@ TEST(HidapiUnderUmockdev, EnumeratesOpensReadsAndDropsEnergyOnUnplug) {
   ASSERT_TRUE(waitFor([&] { return dev.poll(now()).state.energyOn; }));
   ASSERT_TRUE(waitFor([&] { return fake.drained(); }));  // the reader is blocked in hid_read again
   fake.unplug();
-  const double tickS = 0.05;
-  std::this_thread::sleep_for(std::chrono::duration<double>(tickS));
-  const auto after = dev.poll(now());  // the first tick after the unplug
-  EXPECT_EQ(after.status, DeviceStatus::Disconnected);
+  // Poll (with a deadline, not a fixed sleep) until the reader thread has seen the error: the
+  // tick that reports Disconnected is the one that turns energy off, and every tick before it
+  // still saw a live device holding its switch.
+  DeviceSample after;
+  int liveTicks = 0;
+  ASSERT_TRUE(waitFor([&] {
+    after = dev.poll(now());
+    if (after.status != DeviceStatus::Disconnected) {
+      ++liveTicks;
+      EXPECT_TRUE(after.state.energyOn) << "tick " << liveTicks << " before the disconnect was seen";
+    }
+    return after.status == DeviceStatus::Disconnected;
+  }));
   EXPECT_FALSE(after.state.energyOn);
   ASSERT_FALSE(dev.events().empty());
   EXPECT_NE(dev.events().back().message.find("energy off"), std::string::npos) << dev.events().back().message;

@@ -753,5 +753,8 @@ TEST(ChangeTracking, OnlyBricksTheBeamTouchedAreMarked) {
   for (std::uint32_t v : st.brickVersion()) changed += v == 1 ? 1 : 0;
   EXPECT_GT(changed, 0u);
   EXPECT_LT(changed, 40u);  // a 4 mm wide beam in one corner column of 8×8×8 bricks
-  EXPECT_LE(st.stateBytes(), 8 * st.grid().voxelCount());
+  // README: 5 bytes per voxel (float energy + tissue class byte); per 8³ brick a version
+  // (4 bytes) and a class summary (2 bytes), 6/512 of a byte more per voxel.
+  EXPECT_EQ(st.stateBytes(), 5 * st.grid().voxelCount() + 6 * st.brickVersion().size());
+  EXPECT_EQ(st.brickVersion().size(), 8U * 8U * 8U);
 }

@@ -71,13 +71,26 @@ TEST(Cli, PlantAddsALesionWithTheNextFreeLabel) {
   EXPECT_THAT(out, HasSubstr("label 2"));  // slab uses 1
   const auto hu = ablate::io::readCt(pct);
   const auto labels = ablate::io::readLabels(plab, hu.grid());
-  std::size_t n = 0;
+  // The slab is a uniform 50 HU, so its median is 50 and the lesion's target 50 − 30 = 20 HU.
+  // Labelled voxels lie inside the surface, where the 1.5 mm smoothstep weight is at least ½:
+  // 50 − 30·w is in [20, 35]. At least 0.75 mm inside (ρ ≤ 1 − 0.75/5 over radii ≥ 5 mm), w = 1.
+  std::size_t n = 0, deep = 0;
   for (std::size_t i = 0; i < hu.size(); ++i) {
+    const glm::dvec3 q =
+        (hu.grid().indexToWorld(glm::dvec3(hu.grid().indexOf(i))) - glm::dvec3(1, -2, 0.5)) /
+        glm::dvec3(8, 6, 5);
     if (labels.labels[i] == 2) {
       ++n;
-      EXPECT_LT(hu[i], 50);
+      EXPECT_GE(hu[i], 20);
+      EXPECT_LE(hu[i], 35);
+    }
+    if (glm::length(q) <= 0.85) {
+      ++deep;
+      EXPECT_EQ(labels.labels[i], 2);
+      EXPECT_EQ(hu[i], 20);
     }
   }
+  EXPECT_GT(deep, 0U);
   EXPECT_NEAR(double(n), 4.0 / 3.0 * M_PI * 8 * 6 * 5, 200.0);
   EXPECT_NE(runAblate("plant " + ct.string() +
                           " --center 0,0,0 --radii 1,1 --out a.nrrd --labels-out b.nrrd",

@@ -178,7 +178,10 @@ TEST(Dicom, TruncatedSliceIsAnInputError) {
   ASSERT_TRUE(fs::exists(victim));
   fs::resize_file(victim, fs::file_size(victim) / 2);
   const std::string e = errorOf(d);
-  EXPECT_THAT(e, HasSubstr(d.string()));
+  // Today the reader names the folder only; the truncated file itself (slice99.dcm) is not yet
+  // named (the truncated-DICOM reader is being changed to fail loudly, naming the file: extend
+  // this then with HasSubstr(victim.string())).
+  EXPECT_THAT(e, HasSubstr(d.string() + ":"));
   EXPECT_NE(e, "(no error)");
   fs::remove_all(d);
 }

@@ -103,14 +103,31 @@ TEST(SharedCt, LesionPlantedInRealLiverTakesContrastFromItsSurroundings) {
   s.label = 200;
   const std::size_t planted = ablate::plantLesion(ct, seg.labels, s);
   EXPECT_GT(planted, 0U);
-  double dIn = 0.0;
-  std::size_t m = 0;
+  // The surroundings' median M, over the ring plantLesion samples: from the smooth edge's
+  // outer side (0.75 mm out) to max(3 mm, two voxel diagonals) beyond it.
+  const auto& g = ct.grid();
+  const double edgeOutMm = 0.5 * s.edgeMm;
+  const double ringMm = std::max(3.0, 2.0 * glm::length(g.spacingMm));
+  std::vector<double> ring;
   for (std::size_t i = 0; i < ct.size(); ++i) {
-    if (seg.labels[i] == 200) {
-      dIn += double(ct[i]);
-      ++m;
+    const double d = glm::length(g.indexToWorld(glm::dvec3(g.indexOf(i))) - c) - 12.0;
+    if (d > edgeOutMm && d <= edgeOutMm + ringMm) ring.push_back(double(before[i]));
+  }
+  ASSERT_FALSE(ring.empty());
+  std::nth_element(ring.begin(), ring.begin() + std::ptrdiff_t(ring.size() / 2), ring.end());
+  const double medianHu = ring[ring.size() / 2];
+  // Deep inside (past the smooth edge) a voxel becomes M + contrast + ½·(old − M), rounded:
+  // 2·new − old = M + 2·contrast, within the rounding of new (±½ HU, so ±1 here).
+  std::size_t deep = 0;
+  for (std::size_t i = 0; i < ct.size(); ++i) {
+    const double d = glm::length(g.indexToWorld(glm::dvec3(g.indexOf(i))) - c) - 12.0;
+    if (d <= -edgeOutMm) {
+      ++deep;
+      EXPECT_EQ(seg.labels[i], 200);
+      EXPECT_NEAR(2.0 * double(ct[i]) - double(before[i]), medianHu + 2.0 * s.contrastHu, 1.0)
+          << "voxel " << i;
     }
   }
-  // Surroundings are liver (about 45 HU): the lesion sits about 40 HU below.
-  EXPECT_NEAR(dIn / double(m), 45.0 - 40.0, 15.0);
+  ASSERT_GT(deep, 0U);
+  EXPECT_EQ(s.contrastHu, -40.0);  // the default this test was written for
 }

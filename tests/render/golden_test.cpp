@@ -34,8 +34,8 @@ void checkGolden(const std::string& name, const Image& rendered) {
   const fs::path golden = fs::path(ABLATE_SOURCE_DIR) / "tests/render/golden" / (name + ".png");
   if (updating()) {
     images::writePng(golden, img);
-    std::cout << "updated " << golden << "\n";
-    return;
+    // Reported as skipped, never as passed: an update compares nothing.
+    GTEST_SKIP() << "updated " << golden << " (ABLATE_UPDATE_GOLDEN=1): nothing was compared";
   }
   ASSERT_TRUE(fs::exists(golden)) << golden
                                   << " is missing; regenerate with ABLATE_UPDATE_GOLDEN=1";

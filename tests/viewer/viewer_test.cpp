@@ -198,24 +198,31 @@ TEST(Viewer, ScoreEqualsAblateRunReport) {
 TEST(Viewer, ClosingMidSessionLeavesAValidRecording) {
   const app::Scenario s = scenario("layered-sphere.json");
   const fs::path file = tempDir("record") / "tool.jsonl";
-  std::int64_t stepsSeen = 0;
+  std::int64_t stepsRun = 0;
   {
     viewer::ViewerOptions o;
     o.viewPx = 96;
-    o.speed = 20.0;  // 0.5 s steps at 40 per second: 30 s take 1.5 s, so closing cuts it
+    // Paced at 20 simulated s per wall s, 600 s cannot end in less than 30 s of wall time, so
+    // stopping after 5 steps cuts it on any machine (a slow one only runs fewer steps).
+    o.speed = 20.0;
+    o.durationS = 600.0;
     o.visible = false;
     o.ui = false;
     o.recordTo = file;
     viewer::Viewer v(s, std::move(o));
     while (v.session().status().steps < 5) ASSERT_TRUE(v.frame());
-    stepsSeen = v.session().status().steps;
     glfwSetWindowShouldClose(v.window(), GLFW_TRUE);
     EXPECT_FALSE(v.frame());
-  }  // closes: the simulation stops after its step in progress
+    v.session().stop();  // what closing does: stops after the step in progress
+    const viewer::LiveStatus st = v.session().status();
+    stepsRun = st.steps;
+    EXPECT_FALSE(st.finished);
+    EXPECT_LT(st.steps, st.stepsTotal);
+  }
   const devices::Recording r = devices::readRecording(file);
   EXPECT_FALSE(r.truncated);
-  ASSERT_GE(std::int64_t(r.samples.size()), stepsSeen);
-  EXPECT_LT(r.samples.size(), 60U);  // cut mid-session
+  // One recorded sample per step the session ran, none after the stop.
+  EXPECT_EQ(std::int64_t(r.samples.size()), stepsRun);
   for (std::size_t i = 0; i < r.samples.size(); ++i) {
     EXPECT_DOUBLE_EQ(r.samples[i].state.timeS, 0.5 * double(i));
   }

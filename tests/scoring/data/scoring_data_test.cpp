@@ -70,7 +70,15 @@ TEST(ScoreRealLabels, PlantedLiverTumourWithPlannedMargin) {
   ScoreOptions o;
   o.marginMm = 3.0;
   const Score s = scoreAblation(tumour, zone, critical, o);
-  EXPECT_GT(s.tumourMl, 1.0);
+  // Exact: the score counts the tumour mask's voxels, counted here by brute force.
+  std::size_t tumourVoxels = 0;
+  for (std::size_t v = 0; v < tumour.size(); ++v) tumourVoxels += tumour[v] != 0 ? 1 : 0;
+  EXPECT_DOUBLE_EQ(s.tumourMl, double(tumourVoxels) * voxelMl);
+  // Closed form: 4/3·π·(12 mm)³ = 7.24 mL. A lattice sphere 4 voxels (12 mm / 3 mm) in radius
+  // holds 253 to 286 voxels over all offsets of its centre (94 % to 107 % of 4/3·π·4³), and
+  // the liver clips nothing at its centroid: 8 % covers the voxelisation.
+  const double sphereMl = 4.0 / 3.0 * M_PI * 12.0 * 12.0 * 12.0 * 1e-3;
+  EXPECT_NEAR(s.tumourMl, sphereMl, 0.08 * sphereMl);
   EXPECT_EQ(s.coverage, 1.0);
   EXPECT_EQ(s.residualTumourMl, 0.0);
   EXPECT_DOUBLE_EQ(s.tumourAblatedMl + s.healthyAblatedMl, s.ablatedMl);
