@@ -13,3 +13,15 @@ ablate_add_test(ablate_app_privacy_tests
   LIBS ablate_app ${ITK_LIBRARIES} ZLIB::ZLIB
   LABELS app)
 target_include_directories(ablate_app_privacy_tests SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
+
+# Each library scenario's physical result (one run per scenario per process: its own binary).
+ablate_add_test(ablate_app_outcome_tests
+  SOURCES outcome_test.cpp
+  LIBS ablate_app
+  LABELS app)
+
+# A session whose device is `hid`, fed the shared Wacom capture (label shared-data).
+ablate_add_test(ablate_app_hid_session_tests
+  SOURCES hid_session_test.cpp
+  LIBS ablate_app
+  LABELS "app;shared-data")

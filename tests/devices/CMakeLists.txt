@@ -1,6 +1,7 @@
 # Devices layer tests (label `devices`; those reading ../shared/data/hid also `shared-data`).
 ablate_add_test(devices_descriptor_test SOURCES descriptor_test.cpp LIBS ablate::devices LABELS devices)
 ablate_add_test(devices_tool_test SOURCES tool_test.cpp reconnect_test.cpp LIBS ablate::devices LABELS devices)
+ablate_add_test(devices_mapping_test SOURCES mapping_test.cpp LIBS ablate::devices LABELS devices)
 ablate_add_test(devices_fixture_test SOURCES fixture_test.cpp LIBS ablate::devices LABELS "devices;shared-data")
 
 # The command line as a user runs it (the headless command is the integration harness).

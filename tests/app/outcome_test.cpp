@@ -1,0 +1,264 @@
+// The physical result of every library scenario, checked against numbers derived without the
+// code under test: the phantom's labels (regenerated here), closed-form geometry and energy
+// bounds, brute-force counts over the ablation mask the run writes, and, where only a
+// measurement exists, a stated tolerance around it with its reason. Each scenario runs once per
+// test binary (a fixture), shortened where the full run would take more than a few seconds.
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "ablate/io.hpp"
+#include "ablate/phantoms.hpp"
+#include "scenario.hpp"
+#include "session.hpp"
+#include "shared_data.hpp"
+
+using namespace ablate;
+using namespace ablate::app;
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+struct Outcome {
+  json report;
+  LabelVolume ablated{Grid{}, 0};  // ablation.nrrd as written by the run
+};
+
+fs::path scenarioFile(const std::string& name) {
+  return fs::path(ABLATE_SOURCE_DIR) / "scenarios" / name;
+}
+
+// Runs a library scenario once per process (optionally shortened) and keeps its outputs.
+const Outcome& outcome(const std::string& name, std::optional<double> durationS = std::nullopt) {
+  static std::map<std::string, Outcome> done;
+  const std::string key = name + (durationS ? "@" + std::to_string(*durationS) : "");
+  if (auto it = done.find(key); it != done.end()) return it->second;
+  const fs::path out = fs::temp_directory_path() /
+                       ("ablate_outcome_test_" + std::to_string(::getpid())) / key;
+  fs::remove_all(out);
+  RunOptions o;
+  o.outDir = out;
+  o.threads = 2;
+  o.durationS = durationS;
+  o.renderSizePx = 16;  // frames are not checked here
+  Outcome r;
+  r.report = runScenario(parseScenario(scenarioFile(name)), std::move(o)).report;
+  r.ablated = io::readLabels(out / "ablation.nrrd").labels;
+  fs::remove_all(out);
+  return done.emplace(key, std::move(r)).first->second;
+}
+
+std::size_t countAblated(const Outcome& o, const LabelVolume& labels, int label) {
+  EXPECT_EQ(o.ablated.grid().size, labels.grid().size);
+  std::size_t n = 0;
+  for (std::size_t v = 0; v < labels.size(); ++v)
+    n += labels[v] == label && o.ablated[v] != 0 ? 1 : 0;
+  return n;
+}
+
+std::size_t countLabel(const LabelVolume& labels, int label) {
+  std::size_t n = 0;
+  for (std::size_t v = 0; v < labels.size(); ++v) n += labels[v] == label ? 1 : 0;
+  return n;
+}
+
+double absorbedJ(const Outcome& o) { return o.report.at("energy").at("absorbedJ").get<double>(); }
+
+// Each ablated voxel holds its threshold's energy: Σ threshold·voxel volume ≤ energy absorbed.
+void expectEnergyBound(const Outcome& o, std::size_t ablatedVoxels, double thresholdJPerMl, double voxelMl) {
+  EXPECT_LE(double(ablatedVoxels) * thresholdJPerMl * voxelMl, absorbedJ(o) * (1.0 + 1e-9));
+}
+
+bool headCtPresent() {
+  return fs::exists(fs::path(ABLATE_SOURCE_DIR) / "data/Cranium.inv3");
+}
+
+}  // namespace
+
+#define ABLATE_REQUIRE_HEAD_CT()                                                        \
+  do {                                                                                  \
+    if (!headCtPresent()) {                                                             \
+      if (ablate::testing::sharedDataRequired()) {                                      \
+        FAIL() << "data/Cranium.inv3 missing (ABLATE_REQUIRE_SHARED_DATA=1): run "      \
+                  "cmake/setup-debian.sh";                                              \
+      }                                                                                 \
+      GTEST_SKIP() << "data/Cranium.inv3 missing: run cmake/setup-debian.sh";           \
+    }                                                                                   \
+  } while (0)
+
+// Paper Fig. 9b. Soft cube ±16 mm (label 1, 0.5/mm, 100 J/mL), hard cube ±8 mm (label 2,
+// threshold 1e6 J/mL), a 40 × 40 mm beam of 1200 W for 20 s: 24 kJ against the 2.87 kJ that
+// ablates all 28 672 soft voxels (0.1 J each), while a hard voxel would need 1 kJ.
+TEST(Outcome, HardCubeStandsAndTheSoftCubeIsStripped) {
+  const Outcome& o = outcome("hard-cube.json");
+  const phantoms::Phantom ph = phantoms::hardCubeInSoftCube(64, 1.0);
+  const std::size_t soft = countLabel(ph.labels, 1), hard = countLabel(ph.labels, 2);
+  EXPECT_EQ(hard, 16U * 16U * 16U);
+  EXPECT_EQ(soft, 32U * 32U * 32U - hard);
+  EXPECT_EQ(countAblated(o, ph.labels, 2), 0U);     // the inner cube untouched
+  EXPECT_EQ(countAblated(o, ph.labels, 1), soft);   // the outer one removed through its depth
+  EXPECT_EQ(o.report.at("ablatedMl").get<double>(), double(soft) * 1e-3);
+  expectEnergyBound(o, soft, 100.0, 1e-3);
+}
+
+// Two seconds into the same run: 2.4 kJ over 1600 mm², 1.5 J/mm² per column, can have removed
+// at most 15 mm of soft material (0.1 J per mm of column). Outside the hard cube's shadow
+// (|x| or |z| > 9 mm) the soft cube is a 32 mm column from y = −16: nothing beyond −16 + 15 mm
+// is ablated (+ 2 mm: the trilinear splat and the partly filled front voxel). The first 2 mm,
+// 0.2 J/mm² of the 1.5 delivered, are gone everywhere in the beam.
+TEST(Outcome, HardCubeFrontAdvancesNoFasterThanItsEnergyAllows) {
+  const Outcome& o = outcome("hard-cube.json", 2.0);
+  const phantoms::Phantom ph = phantoms::hardCubeInSoftCube(64, 1.0);
+  const Grid& g = ph.labels.grid();
+  std::size_t farAblated = 0, nearAblated = 0, near = 0;
+  for (std::size_t v = 0; v < g.voxelCount(); ++v) {
+    if (ph.labels[v] != 1) continue;
+    const glm::dvec3 p = g.indexToWorld(glm::dvec3(g.indexOf(v)));
+    const bool shadow = std::abs(p.x) <= 9.0 && std::abs(p.z) <= 9.0;
+    if (!shadow && p.y > -16.0 + 15.0 + 2.0) farAblated += o.ablated[v] != 0 ? 1 : 0;
+    if (p.y < -14.0) {
+      ++near;
+      nearAblated += o.ablated[v] != 0 ? 1 : 0;
+    }
+  }
+  EXPECT_EQ(farAblated, 0U);
+  ASSERT_GT(near, 0U);
+  EXPECT_EQ(nearAblated, near);
+  EXPECT_EQ(countAblated(o, ph.labels, 2), 0U);
+}
+
+// Paper Fig. 9a. Four layers of 7.2 mm (radii 28.8, 21.6, 14.4, 7.2 mm), 100 J/mL, under a
+// Gaussian beam (σ 4 mm, clipped at 12 mm) of 400 W for 30 s aimed at the centre along +y. The
+// axis takes P/(2πσ²)·30 s ≈ 119 J/mm², enough for 1.2 m of material at 0.1 J/mm³: the hole
+// passes through every layer. Nothing farther from the axis than the aperture (12 mm) plus the
+// trilinear splat's reach (one voxel diagonal, √3 mm) takes energy.
+TEST(Outcome, LayeredSphereHoleCutsThroughEveryLayerWithinTheAperture) {
+  const Outcome& o = outcome("layered-sphere.json");
+  const phantoms::Phantom ph = phantoms::layeredSphere(64, 4, 1.0);
+  const Grid& g = ph.labels.grid();
+  for (int layer = 1; layer <= 4; ++layer) EXPECT_GT(countAblated(o, ph.labels, layer), 0U) << layer;
+  std::size_t offAxis = 0, axis = 0, axisAblated = 0, total = 0;
+  for (std::size_t v = 0; v < g.voxelCount(); ++v) {
+    const glm::dvec3 p = g.indexToWorld(glm::dvec3(g.indexOf(v)));
+    const double r = std::hypot(p.x, p.z);
+    total += o.ablated[v] != 0 && ph.labels[v] != 0 ? 1 : 0;
+    if (r > 12.0 + std::sqrt(3.0)) offAxis += o.ablated[v] != 0 ? 1 : 0;
+    if (r < 0.75 && ph.labels[v] != 0) {
+      ++axis;
+      axisAblated += o.ablated[v] != 0 ? 1 : 0;
+    }
+  }
+  EXPECT_EQ(offAxis, 0U);
+  ASSERT_GT(axis, 0U);
+  EXPECT_EQ(axisAblated, axis);  // the whole diameter along the axis
+  expectEnergyBound(o, total, 100.0, 1e-3);
+}
+
+// RF in the liver phantom: 60 W for 12 min through a 20 mm active tip centred in the 12 mm
+// tumour. Every ablatable tissue there holds 1400 J/mL, so absorbed energy bounds the zone.
+// Coverage measured 2026-12-16 (this build, any thread count): see the bounds' comment.
+TEST(Outcome, LiverRfCoversTheTumourWithinBoundsAndSparesTheVessel) {
+  const Outcome& o = outcome("liver-rf.json");
+  const phantoms::Phantom ph = phantoms::liverPhantom({});
+  const double voxelMl = 1.5 * 1.5 * 1.5 * 1e-3;
+  const std::size_t tumour = countLabel(ph.labels, 3);
+  const std::size_t tumourAblated = countAblated(o, ph.labels, 3);
+  const json& s = o.report.at("score");
+  EXPECT_DOUBLE_EQ(s.at("tumourMl").get<double>(), double(tumour) * voxelMl);
+  EXPECT_DOUBLE_EQ(s.at("coverage").get<double>(), double(tumourAblated) / double(tumour));
+  EXPECT_EQ(countAblated(o, ph.labels, 4), 0U);  // heat sink
+  std::size_t total = 0;  // the phantom's body (label ≥ 1) holds every ablatable voxel
+  for (std::size_t v = 0; v < o.ablated.size(); ++v) total += o.ablated[v] != 0 ? 1 : 0;
+  std::size_t inBody = 0;
+  for (int l = 1; l <= 4; ++l) inBody += countAblated(o, ph.labels, l);
+  EXPECT_EQ(inBody, total);
+  expectEnergyBound(o, total, 1400.0, voxelMl);
+  // Measured 0.99..1 (see above). The bounds: a 20 mm tip in a 24 mm tumour cannot miss most
+  // of it, and the 5 mm gap to the vessel (a heat sink) may leave a rim on that side.
+  const double coverage = s.at("coverage").get<double>();
+  EXPECT_GE(coverage, 0.9);
+  EXPECT_LE(coverage, 1.0);
+}
+
+// The needle sits between tumour and vessel. Vessel tissue is a heat sink: it takes energy
+// and never ablates, so its ablated volume is exactly 0, and the tumour is not fully covered.
+TEST(Outcome, VesselHeatSinkNeverAblatesTheVessel) {
+  const Outcome& o = outcome("vessel-heat-sink.json");
+  const phantoms::Phantom ph = phantoms::liverPhantom({});
+  EXPECT_EQ(countAblated(o, ph.labels, 4), 0U);
+  const json& st = o.report.at("score").at("structures");
+  ASSERT_TRUE(st.contains("vessel")) << st.dump();
+  EXPECT_EQ(st.at("vessel").at("ablatedMl").get<double>(), 0.0);
+  EXPECT_GT(absorbedJ(o), 0.0);
+  EXPECT_LT(o.report.at("score").at("coverage").get<double>(), 1.0);
+}
+
+// HIFU: a focus 70 mm deep swept from x = −18.4 to −10.4 mm at y = −4.3, z = 5.8 mm. Energy
+// concentrates at the focus by convergence; liver absorbs ~1 %/mm, far below any threshold
+// in the near field, so nothing is ablated within 20 mm of the skin side of the focal plane.
+TEST(Outcome, HifuAblatesOnlyAroundTheSweptFocus) {
+  const Outcome& o = outcome("hifu-liver.json");
+  const Grid& g = o.ablated.grid();
+  std::size_t total = 0, nearField = 0;
+  double maxFromFocusMm = 0.0;
+  for (std::size_t v = 0; v < g.voxelCount(); ++v) {
+    if (o.ablated[v] == 0) continue;
+    ++total;
+    const glm::dvec3 p = g.indexToWorld(glm::dvec3(g.indexOf(v)));
+    if (p.y < -4.3 - 20.0) ++nearField;
+    const double x = std::clamp(p.x, -18.4, -10.4);
+    maxFromFocusMm = std::max(maxFromFocusMm, glm::length(p - glm::dvec3(x, -4.3, 5.8)));
+  }
+  EXPECT_GT(total, 0U);
+  EXPECT_EQ(nearField, 0U);
+  // The focal spot of a 30 mm aperture at 70 mm is a few mm wide and about 10 mm long; 15 mm
+  // around the swept segment holds it with room for the lesion's growth towards the source.
+  EXPECT_LE(maxFromFocusMm, 15.0);
+  expectEnergyBound(o, total, 180.0, 1.5 * 1.5 * 1.5 * 1e-3);
+}
+
+// The default: RF needle from the vertex into a lesion planted in the head CT, shortened to 60 s.
+// The zone grows around the 20 mm active tip; after 60 s it lies within 15 mm of the tip
+// segment (at 50 W, 3 kJ can ablate at most 2.1 mL at 1400 J/mL: a 8 mm ball around the tip).
+TEST(Outcome, DefaultNeedleAblatesAroundItsTipInTheHeadCt) {
+  ABLATE_REQUIRE_HEAD_CT();
+  const Outcome& o = outcome("default.json", 60.0);
+  const Grid& g = o.ablated.grid();
+  std::size_t total = 0;
+  double maxFromTipMm = 0.0;
+  for (std::size_t v = 0; v < g.voxelCount(); ++v) {
+    if (o.ablated[v] == 0) continue;
+    ++total;
+    const glm::dvec3 p = g.indexToWorld(glm::dvec3(g.indexOf(v)));
+    const double z = std::clamp(p.z, 85.0 - 20.0, 85.0);
+    maxFromTipMm = std::max(maxFromTipMm, glm::length(p - glm::dvec3(122.0, 105.0, z)));
+  }
+  EXPECT_GT(total, 0U);
+  EXPECT_LE(maxFromTipMm, 15.0);
+  EXPECT_GT(o.report.at("score").at("tumourAblatedMl").get<double>(), 0.0);
+  expectEnergyBound(o, total, 1400.0, g.voxelVolumeMl());
+}
+
+// Paper Fig. 9d, shortened to 1 s: the soft tissue in front of the skull goes first; bone
+// (HU ≥ 400: 0.02/mm, 1000 J/mL) takes 10× the energy and absorbs 25× less, so no voxel of
+// HU ≥ 400 is ablated in the first second.
+TEST(Outcome, HeadStripTakesSoftTissueAndLeavesBone) {
+  ABLATE_REQUIRE_HEAD_CT();
+  const Outcome& o = outcome("head-strip.json", 1.0);
+  const HuVolume ct = io::readCt(fs::path(ABLATE_SOURCE_DIR) / "data/Cranium.inv3");
+  ASSERT_EQ(ct.grid().size, o.ablated.grid().size);
+  std::size_t soft = 0, bone = 0;
+  for (std::size_t v = 0; v < ct.size(); ++v) {
+    if (o.ablated[v] == 0) continue;
+    (ct[v] >= 400 ? bone : soft) += 1;
+  }
+  EXPECT_GT(soft, 0U);
+  EXPECT_EQ(bone, 0U);
+}
