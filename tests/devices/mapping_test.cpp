@@ -14,6 +14,7 @@
 #include "ablate/devices/hid_tool.hpp"
 
 using namespace ablate::devices;
+using ablate::ToolState;
 
 namespace {
 

@@ -58,6 +58,8 @@ TEST(ScoreRealLabels, PlantedLiverTumourWithPlannedMargin) {
   ASSERT_GT(double(n) * voxelMl, 500.0);  // the README's "about 1 L" of liver
   centroid /= double(n);
   Mask tumour = testing::sphereMask(g, centroid, 12.0);
+  std::size_t sphereVoxels = 0;
+  for (std::size_t v = 0; v < tumour.size(); ++v) sphereVoxels += tumour[v] != 0 ? 1 : 0;
   for (std::size_t v = 0; v < tumour.size(); ++v)
     tumour[v] = tumour[v] != 0 && liver[v] != 0 ? 1 : 0;
 
@@ -75,10 +77,11 @@ TEST(ScoreRealLabels, PlantedLiverTumourWithPlannedMargin) {
   for (std::size_t v = 0; v < tumour.size(); ++v) tumourVoxels += tumour[v] != 0 ? 1 : 0;
   EXPECT_DOUBLE_EQ(s.tumourMl, double(tumourVoxels) * voxelMl);
   // Closed form: 4/3·π·(12 mm)³ = 7.24 mL. A lattice sphere 4 voxels (12 mm / 3 mm) in radius
-  // holds 253 to 286 voxels over all offsets of its centre (94 % to 107 % of 4/3·π·4³), and
-  // the liver clips nothing at its centroid: 8 % covers the voxelisation.
+  // holds 253 to 286 voxels over all offsets of its centre (94 % to 107 % of 4/3·π·4³): 8 %
+  // covers the voxelisation. The liver's surface clips part of it (269 voxels to 220 here).
   const double sphereMl = 4.0 / 3.0 * M_PI * 12.0 * 12.0 * 12.0 * 1e-3;
-  EXPECT_NEAR(s.tumourMl, sphereMl, 0.08 * sphereMl);
+  EXPECT_NEAR(double(sphereVoxels) * voxelMl, sphereMl, 0.08 * sphereMl);
+  EXPECT_LE(tumourVoxels, sphereVoxels);
   EXPECT_EQ(s.coverage, 1.0);
   EXPECT_EQ(s.residualTumourMl, 0.0);
   EXPECT_DOUBLE_EQ(s.tumourAblatedMl + s.healthyAblatedMl, s.ablatedMl);
