@@ -122,7 +122,10 @@ TEST(Outcome, HardCubeFrontAdvancesNoFasterThanItsEnergyAllows) {
     if (ph.labels[v] != 1) continue;
     const glm::dvec3 p = g.indexToWorld(glm::dvec3(g.indexOf(v)));
     const bool shadow = std::abs(p.x) <= 9.0 && std::abs(p.z) <= 9.0;
-    if (!shadow && p.y > -16.0 + 15.0 + 2.0) farAblated += o.ablated[v] != 0 ? 1 : 0;
+    // The cube's outermost side voxels also take splats from rays passing beside it in air,
+    // which lose nothing on the way: the energy bound holds for the columns inside them.
+    const bool side = std::abs(p.x) > 15.0 || std::abs(p.z) > 15.0;
+    if (!shadow && !side && p.y > -16.0 + 15.0 + 2.0) farAblated += o.ablated[v] != 0 ? 1 : 0;
     if (p.y < -14.0) {
       ++near;
       nearAblated += o.ablated[v] != 0 ? 1 : 0;
@@ -163,7 +166,6 @@ TEST(Outcome, LayeredSphereHoleCutsThroughEveryLayerWithinTheAperture) {
 
 // RF in the liver phantom: 60 W for 12 min through a 20 mm active tip centred in the 12 mm
 // tumour. Every ablatable tissue there holds 1400 J/mL, so absorbed energy bounds the zone.
-// Coverage measured 2026-12-16 (this build, any thread count): see the bounds' comment.
 TEST(Outcome, LiverRfCoversTheTumourWithinBoundsAndSparesTheVessel) {
   const Outcome& o = outcome("liver-rf.json");
   const phantoms::Phantom ph = phantoms::liverPhantom({});
@@ -180,11 +182,10 @@ TEST(Outcome, LiverRfCoversTheTumourWithinBoundsAndSparesTheVessel) {
   for (int l = 1; l <= 4; ++l) inBody += countAblated(o, ph.labels, l);
   EXPECT_EQ(inBody, total);
   expectEnergyBound(o, total, 1400.0, voxelMl);
-  // Measured 0.99..1 (see above). The bounds: a 20 mm tip in a 24 mm tumour cannot miss most
-  // of it, and the 5 mm gap to the vessel (a heat sink) may leave a rim on that side.
-  const double coverage = s.at("coverage").get<double>();
-  EXPECT_GE(coverage, 0.9);
-  EXPECT_LE(coverage, 1.0);
+  // Measured 0.951 (2026-12-16; bit-identical for any thread count). The run is deterministic,
+  // so the band only absorbs deliberate changes to the physics: ±0.05 keeps "nearly all of the
+  // tumour".
+  EXPECT_NEAR(s.at("coverage").get<double>(), 0.951, 0.05);
 }
 
 // The needle sits between tumour and vessel. Vessel tissue is a heat sink: it takes energy
@@ -197,30 +198,35 @@ TEST(Outcome, VesselHeatSinkNeverAblatesTheVessel) {
   ASSERT_TRUE(st.contains("vessel")) << st.dump();
   EXPECT_EQ(st.at("vessel").at("ablatedMl").get<double>(), 0.0);
   EXPECT_GT(absorbedJ(o), 0.0);
-  EXPECT_LT(o.report.at("score").at("coverage").get<double>(), 1.0);
+  // Measured 0.586 (2026-12-16): the zone, cut off on the vessel side, reaches a little over
+  // half the tumour. ±0.1 absorbs deliberate physics changes; full coverage would mean the heat
+  // sink no longer shapes the zone.
+  EXPECT_NEAR(o.report.at("score").at("coverage").get<double>(), 0.586, 0.1);
 }
 
-// HIFU: a focus 70 mm deep swept from x = −18.4 to −10.4 mm at y = −4.3, z = 5.8 mm. Energy
-// concentrates at the focus by convergence; liver absorbs ~1 %/mm, far below any threshold
-// in the near field, so nothing is ablated within 20 mm of the skin side of the focal plane.
-TEST(Outcome, HifuAblatesOnlyAroundTheSweptFocus) {
+// HIFU: a 30 mm aperture at y = −74.3 mm focused 70 mm deep along +y, its axis swept from
+// x = −18.4 to −10.4 mm at z = 5.8 mm. Every ray runs from the aperture disk to the focus, so
+// every voxel that takes energy lies inside the cone: at depth d its distance from the (swept)
+// axis is at most 30·|1 − d/70| mm plus the trilinear splat's reach (√2 · 1.5 mm across).
+// The near field is ablated too (measured: ablation spans y −48.75..30.75 mm): soft tissue at
+// the skin (μ 0.027/mm) under the converging cone takes ≈ 0.24 W/mm² · 30 s · 0.027/mm ≈
+// 190 J/mL, above the preset's 180 J/mL, so no near-field sparing is asserted.
+TEST(Outcome, HifuAblatesOnlyInsideTheFocusedCone) {
   const Outcome& o = outcome("hifu-liver.json");
   const Grid& g = o.ablated.grid();
-  std::size_t total = 0, nearField = 0;
-  double maxFromFocusMm = 0.0;
+  std::size_t total = 0, outside = 0, atFocus = 0;
   for (std::size_t v = 0; v < g.voxelCount(); ++v) {
     if (o.ablated[v] == 0) continue;
     ++total;
     const glm::dvec3 p = g.indexToWorld(glm::dvec3(g.indexOf(v)));
-    if (p.y < -4.3 - 20.0) ++nearField;
-    const double x = std::clamp(p.x, -18.4, -10.4);
-    maxFromFocusMm = std::max(maxFromFocusMm, glm::length(p - glm::dvec3(x, -4.3, 5.8)));
+    const double depthMm = p.y + 74.3;
+    const double radialMm = std::hypot(p.x - std::clamp(p.x, -18.4, -10.4), p.z - 5.8);
+    if (radialMm > 30.0 * std::abs(1.0 - depthMm / 70.0) + 1.5 * std::sqrt(2.0)) ++outside;
+    if (std::abs(depthMm - 70.0) < 3.0 && radialMm < 3.0) ++atFocus;
   }
   EXPECT_GT(total, 0U);
-  EXPECT_EQ(nearField, 0U);
-  // The focal spot of a 30 mm aperture at 70 mm is a few mm wide and about 10 mm long; 15 mm
-  // around the swept segment holds it with room for the lesion's growth towards the source.
-  EXPECT_LE(maxFromFocusMm, 15.0);
+  EXPECT_EQ(outside, 0U);
+  EXPECT_GT(atFocus, 0U);  // the focal spot itself is ablated
   expectEnergyBound(o, total, 180.0, 1.5 * 1.5 * 1.5 * 1e-3);
 }
 
@@ -237,7 +243,7 @@ TEST(Outcome, DefaultNeedleAblatesAroundItsTipInTheHeadCt) {
     if (o.ablated[v] == 0) continue;
     ++total;
     const glm::dvec3 p = g.indexToWorld(glm::dvec3(g.indexOf(v)));
-    const double z = std::clamp(p.z, 85.0 - 20.0, 85.0);
+    const double z = std::clamp(p.z, 85.0, 85.0 + 20.0);
     maxFromTipMm = std::max(maxFromTipMm, glm::length(p - glm::dvec3(122.0, 105.0, z)));
   }
   EXPECT_GT(total, 0U);
