@@ -22,7 +22,19 @@ if(ABLATE_CLANGXX AND NOT ABLATE_SANITIZE)
   add_test(NAME app_fuzz_scenario
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz_scenario.sh ${PROJECT_SOURCE_DIR}
                    ${PROJECT_BINARY_DIR} 20)
-  set_tests_properties(app_fuzz_scenario PROPERTIES LABELS "app;devices" TIMEOUT 600)
+  set_tests_properties(app_fuzz_scenario PROPERTIES LABELS "app;devices;fuzz" TIMEOUT 600)
 else()
   message(STATUS "clang++ not found or a sanitize build: the scenario fuzz test is not registered")
 endif()
+
+# Each library scenario's physical result (one run per scenario per process: its own binary).
+ablate_add_test(ablate_app_outcome_tests
+  SOURCES outcome_test.cpp
+  LIBS ablate_app
+  LABELS app)
+
+# A session whose device is `hid`, fed the shared Wacom capture (label shared-data).
+ablate_add_test(ablate_app_hid_session_tests
+  SOURCES hid_session_test.cpp
+  LIBS ablate_app
+  LABELS "app;shared-data")
