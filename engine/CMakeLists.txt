@@ -19,6 +19,7 @@ add_library(ablate_engine STATIC
   src/tissue.cpp
   src/beam.cpp
   src/deposition.cpp
+  src/needle.cpp
 )
 add_library(ablate::engine ALIAS ablate_engine)
 # The deposition's result is a documented function of its inputs, bit for bit, whatever the

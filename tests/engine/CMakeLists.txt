@@ -3,3 +3,7 @@ ablate_add_test(ablate_engine_tests
     tissue_edit_test.cpp
   LIBS ablate::engine
   LABELS engine)
+ablate_add_test(ablate_needle_tests
+  SOURCES needle_test.cpp
+  LIBS ablate::engine
+  LABELS engine)
