@@ -2,7 +2,8 @@
 #include "ablate/needle.hpp"
 
 #include <cmath>
-#include <cstring>
+#include <bit>
+#include <cstdint>
 #include <numbers>
 
 #include <glm/geometric.hpp>
@@ -17,8 +18,12 @@ constexpr double kH = 1.0;      // voxel size, mm
 constexpr int kN = 64;          // voxels per axis; world x = i·kH (origin 0)
 constexpr int kSkinK = 10;      // body (40 HU, label 1) for k >= kSkinK: skin plane z = 9.5 mm
 constexpr double kR = 7.6;      // cylinder radius, mm (off the voxel lattice)
-const glm::dvec3 kVessel(32.0, 0.0, 32.0);  // cylinder axis along y through (x, z)
-const glm::dvec3 kBowel(12.0, 0.0, 32.0);
+struct AxisXZ {
+  double x;
+  double z;
+};
+constexpr AxisXZ kVessel{32.0, 32.0};  // cylinder axes along y through (x, z)
+constexpr AxisXZ kBowel{12.0, 32.0};
 
 struct Body {
   HuVolume hu;
@@ -35,7 +40,7 @@ Body makeBody() {
   for (int k = kSkinK; k < kN; ++k) {
     for (int j = 0; j < kN; ++j) {
       for (int i = 0; i < kN; ++i) {
-        const auto inCyl = [&](const glm::dvec3& c) {
+        const auto inCyl = [&](const AxisXZ& c) {
           return std::hypot(i * kH - c.x, k * kH - c.z) <= kR;
         };
         b.hu.at(i, j, k) = 40;
@@ -56,6 +61,16 @@ NeedleTrack makeTrack(const NeedleSettings& s = {},
   return NeedleTrack(body().hu, &body().labels, body().names, critical, s);
 }
 
+bool sameBits(double a, double b) {
+  return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
+}
+bool sameBits(const glm::dvec3& a, const glm::dvec3& b) {
+  return sameBits(a.x, b.x) && sameBits(a.y, b.y) && sameBits(a.z, b.z);
+}
+bool sameBits(const glm::dquat& a, const glm::dquat& b) {
+  return sameBits(a.w, b.w) && sameBits(a.x, b.x) && sameBits(a.y, b.y) && sameBits(a.z, b.z);
+}
+
 ToolState pose(glm::dvec3 tipMm, glm::dvec3 dir, double timeS = 0.0) {
   ToolState t;
   t.tipMm = tipMm;
@@ -68,8 +83,8 @@ ToolState pose(glm::dvec3 tipMm, glm::dvec3 dir, double timeS = 0.0) {
 double advance(NeedleTrack& track, glm::dvec3 fromMm, glm::dvec3 dir, double toDepthMm,
                double timeS = 0.0) {
   dir = glm::normalize(dir);
-  for (double s = 0.0; s <= toDepthMm + 1e-9; s += 0.5) {
-    track.update(pose(fromMm + s * dir, dir, timeS));
+  for (int n = 0; 0.5 * n <= toDepthMm + 1e-9; ++n) {
+    track.update(pose(fromMm + (0.5 * n) * dir, dir, timeS));
     timeS += 0.1;
   }
   return timeS;
@@ -109,8 +124,8 @@ TEST(Needle, LengthIsTheLongestShaftOfTheInsertionNotTheSumOfPoses) {
   advance(track, from, {0.0, 0.0, 1.0}, 50.0);
   const double once = track.report().structuresCrossed.at("vessel");
   // Back out half way and in again along the same track: the same hole, the same length.
-  for (double s = 50.0; s >= 25.0; s -= 0.5) {
-    track.update(pose(from + glm::dvec3(0.0, 0.0, s), {0.0, 0.0, 1.0}));
+  for (int n = 100; n >= 50; --n) {
+    track.update(pose(from + glm::dvec3(0.0, 0.0, 0.5 * n), {0.0, 0.0, 1.0}));
   }
   advance(track, from + glm::dvec3(0.0, 0.0, 25.0), {0.0, 0.0, 1.0}, 25.0);
   EXPECT_EQ(track.report().structuresCrossed.at("vessel"), once);
@@ -263,7 +278,8 @@ TEST(Needle, TheSameSequenceGivesIdenticalResults) {
   EXPECT_EQ(ra, rb);
   ASSERT_EQ(ua.size(), ub.size());
   for (std::size_t i = 0; i < ua.size(); ++i) {
-    EXPECT_EQ(std::memcmp(&ua[i].tool.tipMm, &ub[i].tool.tipMm, sizeof(glm::dvec3)), 0);
+    EXPECT_TRUE(sameBits(ua[i].tool.tipMm, ub[i].tool.tipMm));
+    EXPECT_TRUE(sameBits(ua[i].tool.orientation, ub[i].tool.orientation));
     EXPECT_EQ(ua[i].events, ub[i].events);
     EXPECT_EQ(ua[i].ahead, ub[i].ahead);
   }
@@ -286,8 +302,9 @@ TEST(Needle, UnconstrainedPosesPassThroughBitForBit) {
     p.powerW = 0.5 * i;
     p.buttons = std::uint32_t(i);
     const NeedleUpdate u = track.update(p);
-    EXPECT_EQ(std::memcmp(&u.tool.tipMm, &p.tipMm, sizeof p.tipMm), 0);
-    EXPECT_EQ(std::memcmp(&u.tool.orientation, &p.orientation, sizeof p.orientation), 0);
+    EXPECT_TRUE(sameBits(u.tool.tipMm, p.tipMm));
+    EXPECT_TRUE(sameBits(u.tool.orientation, p.orientation));
+    EXPECT_TRUE(sameBits(u.tool.powerW, p.powerW) && sameBits(u.tool.timeS, p.timeS));
     EXPECT_EQ(u.tool, p);
   }
   const NeedleReport r = track.report();

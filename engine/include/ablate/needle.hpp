@@ -95,6 +95,19 @@ enum class NeedleEventKind {
   ControlScan,       // a scan was acquired
 };
 
+// The event's name for reports and logs ("skinEntry", "reinsertion", ...).
+[[nodiscard]] constexpr const char* needleEventName(NeedleEventKind k) {
+  switch (k) {
+    case NeedleEventKind::SkinEntry: return "skinEntry";
+    case NeedleEventKind::Reinsertion: return "reinsertion";
+    case NeedleEventKind::Withdrawal: return "withdrawal";
+    case NeedleEventKind::PivotClamped: return "pivotClamped";
+    case NeedleEventKind::CriticalPuncture: return "criticalPuncture";
+    case NeedleEventKind::ControlScan: return "controlScan";
+  }
+  return "unknown";
+}
+
 struct NeedleEvent {
   NeedleEventKind kind = NeedleEventKind::SkinEntry;
   double timeS = 0.0;
