@@ -198,11 +198,13 @@ NeedleTrack::NeedleTrack(const HuVolume& ct, const LabelVolume* labels,
 
 bool NeedleTrack::insideBody(const glm::dvec3& pointMm) const {
   const Grid& g = ct_->grid();
-  const glm::dvec3 idx = glm::floor(g.worldToIndex(pointMm) + 0.5);
-  const glm::ivec3 v(idx);
-  if (!g.contains(v.x, v.y, v.z)) {
-    return false;
+  const glm::dvec3 idx = g.worldToIndex(pointMm);
+  for (int a = 0; a < 3; ++a) {
+    if (!(idx[a] >= -0.5 && idx[a] < double(g.size[a]) - 0.5)) {
+      return false;  // outside the grid (or not finite): not body
+    }
   }
+  const glm::ivec3 v(glm::floor(idx + 0.5));
   const std::size_t i = g.linear(v.x, v.y, v.z);
   return skinValue_ >= 0 ? (*labels_)[i] == skinValue_ : double((*ct_)[i]) > *settings_.skinHu;
 }

@@ -132,12 +132,21 @@ TEST(Needle, LengthIsTheLongestShaftOfTheInsertionNotTheSumOfPoses) {
   EXPECT_EQ(track.report().insertions, 1);
 }
 
-TEST(Needle, LateralSlipBeyondToleranceIsOneReinsertion) {
+// Inserts straight down at (20, 20) to the tip z = 32 with a 2 mm tolerance, then moves the
+// tip sideways by dxMm keeping the direction.
+NeedleUpdate slipBy(NeedleTrack& track, double dxMm) {
+  advance(track, {20.0, 20.0, 2.0}, {0.0, 0.0, 1.0}, 30.0);
+  return track.update(pose({20.0 + dxMm, 20.0, 32.0}, {0.0, 0.0, 1.0}));
+}
+NeedleSettings tolerance2Mm() {
   NeedleSettings s;
   s.lateralToleranceMm = 2.0;
-  NeedleTrack track = makeTrack(s);
-  advance(track, {20.0, 20.0, 2.0}, {0.0, 0.0, 1.0}, 30.0);
-  const NeedleUpdate u = track.update(pose({23.0, 20.0, 32.0}, {0.0, 0.0, 1.0}));
+  return s;
+}
+
+TEST(Needle, LateralSlipBeyondToleranceIsOneReinsertion) {
+  NeedleTrack track = makeTrack(tolerance2Mm());
+  const NeedleUpdate u = slipBy(track, 3.0);
   const NeedleReport r = track.report();
   EXPECT_EQ(r.insertions, 2);
   EXPECT_EQ(r.repositionings, 1);
@@ -148,11 +157,8 @@ TEST(Needle, LateralSlipBeyondToleranceIsOneReinsertion) {
 }
 
 TEST(Needle, LateralSlipWithinToleranceIsSnappedBackAndCountsNothing) {
-  NeedleSettings s;
-  s.lateralToleranceMm = 2.0;
-  NeedleTrack track = makeTrack(s);
-  advance(track, {20.0, 20.0, 2.0}, {0.0, 0.0, 1.0}, 30.0);
-  const NeedleUpdate u = track.update(pose({21.0, 20.0, 32.0}, {0.0, 0.0, 1.0}));
+  NeedleTrack track = makeTrack(tolerance2Mm());
+  const NeedleUpdate u = slipBy(track, 1.0);
   EXPECT_TRUE(u.events.empty());
   EXPECT_NEAR(u.tool.tipMm.x, 20.0, 1e-9);
   EXPECT_NEAR(u.tool.tipMm.z, 32.0, 1e-9);
