@@ -23,6 +23,7 @@ add_library(ablate_engine STATIC
   src/deposition/task_graph.cpp
   src/deposition/executor.cpp
   src/deposition/scheduler.cpp
+  src/needle.cpp
 )
 add_library(ablate::engine ALIAS ablate_engine)
 # The deposition's result is a documented function of its inputs, bit for bit, whatever the
