@@ -259,5 +259,7 @@ TEST(Scenario, EveryLibraryScenarioParses) {
   // vessel-heat-sink; every one parses unless its CT is missing outside CI.
   EXPECT_EQ(files, 7);
   EXPECT_EQ(n + missing, files);
-  if (ablate::testing::sharedDataRequired()) EXPECT_EQ(n, files);
+  if (ablate::testing::sharedDataRequired()) {
+    EXPECT_EQ(n, files);
+  }
 }
