@@ -3,6 +3,7 @@ target_sources(ablate_engine PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/transfer.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/renderer.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/slice.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/slice_view.cpp
 )
 
 # ablate::images — PNG/EXR output and image comparison through OpenImageIO, kept out of the

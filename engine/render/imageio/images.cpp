@@ -79,6 +79,29 @@ void writeAtomic(const std::filesystem::path& path, const render::Image& image,
 
 }  // namespace
 
+bool drawLabels(render::Image& image, const std::vector<render::SliceLabel>& labels, int textPx) {
+  // OpenImageIO's default font name is not installed on Debian; DejaVu (in setup) is.
+  const std::string font = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+  if (labels.empty() || image.width < 1 || image.height < 1 || !std::filesystem::exists(font)) {
+    return false;
+  }
+  OIIO::ImageBuf buf = toBuf(image);
+  const float dark[3] = {0.0F, 0.0F, 0.0F};
+  for (const render::SliceLabel& l : labels) {
+    const int baseline = l.yPx + (textPx * 4) / 5;  // render_text places the baseline
+    for (int d = 0; d < 4; ++d) {  // outline: the text offset by one pixel each way, dark
+      const int dx = d == 0 ? -1 : (d == 1 ? 1 : 0);
+      const int dy = d == 2 ? -1 : (d == 3 ? 1 : 0);
+      (void)OIIO::ImageBufAlgo::render_text(buf, l.xPx + dx, baseline + dy, l.text, textPx, font,
+                                            {dark, 3});
+    }
+    const float c[3] = {l.color.r, l.color.g, l.color.b};
+    (void)OIIO::ImageBufAlgo::render_text(buf, l.xPx, baseline, l.text, textPx, font, {c, 3});
+  }
+  buf.get_pixels(OIIO::ROI::All(), OIIO::TypeDesc::FLOAT, image.pixels.data());
+  return true;
+}
+
 void writePng(const std::filesystem::path& path, const render::Image& image) {
   writeAtomic(path, image, OIIO::TypeDesc::UINT8);
 }

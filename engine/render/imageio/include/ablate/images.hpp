@@ -4,7 +4,10 @@
 // target, renamed over it once complete, so a reader never sees half an image.
 #include <filesystem>
 
+#include <vector>
+
 #include "ablate/render.hpp"
+#include "ablate/slice_view.hpp"
 
 namespace ablate::images {
 
@@ -16,6 +19,12 @@ void writeExr(const std::filesystem::path& path, const render::Image& image);
 // Any format OpenImageIO reads; 1–4 channels become RGBA (grey replicated, alpha 1 if absent).
 // Throws InputError naming the file when it cannot be read.
 [[nodiscard]] render::Image readImage(const std::filesystem::path& path);
+
+// Draws each label's text at its top-left corner, `textPx` high, in DejaVu Sans
+// (fonts-dejavu-core) with a one-pixel dark outline so it reads on bright and dark tissue.
+// Returns false, drawing nothing, where no font is installed.
+bool drawLabels(render::Image& image, const std::vector<render::SliceLabel>& labels,
+                int textPx = 14);
 
 struct Comparison {
   double meanError = 0.0;  // mean absolute channel difference
