@@ -4,6 +4,7 @@ target_sources(ablate_engine PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/renderer.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/slice.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/slice_view.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/margin_map.cpp
 )
 
 # ablate::images — PNG/EXR output and image comparison through OpenImageIO, kept out of the

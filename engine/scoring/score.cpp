@@ -119,6 +119,16 @@ bool onSurface(const Mask& m, int i, int j, int k) {
 // bounding box (L: the smallest gap, in mm, from A's bounding box across the box's faces);
 // so when some voxel inside the box already reaches a value <= L, it is the minimum.
 // Otherwise the map is recomputed on a box holding A and S, which is exact by construction.
+// The outward normal of a surface voxel: the face directions towards neighbours outside.
+glm::dvec3 outwardNormal(const Mask& m, int i, int j, int k) {
+  glm::dvec3 n(0.0);
+  n.x = double(!inside(m, i + 1, j, k)) - double(!inside(m, i - 1, j, k));
+  n.y = double(!inside(m, i, j + 1, k)) - double(!inside(m, i, j - 1, k));
+  n.z = double(!inside(m, i, j, k + 1)) - double(!inside(m, i, j, k - 1));
+  const double len = glm::length(n);
+  return len > 0.0 ? n / len : n;
+}
+
 double structureMinDistanceMm(const Mask& s, const MaskStats& sStats, const Mask& ablated,
                               const MaskStats& aStats, const DistanceMap& phiA, int threads) {
   const Grid& g = s.grid();
@@ -215,11 +225,17 @@ Score scoreAblation(const Mask& tumour, const Mask& ablated,
           continue;
         }
         ++surface;
+        SurfaceMargin sm{{i, j, k},
+                         -std::numeric_limits<double>::infinity(),
+                         outwardNormal(tumour, i, j, k)};
         if (!phiA) {
+          score.surfaceMargins.push_back(sm);
           ++below;
           continue;
         }
         const double m = -double(phiA->at({i, j, k}));
+        sm.marginMm = m;
+        score.surfaceMargins.push_back(sm);
         minMarginMm = std::min(minMarginMm, m);
         if (m < 0.0) {
           ++below;

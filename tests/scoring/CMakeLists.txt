@@ -1,5 +1,5 @@
 ablate_add_test(ablate_scoring_tests
-  SOURCES scoring_test.cpp scoring_exact_test.cpp
+  SOURCES scoring_test.cpp scoring_exact_test.cpp margin_map_test.cpp
   LIBS ablate::engine
   LABELS scoring)
 

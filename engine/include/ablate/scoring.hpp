@@ -27,6 +27,9 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
 
 #include "ablate/volume.hpp"
 
@@ -61,6 +64,14 @@ struct StructureScore {
   std::optional<double> minDistanceMm;
 };
 
+// One voxel of the tumour's surface with its margin m(t) = −φ_A(t) (SCORE.md) and its outward
+// normal (the sum of the unit directions of its face neighbours outside the tumour, normalised).
+struct SurfaceMargin {
+  glm::ivec3 voxel{0};
+  double marginMm = 0.0;  // −infinity when there is no zone
+  glm::dvec3 normal{0.0};
+};
+
 struct Score {
   double ablatedMl = 0.0;         // |A|
   double tumourMl = 0.0;          // |T|
@@ -71,6 +82,7 @@ struct Score {
   // (the distance to an empty zone is −∞; marginHistogram then puts everything below zero).
   std::optional<double> minMarginMm;
   MarginHistogram marginHistogram;
+  std::vector<SurfaceMargin> surfaceMargins;  // every tumour-surface voxel, in index order
   double healthyAblatedMl = 0.0;  // |A \ T|; tumourAblatedMl + healthyAblatedMl = ablatedMl
   std::map<std::string, StructureScore> structures;  // one entry per critical mask, by name
   // 2|P ∩ A| / (|P| + |A|) with the planned zone P; 1 when both are empty. Empty when no
