@@ -14,6 +14,8 @@ add_library(ablate_app STATIC
   plot_loglog.cpp
   exact_cases.cpp
   study.cpp
+  report_html.cpp
+  output_set.cpp
 )
 target_include_directories(ablate_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(ablate_app PRIVATE ABLATE_PRESETS_DIR="${PROJECT_SOURCE_DIR}/scenarios/presets")

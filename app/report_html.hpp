@@ -1,0 +1,50 @@
+#pragma once
+// report.html: the session report as one self-contained page (no external references, images
+// embedded as data URIs, styles inline) that opens from a file in any browser. Every number
+// it shows is read from the report.json object it is given; each shown number carries its
+// JSON path and exact value (`data-key`, `data-value`) so a test can check one against the
+// other.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+#include <nlohmann/json.hpp>
+
+namespace ablate::app {
+
+// One curve of the timeline plot; x is the simulated time in s.
+struct TimelineCurve {
+  std::string name;  // legend text, with its unit
+  std::vector<double> timeS;
+  std::vector<double> values;
+  glm::vec3 color{0.2F, 0.6F, 0.2F};
+};
+
+// One plot panel: curves sharing a y axis.
+struct TimelinePanel {
+  std::string yLabel;  // axis title with unit, e.g. "coverage (%)"
+  std::vector<TimelineCurve> curves;
+};
+
+struct HtmlImage {
+  std::string caption;
+  std::filesystem::path png;  // read and embedded; a missing file is an InputError
+};
+
+struct HtmlReportInputs {
+  nlohmann::json report;     // what report.json holds
+  std::string scenarioText;  // the scenario file as the user wrote it
+  std::vector<TimelinePanel> timeline;
+  std::vector<HtmlImage> images;  // slices, margin map, final frame, ...
+};
+
+[[nodiscard]] std::string renderHtmlReport(const HtmlReportInputs& inputs);
+
+// Standard base64 (RFC 4648) of bytes, for data URIs.
+[[nodiscard]] std::string base64(const std::string& bytes);
+
+// "Nice" axis ticks covering [lo, hi]: about `target` multiples of 1, 2 or 5 × 10^k.
+[[nodiscard]] std::vector<double> niceTicks(double lo, double hi, int target = 5);
+
+}  // namespace ablate::app
