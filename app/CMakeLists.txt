@@ -8,12 +8,19 @@ ablate_find_openimageio()
 add_library(ablate_app STATIC
   json_reader.cpp
   scenario.cpp
+  case.cpp
+  stepper.cpp
   session.cpp
+  report.cpp
+  outputs.cpp
+  run.cpp
   hid_factory.cpp
   plot.cpp
   plot_loglog.cpp
   exact_cases.cpp
   study.cpp
+  study_ct.cpp
+  study_write.cpp
   report_html.cpp
   output_set.cpp
 )

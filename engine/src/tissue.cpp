@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "ablate/error.hpp"
+#include "ablate/piecewise_linear.hpp"
 
 namespace ablate {
 
@@ -15,14 +16,6 @@ void Tissue::validate(const std::string& where) const {
   if (!(thresholdJPerMl >= 0.0) || !std::isfinite(thresholdJPerMl)) {
     throw InputError(where + ".thresholdJPerMl",
                      "must be finite and >= 0 J/mL, got " + std::to_string(thresholdJPerMl));
-  }
-  if (!(opacity >= 0.0F) || !std::isfinite(opacity)) {
-    throw InputError(where + ".opacity", "must be finite and >= 0");
-  }
-  for (int c = 0; c < 3; ++c) {
-    if (!(color[c] >= 0.0F && color[c] <= 1.0F)) {
-      throw InputError(where + ".color", "components must lie in [0, 1]");
-    }
   }
 }
 
@@ -107,21 +100,9 @@ ClassVolume classify(const HuVolume& ct, const LabelVolume* labels, const Tissue
 }
 
 double PiecewiseLinear::operator()(double x) const {
-  if (points.empty()) {
-    return 0.0;
-  }
-  if (x <= points.front().first) {
-    return points.front().second;
-  }
-  if (x >= points.back().first) {
-    return points.back().second;
-  }
-  const auto it = std::upper_bound(points.begin(), points.end(), x,
-                                   [](double v, const auto& p) { return v < p.first; });
-  const auto& [x1, y1] = *it;
-  const auto& [x0, y0] = *(it - 1);
-  const double t = (x - x0) / (x1 - x0);
-  return y0 + t * (y1 - y0);
+  return evalPiecewiseLinear(
+      points, x, [](const auto& p) { return p.first; }, [](const auto& p) { return p.second; },
+      0.0);
 }
 
 }  // namespace ablate
