@@ -23,6 +23,7 @@ add_library(ablate_app STATIC
   study_write.cpp
   report_html.cpp
   output_set.cpp
+  outputs_view.cpp
 )
 target_include_directories(ablate_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(ablate_app PRIVATE ABLATE_PRESETS_DIR="${PROJECT_SOURCE_DIR}/scenarios/presets")

@@ -51,6 +51,21 @@ std::vector<std::string> Timeline::write(const fs::path& outDir) const {
   return {"timeline.csv", "timeline.png"};
 }
 
+std::vector<TimelinePanel> Timeline::panels() const {
+  const auto curve = [](const std::string& name, const std::vector<PlotPoint>& pts,
+                        glm::vec3 color) {
+    TimelineCurve c{name, {}, {}, color};
+    for (const PlotPoint& p : pts) {
+      c.timeS.push_back(p.x);
+      c.values.push_back(p.y);
+    }
+    return c;
+  };
+  return {{"coverage (%)", {curve("tumour coverage", coverage_, {0.1F, 0.7F, 0.2F})}},
+          {"healthy tissue ablated (mL)",
+           {curve("healthy tissue ablated", healthy_, {0.85F, 0.3F, 0.2F})}}};
+}
+
 std::string frameName(double tS) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "frame_%07.1fs.png", tS);

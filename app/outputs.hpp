@@ -11,6 +11,7 @@
 #include "ablate/deposition.hpp"
 #include "ablate/render.hpp"
 #include "plot.hpp"
+#include "report_html.hpp"
 
 namespace ablate::app {
 
@@ -28,6 +29,8 @@ class Timeline {
            double healthyMl, double coverage);
   // timeline.csv and timeline.png; returns their names.
   std::vector<std::string> write(const std::filesystem::path& outDir) const;
+  // The same curves as report.html's timeline panels (coverage; healthy tissue ablated).
+  [[nodiscard]] std::vector<TimelinePanel> panels() const;
 
  private:
   std::string csv_;

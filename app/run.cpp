@@ -5,9 +5,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <optional>
 
 #include "ablate/images.hpp"
+#include "output_set.hpp"
 #include "outputs.hpp"
+#include "outputs_view.hpp"
 #include "session.hpp"
 
 namespace ablate::app {
@@ -24,9 +27,9 @@ double msSince(Clock::time_point t0) {
 // incrementally by the CPU renderer with the ablated zone outlined.
 class FrameWriter {
  public:
-  FrameWriter(const Session& session, const RunOptions& opt)
+  FrameWriter(const Session& session, const RunOptions& opt, fs::path outDir)
       : session_(session),
-        out_(opt.outDir),
+        out_(std::move(outDir)),
         write_(opt.writeOutputs),
         renderer_(session.scenarioCase().ct, session.state(), scenarioTransfer(session.scenario())),
         camera_(scenarioCamera(session.scenario(), session.scenarioCase().ct.grid())),
@@ -115,14 +118,17 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   so.device = std::move(opt.device);
   so.recordTo = opt.recordTo;
   so.log = opt.log;
-  Session session(s, std::move(so));
+  // The outputs are staged beside --out and swapped in as one set at the end (output_set.hpp).
+  std::optional<OutputSet> outputs;
   if (opt.writeOutputs) {
-    fs::create_directories(opt.outDir);
+    outputs.emplace(opt.outDir);
   }
+  const fs::path dir = outputs ? outputs->stagingDir() : opt.outDir;
+  Session session(s, std::move(so));
   SessionStepper& stepper = session.stepper();
   const double voxelMl = session.scenarioCase().ct.grid().voxelVolumeMl();
   const std::int64_t steps = session.stepsTotal();
-  FrameWriter frames(session, opt);
+  FrameWriter frames(session, opt, dir);
   Timeline timeline;
   ToolState lastPose;
   double depositMs = 0.0;
@@ -153,15 +159,30 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
                   std::chrono::duration<double>(Clock::now() - t0).count()});
   std::vector<std::string> written = frames.written();
   if (opt.writeOutputs) {
-    for (const auto& files : {writeVolumes(opt.outDir, session.state()), timeline.write(opt.outDir)}) {
+    const std::string finalFrame = written.empty() ? std::string() : written.back();
+    for (const auto& files : {writeVolumes(dir, session.state()), timeline.write(dir)}) {
       written.insert(written.end(), files.begin(), files.end());
     }
+    std::vector<std::pair<std::string, std::string>> shown;  // report.html's images
     if (s.render.slices) {
-      const auto files = writeSlices(opt.outDir, session, lastPose.tipMm);
+      const auto files = writeSliceViews(dir, session, lastPose);
       written.insert(written.end(), files.begin(), files.end());
+      for (const std::string& f : files) {
+        shown.emplace_back(f.substr(6, f.size() - 10) + " slice", f);  // "slice_<x>.png"
+      }
     }
+    for (const std::string& f : writeMarginMap(dir, session, score)) {
+      written.push_back(f);
+      shown.emplace_back("margin map: the tumour's surface by its local margin", f);
+    }
+    if (!finalFrame.empty()) {
+      shown.emplace_back("final frame", finalFrame);
+    }
+    written.push_back("report.html");
     report["outputs"] = written;
-    writeReport(opt.outDir, report);
+    writeReport(dir, report);
+    writeHtmlReport(dir, session, report, timeline.panels(), shown);
+    outputs->commit();
   }
   const auto reportFile =
       opt.writeOutputs ? std::optional<fs::path>(opt.outDir / "report.json") : std::nullopt;

@@ -306,7 +306,15 @@ void parseRender(JsonObject o, Scenario& s) {
       }
     }
   }
-  r.slices = o.boolean("slices", true);
+  // `slices`: true/false, or {"sizePx": N} (written, at N pixels on the long side).
+  if (o.has("slices") && o.raw("slices").is_object()) {
+    JsonObject sl = o.object("slices");
+    r.slices = sl.boolean("enabled", true);
+    r.slicesSizePx = sl.integer("sizePx", 512, 16, 8192);
+    sl.finish();
+  } else {
+    r.slices = o.boolean("slices", true);
+  }
   r.windowHu = o.number("windowHu", 400.0, 1.0, 1e5);
   r.levelHu = o.number("levelHu", 40.0, -1e5, 1e5);
   r.gradientMix = o.boolean("gradientMix", true);

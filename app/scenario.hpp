@@ -83,6 +83,7 @@ struct RenderSpec {
   TransferPreset transfer = TransferPreset::Opaque;
   std::vector<double> framesAtS;    // times at which frames are written (end always)
   bool slices = true;
+  int slicesSizePx = 512;  // render.slices.sizePx: the slice views' long side
   double windowHu = 400.0;
   double levelHu = 40.0;
   bool gradientMix = true;

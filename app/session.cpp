@@ -136,7 +136,7 @@ render::Overlays Session::overlays() const {
   return o;
 }
 
-std::array<render::Image, 3> Session::slices(const glm::dvec3& tipMm) const {
+const std::vector<std::uint8_t>& Session::marginVoxels() const {
   if (!margin_) {
     margin_.emplace();
     if (c_.tumourLabel > 0) {
@@ -148,6 +148,11 @@ std::array<render::Image, 3> Session::slices(const glm::dvec3& tipMm) const {
       }
     }
   }
+  return *margin_;
+}
+
+std::array<render::Image, 3> Session::slices(const glm::dvec3& tipMm) const {
+  const std::vector<std::uint8_t>& margin = marginVoxels();
   std::array<render::Image, 3> out;
   const std::array<render::SliceAxis, 3> axes = {
       render::SliceAxis::Axial, render::SliceAxis::Coronal, render::SliceAxis::Sagittal};
@@ -158,7 +163,7 @@ std::array<render::Image, 3> Session::slices(const glm::dvec3& tipMm) const {
     ss.windowHu = s_.render.windowHu;
     ss.levelHu = s_.render.levelHu;
     ss.tumourClass = c_.tumourClass;
-    out[a] = render::renderSlice(c_.ct, state(), ss, margin_->empty() ? nullptr : &*margin_);
+    out[a] = render::renderSlice(c_.ct, state(), ss, margin.empty() ? nullptr : &margin);
   }
   return out;
 }

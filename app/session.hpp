@@ -68,6 +68,9 @@ class Session {
   // The three slice views through `tipMm` (axial, coronal, sagittal) on the current state,
   // with the tumour and its margin shell outlined. Not thread-safe (the margin is made once).
   [[nodiscard]] std::array<render::Image, 3> slices(const glm::dvec3& tipMm) const;
+  // Tumour ∪ its margin shell (score.marginMm), one byte a voxel; empty without a tumour.
+  // Made on first use; not thread-safe.
+  [[nodiscard]] const std::vector<std::uint8_t>& marginVoxels() const;
 
  private:
   const Scenario& s_;

@@ -1,0 +1,132 @@
+#include "outputs_view.hpp"
+
+#include <fstream>
+#include <iterator>
+
+#include <glm/geometric.hpp>
+
+#include "ablate/images.hpp"
+#include "ablate/margin_map.hpp"
+#include "ablate/ray_box.hpp"
+#include "ablate/slice_view.hpp"
+#include "outputs.hpp"
+#include "session.hpp"
+
+namespace ablate::app {
+namespace fs = std::filesystem;
+namespace {
+
+// The tumour's centre of mass in world mm, or nothing without a scored tumour.
+std::optional<glm::dvec3> tumourCentreMm(const Case& c) {
+  if (c.tumourLabel <= 0) {
+    return std::nullopt;
+  }
+  const Grid& g = c.labels.grid();
+  glm::dvec3 sum(0.0);
+  std::size_t n = 0;
+  for (std::size_t v = 0; v < c.labels.size(); ++v) {
+    if (int(c.labels[v]) == c.tumourLabel) {
+      sum += glm::dvec3(g.indexOf(v));
+      ++n;
+    }
+  }
+  if (n == 0) {
+    return std::nullopt;
+  }
+  return g.indexToWorld(sum / double(n));
+}
+
+// Where the tool's shaft leaves the grid, going back from the tip against its direction.
+glm::dvec3 shaftBackMm(const Grid& g, const ToolState& pose) {
+  const glm::dvec3 dirI = g.worldToIndexDirection(-pose.direction());
+  const glm::dvec3 tipI = g.worldToIndex(pose.tipMm);
+  const auto hit = clipRayToBox(tipI, dirI, glm::dvec3(-0.5), glm::dvec3(g.size) - 0.5);
+  const double tMm = hit ? hit->tExitMm : 0.0;
+  return pose.tipMm - tMm * pose.direction();
+}
+
+std::vector<render::SliceStructure> criticalStructures(const Case& c) {
+  static const glm::vec3 palette[] = {
+      {1.0F, 0.2F, 0.8F}, {0.3F, 0.9F, 1.0F}, {1.0F, 0.5F, 0.2F}, {0.7F, 0.5F, 1.0F}};
+  std::vector<render::SliceStructure> out;
+  for (const auto& [name, value] : c.criticalLabels) {
+    render::SliceStructure st;
+    st.name = name;
+    st.mask.resize(c.labels.size());
+    for (std::size_t v = 0; v < c.labels.size(); ++v) {
+      st.mask[v] = int(c.labels[v]) == value ? 1 : 0;
+    }
+    st.color = palette[out.size() % std::size(palette)];
+    out.push_back(std::move(st));
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::string> writeSliceViews(const fs::path& outDir, const Session& session,
+                                         const ToolState& pose) {
+  const Scenario& s = session.scenario();
+  const Case& c = session.scenarioCase();
+  const std::vector<std::uint8_t>& margin = session.marginVoxels();
+  render::SliceViewSettings vs;
+  vs.sizePx = s.render.slicesSizePx;
+  vs.slice.windowHu = s.render.windowHu;
+  vs.slice.levelHu = s.render.levelHu;
+  vs.slice.tumourClass = c.tumourClass;
+  vs.structures = criticalStructures(c);
+  vs.needleTipMm = pose.tipMm;
+  vs.needleBackMm = shaftBackMm(c.ct.grid(), pose);
+  std::vector<std::pair<std::string, glm::dvec3>> planes = {{"", pose.tipMm}};
+  if (const auto centre = tumourCentreMm(c)) {
+    planes.emplace_back("tumour_", *centre);
+  }
+  std::vector<std::string> files;
+  for (const auto& [prefix, through] : planes) {
+    for (const auto& [axis, name] : {std::pair{render::SliceAxis::Axial, "axial"},
+                                     std::pair{render::SliceAxis::Coronal, "coronal"},
+                                     std::pair{render::SliceAxis::Sagittal, "sagittal"}}) {
+      vs.slice.axis = axis;
+      vs.slice.throughMm = through;
+      render::SliceView view =
+          render::renderSliceView(c.ct, session.state(), vs, margin.empty() ? nullptr : &margin);
+      (void)images::drawLabels(view.image, view.labels);
+      files.push_back("slice_" + prefix + name + ".png");
+      images::writePng(outDir / files.back(), view.image);
+    }
+  }
+  return files;
+}
+
+std::vector<std::string> writeMarginMap(const fs::path& outDir, const Session& session,
+                                        const Score& score) {
+  const Case& c = session.scenarioCase();
+  if (c.tumourLabel <= 0 || score.surfaceMargins.empty()) {
+    return {};
+  }
+  const render::Camera cam = scenarioCamera(session.scenario(), c.ct.grid());
+  render::MarginMapSettings ms;
+  ms.marginMm = session.scenario().score.marginMm;
+  ms.viewDir = glm::normalize(cam.targetMm - cam.eyeMm);
+  ms.up = cam.up;
+  render::MarginMap map = render::renderMarginMap(c.ct.grid(), score.surfaceMargins, ms);
+  (void)images::drawLabels(map.image, map.labels);
+  images::writePng(outDir / "margin_map.png", map.image);
+  return {"margin_map.png"};
+}
+
+void writeHtmlReport(const fs::path& outDir, const Session& session, const nlohmann::json& report,
+                     std::vector<TimelinePanel> timeline,
+                     const std::vector<std::pair<std::string, std::string>>& images) {
+  HtmlReportInputs in;
+  in.report = report;
+  std::ifstream scenarioFile(session.scenario().file, std::ios::binary);
+  in.scenarioText = std::string(std::istreambuf_iterator<char>(scenarioFile), {});
+  in.timeline = std::move(timeline);
+  for (const auto& [caption, name] : images) {
+    in.images.push_back({caption, outDir / name});
+  }
+  writeTextAtomic(outDir / "report.html", renderHtmlReport(in));
+}
+
+}  // namespace ablate::app

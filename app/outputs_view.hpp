@@ -1,0 +1,30 @@
+#pragma once
+// What `ablate run` writes for the trainee to look at: the radiologist's slices (through the
+// tool's tip and through the tumour's centre), the margin map and report.html.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "ablate/scoring.hpp"
+#include "ablate/tool_state.hpp"
+#include "report_html.hpp"
+
+namespace ablate::app {
+
+class Session;
+
+// slice_<axis>.png through the tip (with the tool's path) and, when a tumour is scored,
+// slice_tumour_<axis>.png through its centre; returns their names.
+std::vector<std::string> writeSliceViews(const std::filesystem::path& outDir,
+                                         const Session& session, const ToolState& pose);
+// margin_map.png when a tumour is scored; returns its name (none without a tumour).
+std::vector<std::string> writeMarginMap(const std::filesystem::path& outDir,
+                                        const Session& session, const Score& score);
+// report.html from report.json's object, the timeline and the images named (in outDir).
+void writeHtmlReport(const std::filesystem::path& outDir, const Session& session,
+                     const nlohmann::json& report, std::vector<TimelinePanel> timeline,
+                     const std::vector<std::pair<std::string, std::string>>& images);
+
+}  // namespace ablate::app

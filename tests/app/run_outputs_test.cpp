@@ -1,0 +1,163 @@
+// What `ablate run` leaves in --out as a user sees it: report.html holds report.json's numbers
+// and nothing external, the slices and the margin map are there, and a run killed at any point
+// leaves the earlier set byte for byte.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <set>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "ablate/images.hpp"
+
+namespace ablate {
+namespace {
+namespace fs = std::filesystem;
+
+std::string readAll(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+std::map<std::string, std::string> readSet(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir)) {
+    files[e.path().filename().string()] = readAll(e.path());
+  }
+  return files;
+}
+
+fs::path scratch(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() /
+                     ("ablate_run_outputs_" + std::to_string(::getpid())) / name;
+  fs::remove_all(d);
+  fs::create_directories(d.parent_path());
+  return d;
+}
+
+pid_t spawnRun(const fs::path& scenario, const fs::path& out) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int devNull = ::open("/dev/null", O_WRONLY);
+    ::dup2(devNull, STDOUT_FILENO);
+    ::dup2(devNull, STDERR_FILENO);
+    ::execl(ABLATE_EXE, ABLATE_EXE, "run", scenario.c_str(), "--out", out.c_str(),
+            static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  return pid;
+}
+
+int waitExit(pid_t pid) {
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
+}
+
+const fs::path kLiver = fs::path(ABLATE_SOURCE_DIR) / "scenarios" / "liver-rf.json";
+
+class RunOutputs : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    out_ = scratch("liver");
+    ASSERT_EQ(waitExit(spawnRun(kLiver, out_)), 0);
+  }
+  static fs::path out_;
+};
+fs::path RunOutputs::out_;
+
+const nlohmann::json& at(const nlohmann::json& j, const std::string& path) {
+  const nlohmann::json* cur = &j;
+  std::size_t from = 0;
+  for (;;) {
+    const std::size_t dot = path.find('.', from);
+    cur = &cur->at(path.substr(from, dot == std::string::npos ? std::string::npos : dot - from));
+    if (dot == std::string::npos) {
+      return *cur;
+    }
+    from = dot + 1;
+  }
+}
+
+TEST_F(RunOutputs, ReportHtmlHoldsTheReportsNumbersAndNothingExternal) {
+  const nlohmann::json report = nlohmann::json::parse(readAll(out_ / "report.json"));
+  const std::string html = readAll(out_ / "report.html");
+  const std::regex cell(R"re(data-key="([^"]+)" data-value="([^"]+)")re");
+  int n = 0;
+  for (auto it = std::sregex_iterator(html.begin(), html.end(), cell); it != std::sregex_iterator();
+       ++it, ++n) {
+    EXPECT_EQ(nlohmann::json::parse((*it)[2].str()), at(report, (*it)[1])) << (*it)[1];
+  }
+  EXPECT_GE(n, 15);
+  for (const char* external : {"http:", "https:", "<link", "<script", "url(", "file:"}) {
+    EXPECT_EQ(html.find(external), std::string::npos) << external;
+  }
+  // The images it names are embedded: as many data URIs as figures.
+  std::size_t figures = 0;
+  for (std::size_t p = html.find("<figure>"); p != std::string::npos; p = html.find("<figure>", p + 1)) {
+    ++figures;
+  }
+  std::size_t uris = 0;
+  for (std::size_t p = html.find("data:image/png;base64,"); p != std::string::npos;
+       p = html.find("data:image/png;base64,", p + 1)) {
+    ++uris;
+  }
+  EXPECT_EQ(figures, uris);
+  EXPECT_GE(figures, 8U);  // 6 slices, the margin map, the final frame
+  // report.json lists every file the set holds, and the set holds nothing else.
+  std::set<std::string> listed(report["outputs"].begin(), report["outputs"].end());
+  listed.insert("report.json");
+  std::set<std::string> present;
+  for (const auto& [name, _] : readSet(out_)) {
+    present.insert(name);
+  }
+  EXPECT_EQ(listed, present);
+}
+
+TEST_F(RunOutputs, SlicesAreSquareMillimetrePixelsAtLeast512Long) {
+  for (const char* name : {"slice_axial.png", "slice_coronal.png", "slice_sagittal.png",
+                           "slice_tumour_axial.png", "slice_tumour_coronal.png",
+                           "slice_tumour_sagittal.png", "margin_map.png"}) {
+    const render::Image img = images::readImage(out_ / name);
+    EXPECT_GE(std::max(img.width, img.height), 512) << name;
+  }
+}
+
+TEST(RunOutputSet, AKilledRunLeavesTheEarlierSetByteForByte) {
+  const fs::path out = scratch("killed");
+  ASSERT_EQ(waitExit(spawnRun(kLiver, out)), 0);
+  const auto before = readSet(out);
+  // Kill runs at several points: loading, stepping, writing.
+  for (const int ms : {50, 400, 1500, 3000}) {
+    const pid_t pid = spawnRun(kLiver, out);
+    std::this_thread::sleep_for(std::chrono::milliseconds(ms));
+    ::kill(pid, SIGKILL);
+    (void)waitExit(pid);
+    EXPECT_EQ(readSet(out), before) << "killed after " << ms << " ms";
+  }
+  // A failing run (a scenario that does not parse) leaves it too, and the next run cleans the
+  // killed runs' staging folders and replaces the set.
+  const fs::path bad = out.parent_path() / "bad.json";
+  std::ofstream(bad) << "{\"name\": 1}";
+  EXPECT_EQ(waitExit(spawnRun(bad, out)), 2);
+  EXPECT_EQ(readSet(out), before);
+  ASSERT_EQ(waitExit(spawnRun(kLiver, out)), 0);
+  std::size_t siblings = 0;
+  for (const fs::directory_entry& e : fs::directory_iterator(out.parent_path())) {
+    siblings += e.path().filename().string().rfind(".killed.", 0) == 0 ? 1 : 0;
+  }
+  EXPECT_EQ(siblings, 0U);
+}
+
+}  // namespace
+}  // namespace ablate
