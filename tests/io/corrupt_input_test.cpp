@@ -352,7 +352,7 @@ TEST(CorruptImages, NonRegularFilesAreRefusedByType) {
 
   // A detached NRRD header whose data file is a FIFO, /dev/zero or a folder.
   const fs::path nhdr = dir() / "detached.nhdr";
-  for (const std::string data : {(dir() / "pipe.nii").string(), std::string("/dev/zero"),
+  for (const std::string& data : {(dir() / "pipe.nii").string(), std::string("/dev/zero"),
                                  dir().string()}) {
     spit(nhdr, "NRRD0004\ntype: short\ndimension: 3\nsizes: 4 3 2\nencoding: raw\n"
                "endian: little\ndata file: " + data + "\n");
