@@ -19,12 +19,17 @@ add_library(ablate_engine STATIC
   src/tissue.cpp
   src/beam.cpp
   src/deposition.cpp
+  src/bioheat_tissue.cpp
+  src/bioheat.cpp
+  src/bioheat_kernel.cpp
 )
 add_library(ablate::engine ALIAS ablate_engine)
 # The deposition's result is a documented function of its inputs, bit for bit, whatever the
 # kernel (scalar or AVX2) and whatever the build flags: no multiply-add contraction, which GCC
 # would otherwise do in code compiled for FMA-capable targets (-march=native, say).
 set_source_files_properties(src/deposition.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+# The bioheat tier holds to the same rule (its results do not depend on SIMD width or flags).
+set_source_files_properties(src/bioheat.cpp src/bioheat_kernel.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 target_include_directories(ablate_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ablate_engine
   PUBLIC glm::glm ablate_tool_state ablate_error

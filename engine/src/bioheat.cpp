@@ -1,0 +1,598 @@
+// The bioheat solver: the box, its coefficients, the sources, the generator and the ledger.
+// The per-voxel loops live in bioheat_kernel.cpp.
+#include "ablate/bioheat.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <utility>
+
+#include "ablate/error.hpp"
+#include "bioheat_kernel.hpp"
+
+namespace ablate {
+
+using detail::BioheatBox;
+using detail::VoxelKind;
+
+namespace {
+
+struct HeatVoxel {
+  std::size_t voxel;  // grid linear index
+  double share;       // fraction of the source's power
+};
+struct BoxHeat {
+  std::size_t at;  // padded box index
+  double watts;    // per W of source power (RF) or W (field)
+};
+// A face between a free voxel and a held one (vessel, electrode, outside the box).
+struct HeldFace {
+  std::size_t freeAt;
+  std::size_t heldAt;
+  double conductanceWPerK;
+  std::uint8_t kind;
+};
+
+struct IBox {
+  glm::ivec3 lo{0};
+  glm::ivec3 size{0};
+  [[nodiscard]] bool empty() const { return size.x <= 0 || size.y <= 0 || size.z <= 0; }
+  [[nodiscard]] glm::ivec3 hi() const { return lo + size; }
+  [[nodiscard]] bool contains(glm::ivec3 g) const {
+    return g.x >= lo.x && g.y >= lo.y && g.z >= lo.z && g.x < hi().x && g.y < hi().y && g.z < hi().z;
+  }
+};
+
+IBox unite(const IBox& a, const IBox& b) {
+  if (a.empty()) return b;
+  if (b.empty()) return a;
+  const glm::ivec3 lo = glm::min(a.lo, b.lo);
+  return IBox{lo, glm::max(a.hi(), b.hi()) - lo};
+}
+
+IBox clipToGrid(glm::ivec3 lo, glm::ivec3 hi, glm::ivec3 n) {
+  lo = glm::max(lo, glm::ivec3(0));
+  hi = glm::min(hi, n);
+  return IBox{lo, glm::max(hi - lo, glm::ivec3(0))};
+}
+
+}  // namespace
+
+struct BioheatSolver::Impl {
+  ClassVolume classes;
+  std::vector<ThermalTissue> tissues;
+  BioheatSettings s;
+  std::vector<double> rhoC;           // J/(m^3 K) per class
+  std::vector<double> perfusionCoef;  // w ρ_b c_b, W/(m^3 K) per class
+  detail::DamageConstants damage;
+  double voxelM3 = 0.0;
+
+  std::optional<RfElectrode> rf;
+  std::vector<std::size_t> electrodeVoxels;  // held at the coolant temperature (sorted)
+  std::vector<HeatVoxel> rfHeat;
+  std::vector<std::pair<std::size_t, double>> field;  // (voxel, W)
+  double fieldTotalW = 0.0;
+
+  IBox box;
+  BioheatBox a;
+  std::vector<HeldFace> heldFaces;
+  std::vector<BoxHeat> rfHeatBox, fieldBox;
+  double boundS = std::numeric_limits<double>::infinity();
+
+  ThermalLedger led;
+  double timeS = 0.0;
+  std::uint64_t subSteps = 0;
+  std::uint64_t growths = 0;
+  bool generatorOn = true;
+  double deliveredW = 0.0;
+
+  [[nodiscard]] double body() const { return s.bodyTemperatureC; }
+  [[nodiscard]] VoxelKind kindOf(std::size_t v) const;
+  [[nodiscard]] double conductivity(glm::ivec3 g) const;
+  [[nodiscard]] double faceConductance(glm::ivec3 g, int axis) const;
+  [[nodiscard]] IBox sourceBounds() const;
+  void rebuild(const IBox& next);
+  void fillCoefficients();
+  void collectHeldFaces();
+  void mapSources();
+  void subStep(double dtS);
+  bool growIfWarm();
+  [[nodiscard]] double storedJ() const;
+  double& termOf(std::uint8_t kind);
+};
+
+VoxelKind BioheatSolver::Impl::kindOf(std::size_t v) const {
+  if (std::binary_search(electrodeVoxels.begin(), electrodeVoxels.end(), v)) return detail::kElectrode;
+  switch (tissues[classes[v]].role) {
+    case ThermalRole::Vessel: return detail::kVessel;
+    case ThermalRole::Insulating: return detail::kInsulating;
+    case ThermalRole::Tissue: break;
+  }
+  return detail::kFree;
+}
+
+// Beyond the grid a ghost voxel has the conductivity of the edge voxel it faces.
+double BioheatSolver::Impl::conductivity(glm::ivec3 g) const {
+  g = glm::clamp(g, glm::ivec3(0), classes.grid().size - 1);
+  const ThermalTissue& t = tissues[classes.at(g.x, g.y, g.z)];
+  return t.role == ThermalRole::Insulating ? 0.0 : t.conductivityWPerMK;
+}
+
+// G = (A/h)·2 k_a k_b/(k_a + k_b) for the face between g and g + e_axis, in W/K.
+double BioheatSolver::Impl::faceConductance(glm::ivec3 g, int axis) const {
+  glm::ivec3 h = g;
+  h[axis] += 1;
+  const double ka = conductivity(g);
+  const double kb = conductivity(h);
+  if (ka <= 0.0 || kb <= 0.0) return 0.0;
+  const glm::dvec3 sp = classes.grid().spacingMm * 1e-3;
+  const double area = sp.x * sp.y * sp.z / sp[axis];
+  return area / sp[axis] * (2.0 * ka * kb / (ka + kb));
+}
+
+IBox BioheatSolver::Impl::sourceBounds() const {
+  const Grid& g = classes.grid();
+  glm::ivec3 lo(std::numeric_limits<int>::max());
+  glm::ivec3 hi(std::numeric_limits<int>::min());
+  auto add = [&](std::size_t v) {
+    const glm::ivec3 i = g.indexOf(v);
+    lo = glm::min(lo, i);
+    hi = glm::max(hi, i + 1);
+  };
+  for (const std::size_t v : electrodeVoxels) add(v);
+  for (const HeatVoxel& h : rfHeat) add(h.voxel);
+  for (const auto& f : field) add(f.first);
+  if (lo.x > hi.x) return IBox{};
+  const int m = s.policy.boxMarginVoxels;
+  return clipToGrid(lo - m, hi + m, g.size);
+}
+
+// Re-lays the box over `next` (a superset of the old one): temperatures and damage carry
+// over; a voxel that becomes or stops being an electrode voxel moves its stored heat
+// (relative to body temperature) into or out of the electrode's term.
+void BioheatSolver::Impl::rebuild(const IBox& next) {
+  BioheatBox old = std::move(a);
+  const IBox oldBox = box;
+  box = next;
+  a = BioheatBox{};
+  a.padded = box.size + 2;
+  const std::size_t n = std::size_t(a.padded.x) * std::size_t(a.padded.y) * std::size_t(a.padded.z);
+  a.tempC.assign(n, body());
+  a.kind.assign(n, detail::kOutside);
+  a.tissue.assign(n, 0);
+  a.omega.assign(n, 0.0F);
+  a.cem43Min.assign(n, 0.0F);
+  const Grid& g = classes.grid();
+  for (int z = 0; z < box.size.z; ++z) {
+    for (int y = 0; y < box.size.y; ++y) {
+      for (int x = 0; x < box.size.x; ++x) {
+        const glm::ivec3 gi = box.lo + glm::ivec3(x, y, z);
+        const std::size_t v = g.linear(gi.x, gi.y, gi.z);
+        const std::size_t i = a.at(x + 1, y + 1, z + 1);
+        const double c = rhoC[classes[v]] * voxelM3;
+        a.kind[i] = kindOf(v);
+        a.tissue[i] = classes[v];
+        double oldStored = 0.0;
+        if (oldBox.contains(gi)) {
+          const glm::ivec3 o = gi - oldBox.lo + 1;
+          const std::size_t j = old.at(o.x, o.y, o.z);
+          a.tempC[i] = old.tempC[j];
+          a.omega[i] = old.omega[j];
+          a.cem43Min[i] = old.cem43Min[j];
+          if (old.kind[j] == detail::kFree) oldStored = c * (old.tempC[j] - body());
+        }
+        if (a.kind[i] == detail::kElectrode) a.tempC[i] = rf->coolantTemperatureC;
+        if (a.kind[i] == detail::kVessel || a.kind[i] == detail::kInsulating) a.tempC[i] = body();
+        const double newStored = a.kind[i] == detail::kFree ? c * (a.tempC[i] - body()) : 0.0;
+        led.electrodeJ += oldStored - newStored;
+      }
+    }
+  }
+  a.nextC = a.tempC;
+  fillCoefficients();
+  collectHeldFaces();
+  mapSources();
+}
+
+void BioheatSolver::Impl::fillCoefficients() {
+  const std::size_t n = a.tempC.size();
+  a.invCapacity.assign(n, 0.0F);
+  a.perfusion.assign(n, 0.0F);
+  a.gx.assign(n, 0.0F);
+  a.gy.assign(n, 0.0F);
+  a.gz.assign(n, 0.0F);
+  double maxRate = 0.0;
+  for (int z = 0; z < a.padded.z; ++z) {
+    for (int y = 0; y < a.padded.y; ++y) {
+      for (int x = 0; x < a.padded.x; ++x) {
+        const std::size_t i = a.at(x, y, z);
+        const glm::ivec3 gi = box.lo + glm::ivec3(x - 1, y - 1, z - 1);
+        a.gx[i] = x + 1 < a.padded.x ? float(faceConductance(gi, 0)) : 0.0F;
+        a.gy[i] = y + 1 < a.padded.y ? float(faceConductance(gi, 1)) : 0.0F;
+        a.gz[i] = z + 1 < a.padded.z ? float(faceConductance(gi, 2)) : 0.0F;
+        if (a.kind[i] != detail::kFree) continue;
+        const std::uint8_t c = a.tissue[i];
+        a.invCapacity[i] = float(1.0 / (rhoC[c] * voxelM3));
+        a.perfusion[i] = float(perfusionCoef[c] * voxelM3);
+      }
+    }
+  }
+  // The explicit bound from the stored (float) coefficients the sweep uses.
+  for (int z = 1; z + 1 < a.padded.z; ++z) {
+    for (int y = 1; y + 1 < a.padded.y; ++y) {
+      for (int x = 1; x + 1 < a.padded.x; ++x) {
+        const std::size_t i = a.at(x, y, z);
+        const std::size_t sy = std::size_t(a.padded.x);
+        const std::size_t sz = sy * std::size_t(a.padded.y);
+        const double sumG = double(a.gx[i - 1]) + double(a.gx[i]) + double(a.gy[i - sy]) +
+                            double(a.gy[i]) + double(a.gz[i - sz]) + double(a.gz[i]);
+        maxRate = std::max(maxRate, double(a.invCapacity[i]) * (sumG + double(a.perfusion[i])));
+      }
+    }
+  }
+  boundS = maxRate > 0.0 ? 1.0 / maxRate : std::numeric_limits<double>::infinity();
+}
+
+void BioheatSolver::Impl::collectHeldFaces() {
+  heldFaces.clear();
+  const std::ptrdiff_t sy = a.padded.x;
+  const std::ptrdiff_t sz = sy * a.padded.y;
+  for (int z = 1; z + 1 < a.padded.z; ++z) {
+    for (int y = 1; y + 1 < a.padded.y; ++y) {
+      for (int x = 1; x + 1 < a.padded.x; ++x) {
+        const std::size_t i = a.at(x, y, z);
+        if (a.kind[i] != detail::kFree) continue;
+        const std::ptrdiff_t offs[6] = {-1, 1, -sy, sy, -sz, sz};
+        for (int f = 0; f < 6; ++f) {
+          const std::size_t j = std::size_t(std::ptrdiff_t(i) + offs[f]);
+          const std::uint8_t k = a.kind[j];
+          if (k == detail::kFree || k == detail::kInsulating) continue;
+          const std::size_t lowSide = offs[f] < 0 ? j : i;  // the face's conductance is stored there
+          const float* gs[3] = {a.gx.data(), a.gy.data(), a.gz.data()};
+          const double cond = double(gs[f / 2][lowSide]);
+          if (cond > 0.0) heldFaces.push_back(HeldFace{i, j, cond, k});
+        }
+      }
+    }
+  }
+}
+
+void BioheatSolver::Impl::mapSources() {
+  const Grid& g = classes.grid();
+  auto at = [&](std::size_t v) {
+    const glm::ivec3 o = g.indexOf(v) - box.lo + 1;
+    return a.at(o.x, o.y, o.z);
+  };
+  rfHeatBox.clear();
+  for (const HeatVoxel& h : rfHeat) rfHeatBox.push_back(BoxHeat{at(h.voxel), h.share});
+  fieldBox.clear();
+  for (const auto& [v, w] : field) fieldBox.push_back(BoxHeat{at(v), w});
+}
+
+double& BioheatSolver::Impl::termOf(std::uint8_t kind) {
+  if (kind == detail::kVessel) return led.vesselJ;
+  if (kind == detail::kElectrode) return led.electrodeJ;
+  return led.boundaryLossJ;
+}
+
+void BioheatSolver::Impl::subStep(double dtS) {
+  const BioheatPolicy& p = s.policy;
+  double sensorC = -std::numeric_limits<double>::infinity();
+  for (const BoxHeat& h : rfHeatBox) sensorC = std::max(sensorC, a.tempC[h.at]);
+  if (rf && generatorOn && sensorC >= p.rollOffTemperatureC) {
+    generatorOn = false;
+    ++led.rollOffs;
+  } else if (rf && !generatorOn && sensorC < p.resumeTemperatureC) {
+    generatorOn = true;
+  }
+  const double requestedW = rf ? rf->requestedPowerW : 0.0;
+  deliveredW = generatorOn ? requestedW : 0.0;
+  led.requestedJ += (requestedW + fieldTotalW) * dtS;
+
+  const double perfusionW = detail::bioheatSweep(a, dtS, body(), s.threads);
+  led.perfusionLossJ += perfusionW * dtS;
+  for (const HeldFace& f : heldFaces) {
+    termOf(f.kind) += f.conductanceWPerK * (a.tempC[f.freeAt] - a.tempC[f.heldAt]) * dtS;
+  }
+  auto heat = [&](std::size_t i, double watts) {
+    led.deliveredJ += watts * dtS;
+    if (a.kind[i] == detail::kFree) {
+      a.nextC[i] += (double(a.invCapacity[i]) * dtS) * watts;
+    } else {
+      termOf(a.kind[i]) += watts * dtS;
+    }
+  };
+  for (const BoxHeat& h : rfHeatBox) heat(h.at, deliveredW * h.watts);
+  for (const BoxHeat& h : fieldBox) heat(h.at, h.watts);
+  std::swap(a.tempC, a.nextC);
+  ++subSteps;
+}
+
+// Grows each side of the box (not at the grid's edge) on which a free voxel within
+// growWithinVoxels of the face differs from body temperature by more than growThresholdK.
+bool BioheatSolver::Impl::growIfWarm() {
+  if (box.empty()) return false;
+  const BioheatPolicy& p = s.policy;
+  const glm::ivec3 n = classes.grid().size;
+  glm::ivec3 lo = box.lo;
+  glm::ivec3 hi = box.hi();
+  bool grow = false;
+  for (int axis = 0; axis < 3; ++axis) {
+    for (int side = 0; side < 2; ++side) {
+      if (side == 0 ? box.lo[axis] == 0 : box.hi()[axis] == n[axis]) continue;
+      const int depth = std::min(p.growWithinVoxels, box.size[axis]);
+      bool warm = false;
+      for (int d = 0; d < depth && !warm; ++d) {
+        const int layer = side == 0 ? 1 + d : box.size[axis] - d;
+        glm::ivec3 q(1);
+        const int u = (axis + 1) % 3;
+        const int w = (axis + 2) % 3;
+        q[axis] = layer;
+        for (q[w] = 1; q[w] <= box.size[w] && !warm; ++q[w]) {
+          for (q[u] = 1; q[u] <= box.size[u]; ++q[u]) {
+            const std::size_t i = a.at(q.x, q.y, q.z);
+            if (a.kind[i] == detail::kFree && std::abs(a.tempC[i] - body()) > p.growThresholdK) {
+              warm = true;
+              break;
+            }
+          }
+        }
+      }
+      if (!warm) continue;
+      grow = true;
+      if (side == 0) {
+        lo[axis] -= p.growStepVoxels;
+      } else {
+        hi[axis] += p.growStepVoxels;
+      }
+    }
+  }
+  if (!grow) return false;
+  rebuild(clipToGrid(lo, hi, n));
+  ++growths;
+  return true;
+}
+
+double BioheatSolver::Impl::storedJ() const {
+  double sum = 0.0;
+  for (std::size_t i = 0; i < a.kind.size(); ++i) {
+    if (a.kind[i] == detail::kFree) sum += (a.tempC[i] - body()) / double(a.invCapacity[i]);
+  }
+  return sum;
+}
+
+BioheatSolver::BioheatSolver(ClassVolume classes, std::vector<ThermalTissue> tissues,
+                             BioheatSettings settings)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  settings.validate("bioheat");
+  classes.grid().validate("grid");
+  if (tissues.empty() || tissues.size() > 256) {
+    throw InputError("tissues", "needs between 1 and 256 thermal tissues");
+  }
+  for (std::size_t c = 0; c < tissues.size(); ++c) {
+    tissues[c].validate("tissues[" + std::to_string(c) + "]");
+  }
+  for (std::size_t v = 0; v < classes.size(); ++v) {
+    if (classes[v] >= tissues.size()) {
+      throw InputError("tissueClass", "voxel " + std::to_string(v) + " has class " +
+                                          std::to_string(classes[v]) + " without a thermal tissue");
+    }
+  }
+  m.classes = std::move(classes);
+  m.tissues = std::move(tissues);
+  m.s = settings;
+  const glm::dvec3 sp = m.classes.grid().spacingMm * 1e-3;
+  m.voxelM3 = sp.x * sp.y * sp.z;
+  const double bloodRhoC = settings.bloodDensityKgPerM3 * settings.bloodHeatCapacityJPerKgK;
+  for (const ThermalTissue& t : m.tissues) {
+    m.rhoC.push_back(t.densityKgPerM3 * t.heatCapacityJPerKgK);
+    m.perfusionCoef.push_back(settings.perfusion ? t.perfusionPerS * bloodRhoC : 0.0);
+    m.damage.aPerS.push_back(t.arrheniusAPerS);
+    m.damage.eaOverR.push_back(t.arrheniusEaJPerMol / kGasConstantJPerMolK);
+  }
+  m.damage.minArrheniusC = settings.policy.damageMinTemperatureC;
+}
+
+BioheatSolver::~BioheatSolver() = default;
+BioheatSolver::BioheatSolver(BioheatSolver&&) noexcept = default;
+BioheatSolver& BioheatSolver::operator=(BioheatSolver&&) noexcept = default;
+
+// The electrode's voxels: nearest to points every half voxel along the active tip.
+void BioheatSolver::setRfElectrode(const std::optional<RfElectrode>& electrode) {
+  Impl& m = *impl_;
+  const Grid& g = m.classes.grid();
+  std::vector<std::size_t> held;
+  std::vector<HeatVoxel> heat;
+  if (electrode) {
+    electrode->validate("rf");
+    const glm::dvec3 axis = glm::normalize(electrode->axis);
+    const double stepMm = 0.5 * g.minSpacingMm();
+    const int points = electrode->activeLengthMm > 0.0
+                           ? 1 + int(std::ceil(electrode->activeLengthMm / stepMm))
+                           : 1;
+    std::vector<std::size_t> hits;
+    for (int p = 0; p < points; ++p) {
+      const double t = points > 1 ? electrode->activeLengthMm * double(p) / double(points - 1) : 0.0;
+      const glm::dvec3 idx = glm::round(g.worldToIndex(electrode->tipMm + axis * t));
+      const glm::ivec3 i(idx);
+      if (g.contains(i.x, i.y, i.z)) hits.push_back(g.linear(i.x, i.y, i.z));
+    }
+    if (hits.empty()) throw InputError("rf.tipMm", "the active tip lies outside the grid");
+    std::sort(hits.begin(), hits.end());
+    if (!electrode->cooled) {
+      for (std::size_t k = 0; k < hits.size();) {
+        std::size_t e = k;
+        while (e < hits.size() && hits[e] == hits[k]) ++e;
+        heat.push_back(HeatVoxel{hits[k], double(e - k) / double(hits.size())});
+        k = e;
+      }
+    } else {
+      held = hits;
+      held.erase(std::unique(held.begin(), held.end()), held.end());
+      std::vector<std::size_t> ring;
+      for (const std::size_t v : held) {
+        const glm::ivec3 c = g.indexOf(v);
+        for (int f = 0; f < 6; ++f) {
+          glm::ivec3 q = c;
+          q[f / 2] += f % 2 == 0 ? -1 : 1;
+          if (!g.contains(q.x, q.y, q.z)) continue;
+          const std::size_t w = g.linear(q.x, q.y, q.z);
+          if (std::binary_search(held.begin(), held.end(), w)) continue;
+          if (m.tissues[m.classes[w]].role != ThermalRole::Tissue) continue;
+          ring.push_back(w);
+        }
+      }
+      std::sort(ring.begin(), ring.end());
+      ring.erase(std::unique(ring.begin(), ring.end()), ring.end());
+      if (ring.empty()) throw InputError("rf", "no tissue voxel touches the cooled electrode");
+      for (const std::size_t w : ring) heat.push_back(HeatVoxel{w, 1.0 / double(ring.size())});
+    }
+  }
+  m.rf = electrode;
+  m.electrodeVoxels = std::move(held);
+  m.rfHeat = std::move(heat);
+  m.generatorOn = true;
+  m.rebuild(unite(m.box, m.sourceBounds()));
+}
+
+void BioheatSolver::setPowerField(std::span<const float> wattsPerVoxel) {
+  Impl& m = *impl_;
+  std::vector<std::pair<std::size_t, double>> field;
+  double total = 0.0;
+  if (!wattsPerVoxel.empty()) {
+    if (wattsPerVoxel.size() != m.classes.size()) {
+      throw InputError("powerField", "has " + std::to_string(wattsPerVoxel.size()) +
+                                         " voxels, the grid " + std::to_string(m.classes.size()));
+    }
+    for (std::size_t v = 0; v < wattsPerVoxel.size(); ++v) {
+      const float w = wattsPerVoxel[v];
+      if (!(w >= 0.0F) || !std::isfinite(w)) {
+        throw InputError("powerField[" + std::to_string(v) + "]", "must be finite and >= 0 W");
+      }
+      if (w > 0.0F) {
+        field.emplace_back(v, double(w));
+        total += double(w);
+      }
+    }
+  }
+  m.field = std::move(field);
+  m.fieldTotalW = total;
+  m.rebuild(unite(m.box, m.sourceBounds()));
+}
+
+void BioheatSolver::step(double dtS) {
+  Impl& m = *impl_;
+  if (!(dtS > 0.0) || !std::isfinite(dtS)) {
+    throw InputError("dtS", "must be finite and > 0 s, got " + std::to_string(dtS));
+  }
+  if (!m.box.empty()) {
+    const double maxSub = m.s.policy.stabilitySafety * m.boundS;
+    const double count = std::isfinite(maxSub) ? std::max(1.0, std::ceil(dtS / maxSub)) : 1.0;
+    if (count > 1e9) throw InputError("dtS", "needs more than 1e9 stable sub-steps");
+    const auto n = std::uint64_t(count);
+    const double sub = dtS / double(n);
+    for (std::uint64_t k = 0; k < n; ++k) m.subStep(sub);
+    detail::bioheatDamage(m.a, m.damage, dtS, m.s.threads);
+    m.growIfWarm();
+  }
+  m.timeS += dtS;
+}
+
+const Grid& BioheatSolver::grid() const { return impl_->classes.grid(); }
+double BioheatSolver::timeS() const { return impl_->timeS; }
+ThermalLedger BioheatSolver::ledger() const {
+  ThermalLedger l = impl_->led;
+  l.storedJ = impl_->storedJ();
+  return l;
+}
+double BioheatSolver::explicitBoundS() const { return impl_->boundS; }
+std::uint64_t BioheatSolver::subSteps() const { return impl_->subSteps; }
+double BioheatSolver::deliveredPowerW() const { return impl_->deliveredW; }
+bool BioheatSolver::generatorOn() const { return impl_->generatorOn; }
+glm::ivec3 BioheatSolver::boxLo() const { return impl_->box.lo; }
+glm::ivec3 BioheatSolver::boxSize() const { return impl_->box.size; }
+std::uint64_t BioheatSolver::boxGrowths() const { return impl_->growths; }
+
+double BioheatSolver::temperatureC(int i, int j, int k) const {
+  const Impl& m = *impl_;
+  const glm::ivec3 g(i, j, k);
+  if (!m.box.contains(g)) return m.body();
+  const glm::ivec3 o = g - m.box.lo + 1;
+  return m.a.tempC[m.a.at(o.x, o.y, o.z)];
+}
+
+double BioheatSolver::maxTemperatureC() const {
+  const Impl& m = *impl_;
+  double t = m.body();
+  for (std::size_t i = 0; i < m.a.kind.size(); ++i) {
+    if (m.a.kind[i] != detail::kOutside) t = std::max(t, m.a.tempC[i]);
+  }
+  return t;
+}
+
+double BioheatSolver::minTemperatureC() const {
+  const Impl& m = *impl_;
+  double t = m.body();
+  for (std::size_t i = 0; i < m.a.kind.size(); ++i) {
+    if (m.a.kind[i] != detail::kOutside) t = std::min(t, m.a.tempC[i]);
+  }
+  return t;
+}
+
+namespace {
+template <class F>
+Volume<float> boxToGrid(const Grid& g, float fill, glm::ivec3 lo, glm::ivec3 size, F value) {
+  Volume<float> v(g, fill);
+  for (int z = 0; z < size.z; ++z) {
+    for (int y = 0; y < size.y; ++y) {
+      for (int x = 0; x < size.x; ++x) {
+        v.at(lo.x + x, lo.y + y, lo.z + z) = value(x + 1, y + 1, z + 1);
+      }
+    }
+  }
+  return v;
+}
+}  // namespace
+
+Volume<float> BioheatSolver::temperatureVolumeC() const {
+  const Impl& m = *impl_;
+  return boxToGrid(grid(), float(m.body()), m.box.lo, m.box.size,
+                   [&](int x, int y, int z) { return float(m.a.tempC[m.a.at(x, y, z)]); });
+}
+Volume<float> BioheatSolver::arrheniusOmega() const {
+  const Impl& m = *impl_;
+  return boxToGrid(grid(), 0.0F, m.box.lo, m.box.size,
+                   [&](int x, int y, int z) { return m.a.omega[m.a.at(x, y, z)]; });
+}
+Volume<float> BioheatSolver::cem43Minutes() const {
+  const Impl& m = *impl_;
+  return boxToGrid(grid(), 0.0F, m.box.lo, m.box.size,
+                   [&](int x, int y, int z) { return m.a.cem43Min[m.a.at(x, y, z)]; });
+}
+
+std::uint64_t BioheatSolver::stateHash() const {
+  const Impl& m = *impl_;
+  std::uint64_t h = 1469598103934665603ULL;
+  auto eat = [&h](const void* p, std::size_t n) {
+    const auto* b = static_cast<const unsigned char*>(p);
+    for (std::size_t i = 0; i < n; ++i) {
+      h ^= b[i];
+      h *= 1099511628211ULL;
+    }
+  };
+  eat(&m.box.lo, sizeof(m.box.lo));
+  eat(&m.box.size, sizeof(m.box.size));
+  eat(m.a.tempC.data(), m.a.tempC.size() * sizeof(double));
+  eat(m.a.omega.data(), m.a.omega.size() * sizeof(float));
+  eat(m.a.cem43Min.data(), m.a.cem43Min.size() * sizeof(float));
+  const ThermalLedger l = ledger();
+  const double terms[7] = {l.requestedJ, l.deliveredJ, l.storedJ, l.perfusionLossJ,
+                           l.boundaryLossJ, l.vesselJ, l.electrodeJ};
+  eat(terms, sizeof(terms));
+  eat(&l.rollOffs, sizeof(l.rollOffs));
+  return h;
+}
+
+}  // namespace ablate
