@@ -8,8 +8,10 @@
 #include <limits>
 #include <utility>
 
+#include <glm/common.hpp>
+
 #include "ablate/error.hpp"
-#include "bioheat_kernel.hpp"
+#include "bioheat_detail.hpp"
 
 namespace ablate {
 
@@ -96,6 +98,8 @@ struct BioheatSolver::Impl {
   void fillCoefficients();
   void collectHeldFaces();
   void mapSources();
+  void controlGenerator();
+  [[nodiscard]] double riseBoundS() const;
   void subStep(double dtS);
   bool growIfWarm();
   [[nodiscard]] double storedJ() const;
@@ -276,7 +280,9 @@ double& BioheatSolver::Impl::termOf(std::uint8_t kind) {
   return led.boundaryLossJ;
 }
 
-void BioheatSolver::Impl::subStep(double dtS) {
+// The impedance-controlled generator: off when the hottest heated voxel reaches the
+// roll-off temperature, on again once it has cooled below the resume temperature.
+void BioheatSolver::Impl::controlGenerator() {
   const BioheatPolicy& p = s.policy;
   double sensorC = -std::numeric_limits<double>::infinity();
   for (const BoxHeat& h : rfHeatBox) sensorC = std::max(sensorC, a.tempC[h.at]);
@@ -286,8 +292,21 @@ void BioheatSolver::Impl::subStep(double dtS) {
   } else if (rf && !generatorOn && sensorC < p.resumeTemperatureC) {
     generatorOn = true;
   }
+  deliveredW = generatorOn && rf ? rf->requestedPowerW : 0.0;
+}
+
+// The longest sub-step in which the RF source alone warms no heated voxel by more than
+// policy.maxSourceRiseK (infinite while the generator is off).
+double BioheatSolver::Impl::riseBoundS() const {
+  double maxRate = 0.0;
+  for (const BoxHeat& h : rfHeatBox) {
+    maxRate = std::max(maxRate, double(a.invCapacity[h.at]) * h.watts * deliveredW);
+  }
+  return maxRate > 0.0 ? s.policy.maxSourceRiseK / maxRate : std::numeric_limits<double>::infinity();
+}
+
+void BioheatSolver::Impl::subStep(double dtS) {
   const double requestedW = rf ? rf->requestedPowerW : 0.0;
-  deliveredW = generatorOn ? requestedW : 0.0;
   led.requestedJ += (requestedW + fieldTotalW) * dtS;
 
   const double perfusionW = detail::bioheatSweep(a, dtS, body(), s.threads);
@@ -399,60 +418,17 @@ BioheatSolver::~BioheatSolver() = default;
 BioheatSolver::BioheatSolver(BioheatSolver&&) noexcept = default;
 BioheatSolver& BioheatSolver::operator=(BioheatSolver&&) noexcept = default;
 
-// The electrode's voxels: nearest to points every half voxel along the active tip.
 void BioheatSolver::setRfElectrode(const std::optional<RfElectrode>& electrode) {
   Impl& m = *impl_;
-  const Grid& g = m.classes.grid();
-  std::vector<std::size_t> held;
-  std::vector<HeatVoxel> heat;
+  detail::RfVoxels v;
   if (electrode) {
     electrode->validate("rf");
-    const glm::dvec3 axis = glm::normalize(electrode->axis);
-    const double stepMm = 0.5 * g.minSpacingMm();
-    const int points = electrode->activeLengthMm > 0.0
-                           ? 1 + int(std::ceil(electrode->activeLengthMm / stepMm))
-                           : 1;
-    std::vector<std::size_t> hits;
-    for (int p = 0; p < points; ++p) {
-      const double t = points > 1 ? electrode->activeLengthMm * double(p) / double(points - 1) : 0.0;
-      const glm::dvec3 idx = glm::round(g.worldToIndex(electrode->tipMm + axis * t));
-      const glm::ivec3 i(idx);
-      if (g.contains(i.x, i.y, i.z)) hits.push_back(g.linear(i.x, i.y, i.z));
-    }
-    if (hits.empty()) throw InputError("rf.tipMm", "the active tip lies outside the grid");
-    std::sort(hits.begin(), hits.end());
-    if (!electrode->cooled) {
-      for (std::size_t k = 0; k < hits.size();) {
-        std::size_t e = k;
-        while (e < hits.size() && hits[e] == hits[k]) ++e;
-        heat.push_back(HeatVoxel{hits[k], double(e - k) / double(hits.size())});
-        k = e;
-      }
-    } else {
-      held = hits;
-      held.erase(std::unique(held.begin(), held.end()), held.end());
-      std::vector<std::size_t> ring;
-      for (const std::size_t v : held) {
-        const glm::ivec3 c = g.indexOf(v);
-        for (int f = 0; f < 6; ++f) {
-          glm::ivec3 q = c;
-          q[f / 2] += f % 2 == 0 ? -1 : 1;
-          if (!g.contains(q.x, q.y, q.z)) continue;
-          const std::size_t w = g.linear(q.x, q.y, q.z);
-          if (std::binary_search(held.begin(), held.end(), w)) continue;
-          if (m.tissues[m.classes[w]].role != ThermalRole::Tissue) continue;
-          ring.push_back(w);
-        }
-      }
-      std::sort(ring.begin(), ring.end());
-      ring.erase(std::unique(ring.begin(), ring.end()), ring.end());
-      if (ring.empty()) throw InputError("rf", "no tissue voxel touches the cooled electrode");
-      for (const std::size_t w : ring) heat.push_back(HeatVoxel{w, 1.0 / double(ring.size())});
-    }
+    v = detail::rfVoxels(m.classes, m.tissues, *electrode);
   }
   m.rf = electrode;
-  m.electrodeVoxels = std::move(held);
-  m.rfHeat = std::move(heat);
+  m.electrodeVoxels = std::move(v.held);
+  m.rfHeat.clear();
+  for (const auto& [voxel, share] : v.heat) m.rfHeat.push_back(HeatVoxel{voxel, share});
   m.generatorOn = true;
   m.rebuild(unite(m.box, m.sourceBounds()));
 }
@@ -488,12 +464,20 @@ void BioheatSolver::step(double dtS) {
     throw InputError("dtS", "must be finite and > 0 s, got " + std::to_string(dtS));
   }
   if (!m.box.empty()) {
+    // Equal sub-steps below the stability bound; shorter ones while the generator is on
+    // and its source would otherwise overshoot (the last sub-step ends exactly at dtS).
     const double maxSub = m.s.policy.stabilitySafety * m.boundS;
     const double count = std::isfinite(maxSub) ? std::max(1.0, std::ceil(dtS / maxSub)) : 1.0;
     if (count > 1e9) throw InputError("dtS", "needs more than 1e9 stable sub-steps");
-    const auto n = std::uint64_t(count);
-    const double sub = dtS / double(n);
-    for (std::uint64_t k = 0; k < n; ++k) m.subStep(sub);
+    const double stable = dtS / count;
+    double left = dtS;
+    while (left > 0.0) {
+      m.controlGenerator();
+      double sub = std::min({left, stable, m.riseBoundS()});
+      if (left - sub <= 1e-9 * dtS) sub = left;  // no sliver of a last sub-step
+      m.subStep(sub);
+      left = sub == left ? 0.0 : left - sub;
+    }
     detail::bioheatDamage(m.a, m.damage, dtS, m.s.threads);
     m.growIfWarm();
   }

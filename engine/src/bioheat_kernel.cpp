@@ -5,7 +5,7 @@
 #include <cmath>
 #include <cstddef>
 
-#include "bioheat_kernel.hpp"
+#include "bioheat_detail.hpp"
 
 namespace ablate::detail {
 

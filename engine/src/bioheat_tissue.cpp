@@ -77,6 +77,7 @@ void BioheatPolicy::validate(const std::string& where) const {
     throw InputError(where + ".resumeTemperatureC", "must be below rollOffTemperatureC");
   }
   requireFinite(damageMinTemperatureC, where + ".damageMinTemperatureC", "degC");
+  requirePositive(maxSourceRiseK, where + ".maxSourceRiseK", "K");
 }
 
 void BioheatSettings::validate(const std::string& where) const {

@@ -3,3 +3,8 @@ ablate_add_test(ablate_engine_tests
     tissue_edit_test.cpp
   LIBS ablate::engine
   LABELS engine)
+# The bioheat tier (Pennes + thermal damage), against closed forms.
+ablate_add_test(ablate_bioheat_tests
+  SOURCES bioheat_test.cpp
+  LIBS ablate::engine
+  LABELS engine)

@@ -1,11 +1,15 @@
 #pragma once
-// The bioheat tier's per-voxel loops (bioheat_kernel.cpp, compiled without contraction).
+// The bioheat tier's internals: the per-voxel loops (bioheat_kernel.cpp, compiled without
+// contraction) and the electrode's voxels (bioheat_sources.cpp).
 // Arrays cover the solved box padded by one ghost voxel on every side: index
 // x + px*(y + py*z) with (px, py, pz) = box size + 2; only interior voxels are written.
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include <glm/vec3.hpp>
+
+#include "ablate/bioheat.hpp"
 
 namespace ablate::detail {
 
@@ -38,5 +42,14 @@ struct DamageConstants {
 };
 // Adds dtS at the current temperature to Ω and CEM43 of the free interior voxels.
 void bioheatDamage(BioheatBox& box, const DamageConstants& d, double dtS, int threads);
+
+// The voxels of an RF electrode (see RfElectrode): `held` (sorted; cooled only) at the
+// coolant temperature, `heat` the (voxel, share of the power) pairs, shares summing to 1.
+struct RfVoxels {
+  std::vector<std::size_t> held;
+  std::vector<std::pair<std::size_t, double>> heat;
+};
+RfVoxels rfVoxels(const ClassVolume& classes, const std::vector<ThermalTissue>& tissues,
+                  const RfElectrode& electrode);
 
 }  // namespace ablate::detail
