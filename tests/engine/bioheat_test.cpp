@@ -71,35 +71,69 @@ double maxRelativeError(const BioheatSolver& s, glm::ivec3 c, double hMm, double
   return worst;
 }
 
-// The steady point source in perfused tissue: T − T_b = P·e^(−r/L)/(4πkr).
-double steadyPointError(double hMm, double r0Mm, double r1Mm) {
-  const double w = 0.034;  // L = 2 mm
+// Largest relative error of the shell averages of T − T_b against those of `exact(rMm)`,
+// over shells [r − h/2, r + h/2) with r = r0, r0 + h, ... up to r1. The 7-point stencil's
+// Green's function is anisotropic (about +1/(4n²) along an axis n voxels out, −1/(6n²)
+// along a diagonal, Duffin 1953); the anisotropy averages out over a shell.
+template <class F>
+double maxShellError(const BioheatSolver& s, glm::ivec3 c, double hMm, double r0, double r1, F exact) {
+  const glm::ivec3 n = s.grid().size;
+  const int shells = int(std::lround((r1 - r0) / hMm)) + 1;
+  std::vector<double> num(std::size_t(shells), 0.0);
+  std::vector<double> want(std::size_t(shells), 0.0);
+  for (int z = 0; z < n.z; ++z) {
+    for (int y = 0; y < n.y; ++y) {
+      for (int x = 0; x < n.x; ++x) {
+        const double r = radiusMm({x, y, z}, c, hMm);
+        const int b = int(std::floor((r - r0) / hMm + 0.5));
+        if (b < 0 || b >= shells) continue;
+        num[std::size_t(b)] += s.temperatureC(x, y, z) - 37.0;
+        want[std::size_t(b)] += exact(r);
+      }
+    }
+  }
+  double worst = 0.0;
+  for (int b = 0; b < shells; ++b) {
+    worst = std::max(worst, std::abs(num[std::size_t(b)] - want[std::size_t(b)]) / want[std::size_t(b)]);
+  }
+  return worst;
+}
+
+// The steady point source in perfused tissue: T − T_b = P·e^(−r/L)/(4πkr), with the
+// liver's total blood flow (IT'IS: 0.0155 1/s, L = 3.0 mm) in a cube reaching 15 mm (5 L)
+// from the source. Returns the shell and the pointwise errors over r in [r0, r1].
+std::pair<double, double> steadyPointError(double hMm, double r0Mm, double r1Mm) {
+  const double w = 0.0155;
   const ThermalTissue t = liverWith(w);
   const double k = t.conductivityWPerMK;
   const double lM = std::sqrt(k / (w * kBloodRhoC));
-  const int half = int(std::lround(12.5 / hMm));
+  const int half = int(std::lround(15.0 / hMm));
   const glm::ivec3 c(half);
   BioheatSolver s(cube(glm::ivec3(2 * half + 1), hMm), {t}, accurate());
   const double p = 0.02;
   s.setRfElectrode(pointAt(c, hMm, p));
-  for (int i = 0; i < 20; ++i) s.step(20.0);
-  return maxRelativeError(s, c, hMm, r0Mm, r1Mm, [&](double rMm) {
+  for (int i = 0; i < 25; ++i) s.step(20.0);
+  auto exact = [&](double rMm) {
     const double r = rMm * 1e-3;
     return p * std::exp(-r / lM) / (4.0 * kPi * k * r);
-  });
+  };
+  return {maxShellError(s, c, hMm, r0Mm, r1Mm, exact), maxRelativeError(s, c, hMm, r0Mm, r1Mm, exact)};
 }
 
 TEST(Bioheat, SteadyPointSourceInPerfusedTissueFollowsTheClosedForm) {
   double last = 1e9;
   for (const double h : {2.0, 1.0, 0.5}) {
-    const double e = steadyPointError(h, 4.0, 6.0);
-    std::printf("steady point source, h = %.2f mm: max relative error %.4f at r in [4, 6] mm\n", h, e);
-    EXPECT_LT(e, last) << "h = " << h;
-    last = e;
+    const auto [shell, point] = steadyPointError(h, 6.0, 8.0);
+    std::printf("steady point source, h = %.2f mm, r in [6, 8] mm: shell error %.4f, pointwise %.4f\n",
+                h, shell, point);
+    EXPECT_LT(point, last) << "h = " << h;
+    last = point;
   }
-  const double e = steadyPointError(0.5, 1.5, 6.0);
-  std::printf("steady point source, h = 0.50 mm: max relative error %.4f at r in [3 voxels, 6 mm]\n", e);
-  EXPECT_LT(e, 0.02);
+  const auto [shell, point] = steadyPointError(0.5, 1.5, 6.0);
+  std::printf("steady point source, h = 0.50 mm, r in [3 voxels, 6 mm]: shell error %.4f, pointwise %.4f\n",
+              shell, point);
+  EXPECT_LT(shell, 0.02);
+  EXPECT_LT(point, 0.07);  // pointwise: the stencil's anisotropy, +2.8% at 3 voxels on an axis
 }
 
 // Without perfusion, from t = 0: T − T_b = P/(4πkr)·erfc(r/(2√(αt))).
@@ -362,23 +396,22 @@ TEST(Bioheat, OneAndTwoThreadsAreBitIdentical) {
 TEST(Bioheat, GeneratorRollsOffAt100CAndResumes) {
   BioheatSolver s(cube({21, 21, 21}, 1.0), {thermalPreset("liver")}, BioheatSettings{});
   s.setRfElectrode(pointAt({10, 10, 10}, 1.0, 20.0));
-  bool sawOff = false;
-  bool resumed = false;
   double hottest = 0.0;
+  double deliveredAtFirstRollOff = -1.0;
   for (int i = 0; i < 200; ++i) {
     s.step(0.1);
     hottest = std::max(hottest, s.maxTemperatureC());
-    if (!s.generatorOn()) sawOff = true;
-    if (sawOff && s.generatorOn() && s.deliveredPowerW() == 20.0) resumed = true;
+    if (deliveredAtFirstRollOff < 0.0 && s.ledger().rollOffs > 0) {
+      deliveredAtFirstRollOff = s.ledger().deliveredJ;
+    }
   }
   const ThermalLedger l = s.ledger();
-  std::printf("roll-off: %llu roll-offs, delivered %.1f of %.1f J requested, hottest %.2f degC\n",
+  std::printf("roll-off: %llu roll-offs, delivered %.2f of %.1f J requested, hottest %.2f degC\n",
               static_cast<unsigned long long>(l.rollOffs), l.deliveredJ, l.requestedJ, hottest);
-  EXPECT_TRUE(sawOff);
-  EXPECT_TRUE(resumed);
+  EXPECT_GT(deliveredAtFirstRollOff, 0.0);
+  EXPECT_GT(l.deliveredJ, deliveredAtFirstRollOff);  // power came back
   EXPECT_GE(l.rollOffs, 2U);
   EXPECT_LT(l.deliveredJ, 0.9 * l.requestedJ);
-  EXPECT_GT(l.deliveredJ, 0.0);
   EXPECT_GE(hottest, 100.0);
   EXPECT_LE(hottest, 100.0 + BioheatPolicy{}.maxSourceRiseK);
 }
