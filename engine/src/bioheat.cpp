@@ -88,6 +88,7 @@ struct BioheatSolver::Impl {
   std::uint64_t growths = 0;
   bool generatorOn = true;
   double deliveredW = 0.0;
+  double sensorC = 0.0;  // the hottest RF-heated voxel at the last generator decision
 
   [[nodiscard]] double body() const { return s.bodyTemperatureC; }
   [[nodiscard]] VoxelKind kindOf(std::size_t v) const;
@@ -284,7 +285,7 @@ double& BioheatSolver::Impl::termOf(std::uint8_t kind) {
 // roll-off temperature, on again once it has cooled below the resume temperature.
 void BioheatSolver::Impl::controlGenerator() {
   const BioheatPolicy& p = s.policy;
-  double sensorC = -std::numeric_limits<double>::infinity();
+  sensorC = -std::numeric_limits<double>::infinity();
   for (const BoxHeat& h : rfHeatBox) sensorC = std::max(sensorC, a.tempC[h.at]);
   if (rf && generatorOn && sensorC >= p.rollOffTemperatureC) {
     generatorOn = false;
@@ -296,13 +297,16 @@ void BioheatSolver::Impl::controlGenerator() {
 }
 
 // The longest sub-step in which the RF source alone warms no heated voxel by more than
-// policy.maxSourceRiseK (infinite while the generator is off).
+// policy.maxSourceRiseK or than the hottest one lacks to the roll-off temperature, whichever
+// is more (infinite while the generator is off): the roll-off overshoots by at most
+// maxSourceRiseK, and tissue far below 100 °C takes the stability bound's sub-steps.
 double BioheatSolver::Impl::riseBoundS() const {
   double maxRate = 0.0;
   for (const BoxHeat& h : rfHeatBox) {
     maxRate = std::max(maxRate, double(a.invCapacity[h.at]) * h.watts * deliveredW);
   }
-  return maxRate > 0.0 ? s.policy.maxSourceRiseK / maxRate : std::numeric_limits<double>::infinity();
+  const double riseK = std::max(s.policy.maxSourceRiseK, s.policy.rollOffTemperatureC - sensorC);
+  return maxRate > 0.0 ? riseK / maxRate : std::numeric_limits<double>::infinity();
 }
 
 void BioheatSolver::Impl::subStep(double dtS) {

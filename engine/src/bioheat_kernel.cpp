@@ -95,8 +95,8 @@ void bioheatDamage(BioheatBox& box, const DamageConstants& d, double dtS, int th
         if (box.kind[i] != kFree) continue;
         const double t = box.tempC[i];
         // CEM43 = Σ R^(43 − T)·Δt, R = 0.5 at or above 43 °C and 0.25 below.
-        const double r = t >= 43.0 ? 0.5 : 0.25;
-        box.cem43Min[i] = float(double(box.cem43Min[i]) + std::pow(r, 43.0 - t) * dtMin);
+        const double log2R = t >= 43.0 ? -1.0 : -2.0;  // R = 2^log2R
+        box.cem43Min[i] = float(double(box.cem43Min[i]) + std::exp2(log2R * (43.0 - t)) * dtMin);
         if (t >= d.minArrheniusC) {
           const std::uint8_t c = box.tissue[i];
           const double rate = d.aPerS[c] * std::exp(-d.eaOverR[c] / (t + 273.15));

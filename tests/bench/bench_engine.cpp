@@ -3,7 +3,9 @@
 // second); BM_DepositMoving/<beam>/256x256x256/threads:<n> moves the tool between steps, so
 // that the threaded deposition needs a new task graph every step (it builds one only where
 // the last was wide enough, see DepositionSettings::rebuildMinTasksPerWave; schedule_builds
-// counts them).
+// counts them). BM_Bioheat/<box>/threads:<n> steps the bioheat tier's Pennes solver over a
+// box of liver at 0.5 mm, 20 stable sub-steps a step, and reports voxel_updates_per_s and the
+// stencil's memory traffic at 36 bytes an update (stream_bytes_per_s).
 #include <sys/resource.h>
 
 #include <cstdio>
@@ -14,6 +16,7 @@
 #include <benchmark/benchmark.h>
 
 #include "ablate/beam.hpp"
+#include "ablate/bioheat.hpp"
 #include "ablate/deposition.hpp"
 #include "bench_engine_cases.hpp"
 
@@ -62,6 +65,28 @@ void runDeposit(benchmark::State& state, const bench::BeamCase& beam, glm::ivec3
   state.counters["state_bytes_per_voxel"] = double(st->stateBytes()) / double(st->grid().voxelCount());
 }
 
+void runBioheat(benchmark::State& state, int n, int threads) {
+  Grid g;
+  g.size = glm::ivec3(n);
+  g.spacingMm = glm::dvec3(0.5);
+  BioheatSettings st;
+  st.threads = threads;
+  st.policy.boxMarginVoxels = n;  // the box is the whole grid from the start
+  BioheatSolver solver(ClassVolume(g, std::uint8_t{0}), {thermalPreset("liver")}, st);
+  std::vector<float> field(g.voxelCount(), 0.0F);
+  field[g.linear(n / 2, n / 2, n / 2)] = 0.1F;
+  solver.setPowerField(field);
+  const double dt = 20.0 * st.policy.stabilitySafety * solver.explicitBoundS();
+  const std::uint64_t sub0 = solver.subSteps();
+  for (auto _ : state) {
+    solver.step(dt);
+    benchmark::DoNotOptimize(solver.timeS());
+  }
+  const double updates = double(solver.subSteps() - sub0) * double(g.voxelCount());
+  state.counters["voxel_updates_per_s"] = benchmark::Counter(updates, benchmark::Counter::kIsRate);
+  state.counters["stream_bytes_per_s"] = benchmark::Counter(36.0 * updates, benchmark::Counter::kIsRate);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -88,6 +113,15 @@ int main(int argc, char** argv) {
                                    [b, threads](benchmark::State& s) {
                                      runDeposit(s, b, {256, 256, 256}, threads, true);
                                    })
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
+    }
+  }
+  for (const int n : {32, 64, 128}) {
+    for (int threads : {1, 2}) {
+      const std::string name = "BM_Bioheat/" + std::to_string(n) + "x" + std::to_string(n) + "x" +
+                               std::to_string(n) + "/threads:" + std::to_string(threads);
+      benchmark::RegisterBenchmark(name.c_str(), [n, threads](benchmark::State& s) { runBioheat(s, n, threads); })
           ->Unit(benchmark::kMillisecond)
           ->UseRealTime();
     }

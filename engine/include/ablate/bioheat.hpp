@@ -69,8 +69,7 @@ struct BioheatPolicy {
   double rollOffTemperatureC = 100.0;  // generator cuts power at this electrode temperature
   double resumeTemperatureC = 90.0;    // ... and resumes below this one
   double damageMinTemperatureC = 43.0;  // Arrhenius Ω accumulates only at or above this
-  double maxSourceRiseK = 5.0;         // while the RF generator is on, a sub-step heats a
-                                       // heated voxel by at most this from its source alone
+  double maxSourceRiseK = 5.0;         // the RF generator overshoots roll-off by at most this
   void validate(const std::string& where) const;
 };
 
@@ -135,8 +134,8 @@ class BioheatSolver {
   void setPowerField(std::span<const float> wattsPerVoxel);
 
   // Advances by dtS seconds (> 0) in sub-steps below the stability bound (and, while the RF
-  // generator is on, short enough that the electrode's voxels warm by at most
-  // policy.maxSourceRiseK each, so roll-off overshoots 100 °C by at most that), then adds the
+  // generator is on, short enough that the source alone takes no heated voxel more than
+  // policy.maxSourceRiseK beyond the roll-off temperature), then adds the
   // damage of the step at the end-of-step temperature and grows the box where heat arrived.
   void step(double dtS);
 
