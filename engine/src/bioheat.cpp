@@ -560,27 +560,31 @@ Volume<float> BioheatSolver::cem43Minutes() const {
                    [&](int x, int y, int z) { return m.a.cem43Min[m.a.at(x, y, z)]; });
 }
 
+namespace {
+// FNV-1a 64, fed in pieces.
+struct Fnv1a {
+  std::uint64_t value = 1469598103934665603ULL;
+  void add(const void* data, std::size_t bytes) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (const unsigned char* end = p + bytes; p != end; ++p) value = (value ^ *p) * 1099511628211ULL;
+  }
+};
+}  // namespace
+
 std::uint64_t BioheatSolver::stateHash() const {
   const Impl& m = *impl_;
-  std::uint64_t h = 1469598103934665603ULL;
-  auto eat = [&h](const void* p, std::size_t n) {
-    const auto* b = static_cast<const unsigned char*>(p);
-    for (std::size_t i = 0; i < n; ++i) {
-      h ^= b[i];
-      h *= 1099511628211ULL;
-    }
-  };
-  eat(&m.box.lo, sizeof(m.box.lo));
-  eat(&m.box.size, sizeof(m.box.size));
-  eat(m.a.tempC.data(), m.a.tempC.size() * sizeof(double));
-  eat(m.a.omega.data(), m.a.omega.size() * sizeof(float));
-  eat(m.a.cem43Min.data(), m.a.cem43Min.size() * sizeof(float));
+  Fnv1a h;
+  h.add(&m.box.lo, sizeof(m.box.lo));
+  h.add(&m.box.size, sizeof(m.box.size));
+  h.add(m.a.tempC.data(), m.a.tempC.size() * sizeof(double));
+  h.add(m.a.omega.data(), m.a.omega.size() * sizeof(float));
+  h.add(m.a.cem43Min.data(), m.a.cem43Min.size() * sizeof(float));
   const ThermalLedger l = ledger();
   const double terms[7] = {l.requestedJ, l.deliveredJ, l.storedJ, l.perfusionLossJ,
                            l.boundaryLossJ, l.vesselJ, l.electrodeJ};
-  eat(terms, sizeof(terms));
-  eat(&l.rollOffs, sizeof(l.rollOffs));
-  return h;
+  h.add(terms, sizeof(terms));
+  h.add(&l.rollOffs, sizeof(l.rollOffs));
+  return h.value;
 }
 
 }  // namespace ablate

@@ -154,15 +154,21 @@ double transientPointError(double hMm) {
   });
 }
 
-TEST(Bioheat, TransientPointSourceFollowsTheClosedForm) {
+// Prints error(h) at h = 1, 0.5, 0.25 mm and expects it to fall, ending below `finest`.
+template <class F>
+void expectFallingErrors(const char* what, F error, double finest) {
   double last = 1e9;
   for (const double h : {1.0, 0.5, 0.25}) {
-    const double e = transientPointError(h);
-    std::printf("transient point source, h = %.2f mm: max relative error %.4f at r in [2, 4] mm\n", h, e);
-    EXPECT_LT(e, last) << "h = " << h;
+    const double e = error(h);
+    std::printf("%s, h = %.2f mm: max error %.3e\n", what, h, e);
+    EXPECT_LT(e, last) << what << ", h = " << h;
     last = e;
   }
-  EXPECT_LT(last, 0.02);
+  EXPECT_LT(last, finest) << what;
+}
+
+TEST(Bioheat, TransientPointSourceFollowsTheClosedForm) {
+  expectFallingErrors("transient point source, relative, r in [2, 4] mm", transientPointError, 0.02);
 }
 
 // A perfused slab between two body-temperature planes 20 mm apart, heated uniformly by a
@@ -195,14 +201,7 @@ double slabError(double hMm) {
 }
 
 TEST(Bioheat, PerfusedSlabFollowsTheClosedForm) {
-  double last = 1e9;
-  for (const double h : {1.0, 0.5, 0.25}) {
-    const double e = slabError(h);
-    std::printf("1-D slab, h = %.2f mm: max error %.2e of the far-field rise\n", h, e);
-    EXPECT_LT(e, last) << "h = " << h;
-    last = e;
-  }
-  EXPECT_LT(last, 1e-3);
+  expectFallingErrors("1-D perfused slab, relative to the far-field rise", slabError, 1e-3);
 }
 
 // At a constant temperature Ω = A·e^(−Ea/RT)·t and CEM43 = R^(43−T)·t, to float rounding.
