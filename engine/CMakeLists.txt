@@ -23,6 +23,7 @@ add_library(ablate_engine STATIC
   src/bioheat.cpp
   src/bioheat_kernel.cpp
   src/bioheat_sources.cpp
+  src/bioheat_access.cpp
 )
 add_library(ablate::engine ALIAS ablate_engine)
 # The deposition's result is a documented function of its inputs, bit for bit, whatever the

@@ -1,5 +1,6 @@
 // The bioheat solver: the box, its coefficients, the sources, the generator and the ledger.
-// The per-voxel loops live in bioheat_kernel.cpp.
+// The state is declared in bioheat_detail.hpp, the per-voxel loops live in bioheat_kernel.cpp,
+// the accessors and outputs in bioheat_access.cpp.
 #include "ablate/bioheat.hpp"
 
 #include <algorithm>
@@ -16,103 +17,22 @@
 namespace ablate {
 
 using detail::BioheatBox;
-using detail::VoxelKind;
+using detail::BoxHeat;
+using detail::HeatVoxel;
+using detail::HeldFace;
+using detail::IBox;
 
-namespace {
-
-struct HeatVoxel {
-  std::size_t voxel;  // grid linear index
-  double share;       // fraction of the source's power
-};
-struct BoxHeat {
-  std::size_t at;  // padded box index
-  double watts;    // per W of source power (RF) or W (field)
-};
-// A face between a free voxel and a held one (vessel, electrode, outside the box).
-struct HeldFace {
-  std::size_t freeAt;
-  std::size_t heldAt;
-  double conductanceWPerK;
-  std::uint8_t kind;
-};
-
-struct IBox {
-  glm::ivec3 lo{0};
-  glm::ivec3 size{0};
-  [[nodiscard]] bool empty() const { return size.x <= 0 || size.y <= 0 || size.z <= 0; }
-  [[nodiscard]] glm::ivec3 hi() const { return lo + size; }
-  [[nodiscard]] bool contains(glm::ivec3 g) const {
-    return g.x >= lo.x && g.y >= lo.y && g.z >= lo.z && g.x < hi().x && g.y < hi().y && g.z < hi().z;
+detail::VoxelKind BioheatSolver::Impl::kindOf(std::size_t v) const {
+  if (std::binary_search(electrodeVoxels.begin(), electrodeVoxels.end(), v)) {
+    return detail::kElectrode;
   }
-};
-
-IBox unite(const IBox& a, const IBox& b) {
-  if (a.empty()) return b;
-  if (b.empty()) return a;
-  const glm::ivec3 lo = glm::min(a.lo, b.lo);
-  return IBox{lo, glm::max(a.hi(), b.hi()) - lo};
-}
-
-IBox clipToGrid(glm::ivec3 lo, glm::ivec3 hi, glm::ivec3 n) {
-  lo = glm::max(lo, glm::ivec3(0));
-  hi = glm::min(hi, n);
-  return IBox{lo, glm::max(hi - lo, glm::ivec3(0))};
-}
-
-}  // namespace
-
-struct BioheatSolver::Impl {
-  ClassVolume classes;
-  std::vector<ThermalTissue> tissues;
-  BioheatSettings s;
-  std::vector<double> rhoC;           // J/(m^3 K) per class
-  std::vector<double> perfusionCoef;  // w ρ_b c_b, W/(m^3 K) per class
-  detail::DamageConstants damage;
-  double voxelM3 = 0.0;
-
-  std::optional<RfElectrode> rf;
-  std::vector<std::size_t> electrodeVoxels;  // held at the coolant temperature (sorted)
-  std::vector<HeatVoxel> rfHeat;
-  std::vector<std::pair<std::size_t, double>> field;  // (voxel, W)
-  double fieldTotalW = 0.0;
-
-  IBox box;
-  BioheatBox a;
-  std::vector<HeldFace> heldFaces;
-  std::vector<BoxHeat> rfHeatBox, fieldBox;
-  double boundS = std::numeric_limits<double>::infinity();
-
-  ThermalLedger led;
-  double timeS = 0.0;
-  std::uint64_t subSteps = 0;
-  std::uint64_t growths = 0;
-  bool generatorOn = true;
-  double deliveredW = 0.0;
-  double sensorC = 0.0;  // the hottest RF-heated voxel at the last generator decision
-
-  [[nodiscard]] double body() const { return s.bodyTemperatureC; }
-  [[nodiscard]] VoxelKind kindOf(std::size_t v) const;
-  [[nodiscard]] double conductivity(glm::ivec3 g) const;
-  [[nodiscard]] double faceConductance(glm::ivec3 g, int axis) const;
-  [[nodiscard]] IBox sourceBounds() const;
-  void rebuild(const IBox& next);
-  void fillCoefficients();
-  void collectHeldFaces();
-  void mapSources();
-  void controlGenerator();
-  [[nodiscard]] double riseBoundS() const;
-  void subStep(double dtS);
-  bool growIfWarm();
-  [[nodiscard]] double storedJ() const;
-  double& termOf(std::uint8_t kind);
-};
-
-VoxelKind BioheatSolver::Impl::kindOf(std::size_t v) const {
-  if (std::binary_search(electrodeVoxels.begin(), electrodeVoxels.end(), v)) return detail::kElectrode;
   switch (tissues[classes[v]].role) {
-    case ThermalRole::Vessel: return detail::kVessel;
-    case ThermalRole::Insulating: return detail::kInsulating;
-    case ThermalRole::Tissue: break;
+    case ThermalRole::Vessel:
+      return detail::kVessel;
+    case ThermalRole::Insulating:
+      return detail::kInsulating;
+    case ThermalRole::Tissue:
+      break;
   }
   return detail::kFree;
 }
@@ -130,7 +50,9 @@ double BioheatSolver::Impl::faceConductance(glm::ivec3 g, int axis) const {
   h[axis] += 1;
   const double ka = conductivity(g);
   const double kb = conductivity(h);
-  if (ka <= 0.0 || kb <= 0.0) return 0.0;
+  if (ka <= 0.0 || kb <= 0.0) {
+    return 0.0;
+  }
   const glm::dvec3 sp = classes.grid().spacingMm * 1e-3;
   const double area = sp.x * sp.y * sp.z / sp[axis];
   return area / sp[axis] * (2.0 * ka * kb / (ka + kb));
@@ -145,12 +67,20 @@ IBox BioheatSolver::Impl::sourceBounds() const {
     lo = glm::min(lo, i);
     hi = glm::max(hi, i + 1);
   };
-  for (const std::size_t v : electrodeVoxels) add(v);
-  for (const HeatVoxel& h : rfHeat) add(h.voxel);
-  for (const auto& f : field) add(f.first);
-  if (lo.x > hi.x) return IBox{};
+  for (const std::size_t v : electrodeVoxels) {
+    add(v);
+  }
+  for (const HeatVoxel& h : rfHeat) {
+    add(h.voxel);
+  }
+  for (const auto& f : field) {
+    add(f.first);
+  }
+  if (lo.x > hi.x) {
+    return IBox{};
+  }
   const int m = s.policy.boxMarginVoxels;
-  return clipToGrid(lo - m, hi + m, g.size);
+  return detail::clipToGrid(lo - m, hi + m, g.size);
 }
 
 // Re-lays the box over `next` (a superset of the old one): temperatures and damage carry
@@ -185,10 +115,16 @@ void BioheatSolver::Impl::rebuild(const IBox& next) {
           a.tempC[i] = old.tempC[j];
           a.omega[i] = old.omega[j];
           a.cem43Min[i] = old.cem43Min[j];
-          if (old.kind[j] == detail::kFree) oldStored = c * (old.tempC[j] - body());
+          if (old.kind[j] == detail::kFree) {
+            oldStored = c * (old.tempC[j] - body());
+          }
         }
-        if (a.kind[i] == detail::kElectrode) a.tempC[i] = rf->coolantTemperatureC;
-        if (a.kind[i] == detail::kVessel || a.kind[i] == detail::kInsulating) a.tempC[i] = body();
+        if (a.kind[i] == detail::kElectrode) {
+          a.tempC[i] = rf->coolantTemperatureC;
+        }
+        if (a.kind[i] == detail::kVessel || a.kind[i] == detail::kInsulating) {
+          a.tempC[i] = body();
+        }
         const double newStored = a.kind[i] == detail::kFree ? c * (a.tempC[i] - body()) : 0.0;
         led.electrodeJ += oldStored - newStored;
       }
@@ -216,7 +152,9 @@ void BioheatSolver::Impl::fillCoefficients() {
         a.gx[i] = x + 1 < a.padded.x ? float(faceConductance(gi, 0)) : 0.0F;
         a.gy[i] = y + 1 < a.padded.y ? float(faceConductance(gi, 1)) : 0.0F;
         a.gz[i] = z + 1 < a.padded.z ? float(faceConductance(gi, 2)) : 0.0F;
-        if (a.kind[i] != detail::kFree) continue;
+        if (a.kind[i] != detail::kFree) {
+          continue;
+        }
         const std::uint8_t c = a.tissue[i];
         a.invCapacity[i] = float(1.0 / (rhoC[c] * voxelM3));
         a.perfusion[i] = float(perfusionCoef[c] * voxelM3);
@@ -247,16 +185,23 @@ void BioheatSolver::Impl::collectHeldFaces() {
     for (int y = 1; y + 1 < a.padded.y; ++y) {
       for (int x = 1; x + 1 < a.padded.x; ++x) {
         const std::size_t i = a.at(x, y, z);
-        if (a.kind[i] != detail::kFree) continue;
+        if (a.kind[i] != detail::kFree) {
+          continue;
+        }
         const std::ptrdiff_t offs[6] = {-1, 1, -sy, sy, -sz, sz};
         for (int f = 0; f < 6; ++f) {
           const std::size_t j = std::size_t(std::ptrdiff_t(i) + offs[f]);
           const std::uint8_t k = a.kind[j];
-          if (k == detail::kFree || k == detail::kInsulating) continue;
-          const std::size_t lowSide = offs[f] < 0 ? j : i;  // the face's conductance is stored there
+          if (k == detail::kFree || k == detail::kInsulating) {
+            continue;
+          }
+          const std::size_t lowSide =
+              offs[f] < 0 ? j : i;  // the face's conductance is stored there
           const float* gs[3] = {a.gx.data(), a.gy.data(), a.gz.data()};
           const double cond = double(gs[f / 2][lowSide]);
-          if (cond > 0.0) heldFaces.push_back(HeldFace{i, j, cond, k});
+          if (cond > 0.0) {
+            heldFaces.push_back(HeldFace{i, j, cond, k});
+          }
         }
       }
     }
@@ -270,14 +215,22 @@ void BioheatSolver::Impl::mapSources() {
     return a.at(o.x, o.y, o.z);
   };
   rfHeatBox.clear();
-  for (const HeatVoxel& h : rfHeat) rfHeatBox.push_back(BoxHeat{at(h.voxel), h.share});
+  for (const HeatVoxel& h : rfHeat) {
+    rfHeatBox.push_back(BoxHeat{at(h.voxel), h.share});
+  }
   fieldBox.clear();
-  for (const auto& [v, w] : field) fieldBox.push_back(BoxHeat{at(v), w});
+  for (const auto& [v, w] : field) {
+    fieldBox.push_back(BoxHeat{at(v), w});
+  }
 }
 
 double& BioheatSolver::Impl::termOf(std::uint8_t kind) {
-  if (kind == detail::kVessel) return led.vesselJ;
-  if (kind == detail::kElectrode) return led.electrodeJ;
+  if (kind == detail::kVessel) {
+    return led.vesselJ;
+  }
+  if (kind == detail::kElectrode) {
+    return led.electrodeJ;
+  }
   return led.boundaryLossJ;
 }
 
@@ -286,7 +239,9 @@ double& BioheatSolver::Impl::termOf(std::uint8_t kind) {
 void BioheatSolver::Impl::controlGenerator() {
   const BioheatPolicy& p = s.policy;
   sensorC = -std::numeric_limits<double>::infinity();
-  for (const BoxHeat& h : rfHeatBox) sensorC = std::max(sensorC, a.tempC[h.at]);
+  for (const BoxHeat& h : rfHeatBox) {
+    sensorC = std::max(sensorC, a.tempC[h.at]);
+  }
   if (rf && generatorOn && sensorC >= p.rollOffTemperatureC) {
     generatorOn = false;
     ++led.rollOffs;
@@ -326,8 +281,12 @@ void BioheatSolver::Impl::subStep(double dtS) {
       termOf(a.kind[i]) += watts * dtS;
     }
   };
-  for (const BoxHeat& h : rfHeatBox) heat(h.at, deliveredW * h.watts);
-  for (const BoxHeat& h : fieldBox) heat(h.at, h.watts);
+  for (const BoxHeat& h : rfHeatBox) {
+    heat(h.at, deliveredW * h.watts);
+  }
+  for (const BoxHeat& h : fieldBox) {
+    heat(h.at, h.watts);
+  }
   std::swap(a.tempC, a.nextC);
   ++subSteps;
 }
@@ -335,7 +294,9 @@ void BioheatSolver::Impl::subStep(double dtS) {
 // Grows each side of the box (not at the grid's edge) on which a free voxel within
 // growWithinVoxels of the face differs from body temperature by more than growThresholdK.
 bool BioheatSolver::Impl::growIfWarm() {
-  if (box.empty()) return false;
+  if (box.empty()) {
+    return false;
+  }
   const BioheatPolicy& p = s.policy;
   const glm::ivec3 n = classes.grid().size;
   glm::ivec3 lo = box.lo;
@@ -343,7 +304,9 @@ bool BioheatSolver::Impl::growIfWarm() {
   bool grow = false;
   for (int axis = 0; axis < 3; ++axis) {
     for (int side = 0; side < 2; ++side) {
-      if (side == 0 ? box.lo[axis] == 0 : box.hi()[axis] == n[axis]) continue;
+      if (side == 0 ? box.lo[axis] == 0 : box.hi()[axis] == n[axis]) {
+        continue;
+      }
       const int depth = std::min(p.growWithinVoxels, box.size[axis]);
       bool warm = false;
       for (int d = 0; d < depth && !warm; ++d) {
@@ -362,7 +325,9 @@ bool BioheatSolver::Impl::growIfWarm() {
           }
         }
       }
-      if (!warm) continue;
+      if (!warm) {
+        continue;
+      }
       grow = true;
       if (side == 0) {
         lo[axis] -= p.growStepVoxels;
@@ -371,8 +336,10 @@ bool BioheatSolver::Impl::growIfWarm() {
       }
     }
   }
-  if (!grow) return false;
-  rebuild(clipToGrid(lo, hi, n));
+  if (!grow) {
+    return false;
+  }
+  rebuild(detail::clipToGrid(lo, hi, n));
   ++growths;
   return true;
 }
@@ -380,7 +347,9 @@ bool BioheatSolver::Impl::growIfWarm() {
 double BioheatSolver::Impl::storedJ() const {
   double sum = 0.0;
   for (std::size_t i = 0; i < a.kind.size(); ++i) {
-    if (a.kind[i] == detail::kFree) sum += (a.tempC[i] - body()) / double(a.invCapacity[i]);
+    if (a.kind[i] == detail::kFree) {
+      sum += (a.tempC[i] - body()) / double(a.invCapacity[i]);
+    }
   }
   return sum;
 }
@@ -432,9 +401,11 @@ void BioheatSolver::setRfElectrode(const std::optional<RfElectrode>& electrode) 
   m.rf = electrode;
   m.electrodeVoxels = std::move(v.held);
   m.rfHeat.clear();
-  for (const auto& [voxel, share] : v.heat) m.rfHeat.push_back(HeatVoxel{voxel, share});
+  for (const auto& [voxel, share] : v.heat) {
+    m.rfHeat.push_back(HeatVoxel{voxel, share});
+  }
   m.generatorOn = true;
-  m.rebuild(unite(m.box, m.sourceBounds()));
+  m.rebuild(detail::unite(m.box, m.sourceBounds()));
 }
 
 void BioheatSolver::setPowerField(std::span<const float> wattsPerVoxel) {
@@ -459,7 +430,7 @@ void BioheatSolver::setPowerField(std::span<const float> wattsPerVoxel) {
   }
   m.field = std::move(field);
   m.fieldTotalW = total;
-  m.rebuild(unite(m.box, m.sourceBounds()));
+  m.rebuild(detail::unite(m.box, m.sourceBounds()));
 }
 
 void BioheatSolver::step(double dtS) {
@@ -472,7 +443,9 @@ void BioheatSolver::step(double dtS) {
     // and its source would otherwise overshoot (the last sub-step ends exactly at dtS).
     const double maxSub = m.s.policy.stabilitySafety * m.boundS;
     const double count = std::isfinite(maxSub) ? std::max(1.0, std::ceil(dtS / maxSub)) : 1.0;
-    if (count > 1e9) throw InputError("dtS", "needs more than 1e9 stable sub-steps");
+    if (count > 1e9) {
+      throw InputError("dtS", "needs more than 1e9 stable sub-steps");
+    }
     const double stable = dtS / count;
     double left = dtS;
     while (left > 0.0) {
@@ -486,105 +459,6 @@ void BioheatSolver::step(double dtS) {
     m.growIfWarm();
   }
   m.timeS += dtS;
-}
-
-const Grid& BioheatSolver::grid() const { return impl_->classes.grid(); }
-double BioheatSolver::timeS() const { return impl_->timeS; }
-ThermalLedger BioheatSolver::ledger() const {
-  ThermalLedger l = impl_->led;
-  l.storedJ = impl_->storedJ();
-  return l;
-}
-double BioheatSolver::explicitBoundS() const { return impl_->boundS; }
-std::uint64_t BioheatSolver::subSteps() const { return impl_->subSteps; }
-double BioheatSolver::deliveredPowerW() const { return impl_->deliveredW; }
-bool BioheatSolver::generatorOn() const { return impl_->generatorOn; }
-glm::ivec3 BioheatSolver::boxLo() const { return impl_->box.lo; }
-glm::ivec3 BioheatSolver::boxSize() const { return impl_->box.size; }
-std::uint64_t BioheatSolver::boxGrowths() const { return impl_->growths; }
-
-double BioheatSolver::temperatureC(int i, int j, int k) const {
-  const Impl& m = *impl_;
-  const glm::ivec3 g(i, j, k);
-  if (!m.box.contains(g)) return m.body();
-  const glm::ivec3 o = g - m.box.lo + 1;
-  return m.a.tempC[m.a.at(o.x, o.y, o.z)];
-}
-
-double BioheatSolver::maxTemperatureC() const {
-  const Impl& m = *impl_;
-  double t = m.body();
-  for (std::size_t i = 0; i < m.a.kind.size(); ++i) {
-    if (m.a.kind[i] != detail::kOutside) t = std::max(t, m.a.tempC[i]);
-  }
-  return t;
-}
-
-double BioheatSolver::minTemperatureC() const {
-  const Impl& m = *impl_;
-  double t = m.body();
-  for (std::size_t i = 0; i < m.a.kind.size(); ++i) {
-    if (m.a.kind[i] != detail::kOutside) t = std::min(t, m.a.tempC[i]);
-  }
-  return t;
-}
-
-namespace {
-template <class F>
-Volume<float> boxToGrid(const Grid& g, float fill, glm::ivec3 lo, glm::ivec3 size, F value) {
-  Volume<float> v(g, fill);
-  for (int z = 0; z < size.z; ++z) {
-    for (int y = 0; y < size.y; ++y) {
-      for (int x = 0; x < size.x; ++x) {
-        v.at(lo.x + x, lo.y + y, lo.z + z) = value(x + 1, y + 1, z + 1);
-      }
-    }
-  }
-  return v;
-}
-}  // namespace
-
-Volume<float> BioheatSolver::temperatureVolumeC() const {
-  const Impl& m = *impl_;
-  return boxToGrid(grid(), float(m.body()), m.box.lo, m.box.size,
-                   [&](int x, int y, int z) { return float(m.a.tempC[m.a.at(x, y, z)]); });
-}
-Volume<float> BioheatSolver::arrheniusOmega() const {
-  const Impl& m = *impl_;
-  return boxToGrid(grid(), 0.0F, m.box.lo, m.box.size,
-                   [&](int x, int y, int z) { return m.a.omega[m.a.at(x, y, z)]; });
-}
-Volume<float> BioheatSolver::cem43Minutes() const {
-  const Impl& m = *impl_;
-  return boxToGrid(grid(), 0.0F, m.box.lo, m.box.size,
-                   [&](int x, int y, int z) { return m.a.cem43Min[m.a.at(x, y, z)]; });
-}
-
-namespace {
-// FNV-1a 64, fed in pieces.
-struct Fnv1a {
-  std::uint64_t value = 1469598103934665603ULL;
-  void add(const void* data, std::size_t bytes) {
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (const unsigned char* end = p + bytes; p != end; ++p) value = (value ^ *p) * 1099511628211ULL;
-  }
-};
-}  // namespace
-
-std::uint64_t BioheatSolver::stateHash() const {
-  const Impl& m = *impl_;
-  Fnv1a h;
-  h.add(&m.box.lo, sizeof(m.box.lo));
-  h.add(&m.box.size, sizeof(m.box.size));
-  h.add(m.a.tempC.data(), m.a.tempC.size() * sizeof(double));
-  h.add(m.a.omega.data(), m.a.omega.size() * sizeof(float));
-  h.add(m.a.cem43Min.data(), m.a.cem43Min.size() * sizeof(float));
-  const ThermalLedger l = ledger();
-  const double terms[7] = {l.requestedJ, l.deliveredJ, l.storedJ, l.perfusionLossJ,
-                           l.boundaryLossJ, l.vesselJ, l.electrodeJ};
-  h.add(terms, sizeof(terms));
-  h.add(&l.rollOffs, sizeof(l.rollOffs));
-  return h.value;
 }
 
 }  // namespace ablate

@@ -1,12 +1,16 @@
 #pragma once
-// The bioheat tier's internals: the per-voxel loops (bioheat_kernel.cpp, compiled without
-// contraction) and the electrode's voxels (bioheat_sources.cpp).
+// The bioheat tier's internals: the solver's state (bioheat.cpp, read by bioheat_access.cpp),
+// the per-voxel loops (bioheat_kernel.cpp, compiled without contraction) and the electrode's
+// voxels (bioheat_sources.cpp).
 // Arrays cover the solved box padded by one ghost voxel on every side: index
 // x + px*(y + py*z) with (px, py, pz) = box size + 2; only interior voxels are written.
 #include <cstdint>
+#include <limits>
+#include <optional>
 #include <utility>
 #include <vector>
 
+#include <glm/common.hpp>
 #include <glm/vec3.hpp>
 
 #include "ablate/bioheat.hpp"
@@ -14,22 +18,29 @@
 namespace ablate::detail {
 
 struct BioheatBox {
-  glm::ivec3 padded{0};         // px, py, pz
-  std::vector<double> tempC;    // temperature
-  std::vector<double> nextC;    // the sweep's output
-  std::vector<float> invCapacity;  // 1/C in K/J (0: held or insulating)
-  std::vector<float> perfusion;    // w ρ_b c_b V in W/K (0 where not free)
-  std::vector<float> gx, gy, gz;   // conductance to the +x, +y, +z neighbour, W/K
-  std::vector<std::uint8_t> kind;  // VoxelKind
+  glm::ivec3 padded{0};              // px, py, pz
+  std::vector<double> tempC;         // temperature
+  std::vector<double> nextC;         // the sweep's output
+  std::vector<float> invCapacity;    // 1/C in K/J (0: held or insulating)
+  std::vector<float> perfusion;      // w ρ_b c_b V in W/K (0 where not free)
+  std::vector<float> gx, gy, gz;     // conductance to the +x, +y, +z neighbour, W/K
+  std::vector<std::uint8_t> kind;    // VoxelKind
   std::vector<std::uint8_t> tissue;  // tissue class
-  std::vector<float> omega;      // Arrhenius Ω
-  std::vector<float> cem43Min;   // CEM43 minutes
+  std::vector<float> omega;          // Arrhenius Ω
+  std::vector<float> cem43Min;       // CEM43 minutes
   [[nodiscard]] std::size_t at(int x, int y, int z) const {
-    return std::size_t(x) + std::size_t(padded.x) * (std::size_t(y) + std::size_t(padded.y) * std::size_t(z));
+    return std::size_t(x) +
+           std::size_t(padded.x) * (std::size_t(y) + std::size_t(padded.y) * std::size_t(z));
   }
 };
 
-enum VoxelKind : std::uint8_t { kFree = 0, kVessel = 1, kElectrode = 2, kOutside = 3, kInsulating = 4 };
+enum VoxelKind : std::uint8_t {
+  kFree = 0,
+  kVessel = 1,
+  kElectrode = 2,
+  kOutside = 3,
+  kInsulating = 4
+};
 
 // nextC = tempC + dt/C·(Σ G·(T_n − T) − w ρ_b c_b V·(T − T_b)) on the interior; returns
 // Σ w ρ_b c_b V·(T − T_b) (W), summed per row in fixed lanes, rows and slices in order.
@@ -52,4 +63,98 @@ struct RfVoxels {
 RfVoxels rfVoxels(const ClassVolume& classes, const std::vector<ThermalTissue>& tissues,
                   const RfElectrode& electrode);
 
+struct HeatVoxel {
+  std::size_t voxel;  // grid linear index
+  double share;       // fraction of the source's power
+};
+struct BoxHeat {
+  std::size_t at;  // padded box index
+  double watts;    // per W of source power (RF) or W (field)
+};
+// A face between a free voxel and a held one (vessel, electrode, outside the box).
+struct HeldFace {
+  std::size_t freeAt;
+  std::size_t heldAt;
+  double conductanceWPerK;
+  std::uint8_t kind;
+};
+
+struct IBox {
+  glm::ivec3 lo{0};
+  glm::ivec3 size{0};
+  [[nodiscard]] bool empty() const { return size.x <= 0 || size.y <= 0 || size.z <= 0; }
+  [[nodiscard]] glm::ivec3 hi() const { return lo + size; }
+  [[nodiscard]] bool contains(glm::ivec3 g) const {
+    return g.x >= lo.x && g.y >= lo.y && g.z >= lo.z && g.x < hi().x && g.y < hi().y &&
+           g.z < hi().z;
+  }
+};
+
+inline IBox unite(const IBox& a, const IBox& b) {
+  if (a.empty()) {
+    return b;
+  }
+  if (b.empty()) {
+    return a;
+  }
+  const glm::ivec3 lo = glm::min(a.lo, b.lo);
+  return IBox{lo, glm::max(a.hi(), b.hi()) - lo};
+}
+
+inline IBox clipToGrid(glm::ivec3 lo, glm::ivec3 hi, glm::ivec3 n) {
+  lo = glm::max(lo, glm::ivec3(0));
+  hi = glm::min(hi, n);
+  return IBox{lo, glm::max(hi - lo, glm::ivec3(0))};
+}
+
 }  // namespace ablate::detail
+
+namespace ablate {
+
+struct BioheatSolver::Impl {
+  ClassVolume classes;
+  std::vector<ThermalTissue> tissues;
+  BioheatSettings s;
+  std::vector<double> rhoC;           // J/(m^3 K) per class
+  std::vector<double> perfusionCoef;  // w ρ_b c_b, W/(m^3 K) per class
+  detail::DamageConstants damage;
+  double voxelM3 = 0.0;
+
+  std::optional<RfElectrode> rf;
+  std::vector<std::size_t> electrodeVoxels;  // held at the coolant temperature (sorted)
+  std::vector<detail::HeatVoxel> rfHeat;
+  std::vector<std::pair<std::size_t, double>> field;  // (voxel, W)
+  double fieldTotalW = 0.0;
+
+  detail::IBox box;
+  detail::BioheatBox a;
+  std::vector<detail::HeldFace> heldFaces;
+  std::vector<detail::BoxHeat> rfHeatBox, fieldBox;
+  double boundS = std::numeric_limits<double>::infinity();
+
+  ThermalLedger led;
+  double timeS = 0.0;
+  std::uint64_t subSteps = 0;
+  std::uint64_t growths = 0;
+  bool generatorOn = true;
+  double deliveredW = 0.0;
+  double sensorC = 0.0;  // the hottest RF-heated voxel at the last generator decision
+
+  [[nodiscard]] double body() const { return s.bodyTemperatureC; }
+  [[nodiscard]] detail::VoxelKind kindOf(std::size_t v) const;
+  [[nodiscard]] double conductivity(glm::ivec3 g) const;
+  [[nodiscard]] double faceConductance(glm::ivec3 g, int axis) const;
+  [[nodiscard]] detail::IBox sourceBounds() const;
+  void rebuild(const detail::IBox& next);
+  void fillCoefficients();
+  void collectHeldFaces();
+  void mapSources();
+  void controlGenerator();
+  [[nodiscard]] double riseBoundS() const;
+  void subStep(double dtS);
+  bool growIfWarm();
+  [[nodiscard]] double storedJ() const;
+  double& termOf(std::uint8_t kind);
+};
+
+}  // namespace ablate

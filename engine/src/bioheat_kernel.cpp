@@ -28,7 +28,7 @@ struct Row {
 
 // One row of the stencil: the x loop vectorises (float coefficients widened to double).
 __attribute__((target_clones("avx2", "default"))) double sweepRow(const Row& r, double dtS,
-                                                                   double bloodC) {
+                                                                  double bloodC) {
   const double* __restrict t = r.t;
   double* __restrict next = r.next;
   const float* __restrict invC = r.invC;
@@ -72,15 +72,24 @@ double bioheatSweep(BioheatBox& box, double dtS, double bloodC, int threads) {
     double slice = 0.0;
     for (int y = 1; y < p.y - 1; ++y) {
       const std::size_t o = box.at(1, y, z);
-      const Row r{box.tempC.data() + o, box.nextC.data() + o, box.invCapacity.data() + o,
-                  box.perfusion.data() + o, box.gx.data() + o, box.gy.data() + o,
-                  box.gz.data() + o, sy, sz, p.x - 2};
+      const Row r{box.tempC.data() + o,
+                  box.nextC.data() + o,
+                  box.invCapacity.data() + o,
+                  box.perfusion.data() + o,
+                  box.gx.data() + o,
+                  box.gy.data() + o,
+                  box.gz.data() + o,
+                  sy,
+                  sz,
+                  p.x - 2};
       slice += sweepRow(r, dtS, bloodC);
     }
     perSlice[std::size_t(z)] = slice;
   }
   double sum = 0.0;
-  for (const double s : perSlice) sum += s;
+  for (const double s : perSlice) {
+    sum += s;
+  }
   return sum;
 }
 
@@ -92,7 +101,9 @@ void bioheatDamage(BioheatBox& box, const DamageConstants& d, double dtS, int th
     for (int y = 1; y < p.y - 1; ++y) {
       for (int x = 1; x < p.x - 1; ++x) {
         const std::size_t i = box.at(x, y, z);
-        if (box.kind[i] != kFree) continue;
+        if (box.kind[i] != kFree) {
+          continue;
+        }
         const double t = box.tempC[i];
         // CEM43 = Σ R^(43 − T)·Δt, R = 0.5 at or above 43 °C and 0.25 below.
         const double log2R = t >= 43.0 ? -1.0 : -2.0;  // R = 2^log2R

@@ -21,9 +21,13 @@ std::vector<std::size_t> tipHits(const Grid& g, const RfElectrode& e) {
   for (int p = 0; p < points; ++p) {
     const double t = points > 1 ? e.activeLengthMm * double(p) / double(points - 1) : 0.0;
     const glm::ivec3 i(glm::round(g.worldToIndex(e.tipMm + axis * t)));
-    if (g.contains(i.x, i.y, i.z)) hits.push_back(g.linear(i.x, i.y, i.z));
+    if (g.contains(i.x, i.y, i.z)) {
+      hits.push_back(g.linear(i.x, i.y, i.z));
+    }
   }
-  if (hits.empty()) throw InputError("rf.tipMm", "the active tip lies outside the grid");
+  if (hits.empty()) {
+    throw InputError("rf.tipMm", "the active tip lies outside the grid");
+  }
   std::sort(hits.begin(), hits.end());
   return hits;
 }
@@ -38,7 +42,9 @@ RfVoxels rfVoxels(const ClassVolume& classes, const std::vector<ThermalTissue>& 
   if (!electrode.cooled) {
     for (std::size_t k = 0; k < hits.size();) {
       std::size_t e = k;
-      while (e < hits.size() && hits[e] == hits[k]) ++e;
+      while (e < hits.size() && hits[e] == hits[k]) {
+        ++e;
+      }
       out.heat.emplace_back(hits[k], double(e - k) / double(hits.size()));
       k = e;
     }
@@ -53,17 +59,27 @@ RfVoxels rfVoxels(const ClassVolume& classes, const std::vector<ThermalTissue>& 
     for (int f = 0; f < 6; ++f) {
       glm::ivec3 q = c;
       q[f / 2] += f % 2 == 0 ? -1 : 1;
-      if (!g.contains(q.x, q.y, q.z)) continue;
+      if (!g.contains(q.x, q.y, q.z)) {
+        continue;
+      }
       const std::size_t w = g.linear(q.x, q.y, q.z);
-      if (std::binary_search(out.held.begin(), out.held.end(), w)) continue;
-      if (tissues[classes[w]].role != ThermalRole::Tissue) continue;
+      if (std::binary_search(out.held.begin(), out.held.end(), w)) {
+        continue;
+      }
+      if (tissues[classes[w]].role != ThermalRole::Tissue) {
+        continue;
+      }
       ring.push_back(w);
     }
   }
   std::sort(ring.begin(), ring.end());
   ring.erase(std::unique(ring.begin(), ring.end()), ring.end());
-  if (ring.empty()) throw InputError("rf", "no tissue voxel touches the cooled electrode");
-  for (const std::size_t w : ring) out.heat.emplace_back(w, 1.0 / double(ring.size()));
+  if (ring.empty()) {
+    throw InputError("rf", "no tissue voxel touches the cooled electrode");
+  }
+  for (const std::size_t w : ring) {
+    out.heat.emplace_back(w, 1.0 / double(ring.size()));
+  }
   return out;
 }
 

@@ -16,12 +16,14 @@ void requireFinite(double v, const std::string& where, const char* unit) {
 }
 void requirePositive(double v, const std::string& where, const char* unit) {
   if (!(v > 0.0) || !std::isfinite(v)) {
-    throw InputError(where, std::string("must be finite and > 0 ") + unit + ", got " + std::to_string(v));
+    throw InputError(where,
+                     std::string("must be finite and > 0 ") + unit + ", got " + std::to_string(v));
   }
 }
 void requireNonNegative(double v, const std::string& where, const char* unit) {
   if (!(v >= 0.0) || !std::isfinite(v)) {
-    throw InputError(where, std::string("must be finite and >= 0 ") + unit + ", got " + std::to_string(v));
+    throw InputError(where,
+                     std::string("must be finite and >= 0 ") + unit + ", got " + std::to_string(v));
   }
 }
 
@@ -52,24 +54,45 @@ ThermalTissue thermalPreset(const std::string& name, const std::string& where) {
   // k W/(m K), rho kg/m^3, c J/(kg K), w 1/s, A 1/s, Ea J/mol: see docs/bioheat.md.
   constexpr double kLiverA = 7.39e39;
   constexpr double kLiverEa = 2.577e5;
-  if (name == "liver") return make("liver", 0.52, 1079.0, 3540.0, 6.4e-3, kLiverA, kLiverEa, ThermalRole::Tissue);
-  if (name == "tumour") return make("tumour", 0.52, 1079.0, 3540.0, 6.4e-3, kLiverA, kLiverEa, ThermalRole::Tissue);
-  if (name == "blood") return make("blood", 0.52, 1050.0, 3617.0, 0.0, 0.0, 0.0, ThermalRole::Vessel);
-  if (name == "fat") return make("fat", 0.21, 911.0, 2348.0, 5.0e-4, kLiverA, kLiverEa, ThermalRole::Tissue);
-  if (name == "muscle") return make("muscle", 0.49, 1090.0, 3421.0, 6.7e-4, kLiverA, kLiverEa, ThermalRole::Tissue);
-  if (name == "bone") return make("bone", 0.32, 1908.0, 1313.0, 3.2e-4, kLiverA, kLiverEa, ThermalRole::Tissue);
-  if (name == "air") return make("air", 0.026, 1.16, 1004.0, 0.0, 0.0, 0.0, ThermalRole::Insulating);
+  if (name == "liver") {
+    return make("liver", 0.52, 1079.0, 3540.0, 6.4e-3, kLiverA, kLiverEa, ThermalRole::Tissue);
+  }
+  if (name == "tumour") {
+    return make("tumour", 0.52, 1079.0, 3540.0, 6.4e-3, kLiverA, kLiverEa, ThermalRole::Tissue);
+  }
+  if (name == "blood") {
+    return make("blood", 0.52, 1050.0, 3617.0, 0.0, 0.0, 0.0, ThermalRole::Vessel);
+  }
+  if (name == "fat") {
+    return make("fat", 0.21, 911.0, 2348.0, 5.0e-4, kLiverA, kLiverEa, ThermalRole::Tissue);
+  }
+  if (name == "muscle") {
+    return make("muscle", 0.49, 1090.0, 3421.0, 6.7e-4, kLiverA, kLiverEa, ThermalRole::Tissue);
+  }
+  if (name == "bone") {
+    return make("bone", 0.32, 1908.0, 1313.0, 3.2e-4, kLiverA, kLiverEa, ThermalRole::Tissue);
+  }
+  if (name == "air") {
+    return make("air", 0.026, 1.16, 1004.0, 0.0, 0.0, 0.0, ThermalRole::Insulating);
+  }
   throw InputError(where, "unknown thermal tissue \"" + name +
                               "\" (liver, tumour, blood, fat, muscle, bone, air)");
 }
 
 void BioheatPolicy::validate(const std::string& where) const {
   if (!(stabilitySafety > 0.0 && stabilitySafety <= 1.0)) {
-    throw InputError(where + ".stabilitySafety", "must lie in (0, 1], got " + std::to_string(stabilitySafety));
+    throw InputError(where + ".stabilitySafety",
+                     "must lie in (0, 1], got " + std::to_string(stabilitySafety));
   }
-  if (boxMarginVoxels < 1) throw InputError(where + ".boxMarginVoxels", "must be >= 1");
-  if (growWithinVoxels < 1) throw InputError(where + ".growWithinVoxels", "must be >= 1");
-  if (growStepVoxels < 1) throw InputError(where + ".growStepVoxels", "must be >= 1");
+  if (boxMarginVoxels < 1) {
+    throw InputError(where + ".boxMarginVoxels", "must be >= 1");
+  }
+  if (growWithinVoxels < 1) {
+    throw InputError(where + ".growWithinVoxels", "must be >= 1");
+  }
+  if (growStepVoxels < 1) {
+    throw InputError(where + ".growStepVoxels", "must be >= 1");
+  }
   requirePositive(growThresholdK, where + ".growThresholdK", "K");
   requireTemperature(rollOffTemperatureC, where + ".rollOffTemperatureC");
   requireTemperature(resumeTemperatureC, where + ".resumeTemperatureC");
@@ -84,7 +107,9 @@ void BioheatSettings::validate(const std::string& where) const {
   requireTemperature(bodyTemperatureC, where + ".bodyTemperatureC");
   requirePositive(bloodDensityKgPerM3, where + ".bloodDensityKgPerM3", "kg/m^3");
   requirePositive(bloodHeatCapacityJPerKgK, where + ".bloodHeatCapacityJPerKgK", "J/(kg K)");
-  if (threads < 1) throw InputError(where + ".threads", "must be >= 1");
+  if (threads < 1) {
+    throw InputError(where + ".threads", "must be >= 1");
+  }
   policy.validate(where + ".policy");
 }
 
@@ -94,7 +119,9 @@ void RfElectrode::validate(const std::string& where) const {
     requireFinite(axis[a], where + ".axis", "unit vector");
   }
   const double len2 = axis.x * axis.x + axis.y * axis.y + axis.z * axis.z;
-  if (!(len2 > 1e-12)) throw InputError(where + ".axis", "must not be the zero vector");
+  if (!(len2 > 1e-12)) {
+    throw InputError(where + ".axis", "must not be the zero vector");
+  }
   requireNonNegative(activeLengthMm, where + ".activeLengthMm", "mm");
   requireTemperature(coolantTemperatureC, where + ".coolantTemperatureC");
   requireNonNegative(requestedPowerW, where + ".requestedPowerW", "W");

@@ -55,14 +55,17 @@ double radiusMm(glm::ivec3 v, glm::ivec3 c, double hMm) {
 
 // Largest relative error of T − T_b against `exact(rMm)` over voxels with r in [r0, r1].
 template <class F>
-double maxRelativeError(const BioheatSolver& s, glm::ivec3 c, double hMm, double r0, double r1, F exact) {
+double maxRelativeError(const BioheatSolver& s, glm::ivec3 c, double hMm, double r0, double r1,
+                        F exact) {
   const glm::ivec3 n = s.grid().size;
   double worst = 0.0;
   for (int z = 0; z < n.z; ++z) {
     for (int y = 0; y < n.y; ++y) {
       for (int x = 0; x < n.x; ++x) {
         const double r = radiusMm({x, y, z}, c, hMm);
-        if (r < r0 - 1e-9 || r > r1 + 1e-9) continue;
+        if (r < r0 - 1e-9 || r > r1 + 1e-9) {
+          continue;
+        }
         const double want = exact(r);
         worst = std::max(worst, std::abs(s.temperatureC(x, y, z) - 37.0 - want) / want);
       }
@@ -76,7 +79,8 @@ double maxRelativeError(const BioheatSolver& s, glm::ivec3 c, double hMm, double
 // Green's function is anisotropic (about +1/(4n²) along an axis n voxels out, −1/(6n²)
 // along a diagonal, Duffin 1953); the anisotropy averages out over a shell.
 template <class F>
-double maxShellError(const BioheatSolver& s, glm::ivec3 c, double hMm, double r0, double r1, F exact) {
+double maxShellError(const BioheatSolver& s, glm::ivec3 c, double hMm, double r0, double r1,
+                     F exact) {
   const glm::ivec3 n = s.grid().size;
   const int shells = int(std::lround((r1 - r0) / hMm)) + 1;
   std::vector<double> num(std::size_t(shells), 0.0);
@@ -86,7 +90,9 @@ double maxShellError(const BioheatSolver& s, glm::ivec3 c, double hMm, double r0
       for (int x = 0; x < n.x; ++x) {
         const double r = radiusMm({x, y, z}, c, hMm);
         const int b = int(std::floor((r - r0) / hMm + 0.5));
-        if (b < 0 || b >= shells) continue;
+        if (b < 0 || b >= shells) {
+          continue;
+        }
         num[std::size_t(b)] += s.temperatureC(x, y, z) - 37.0;
         want[std::size_t(b)] += exact(r);
       }
@@ -94,7 +100,8 @@ double maxShellError(const BioheatSolver& s, glm::ivec3 c, double hMm, double r0
   }
   double worst = 0.0;
   for (int b = 0; b < shells; ++b) {
-    worst = std::max(worst, std::abs(num[std::size_t(b)] - want[std::size_t(b)]) / want[std::size_t(b)]);
+    worst = std::max(worst,
+                     std::abs(num[std::size_t(b)] - want[std::size_t(b)]) / want[std::size_t(b)]);
   }
   return worst;
 }
@@ -112,26 +119,31 @@ std::pair<double, double> steadyPointError(double hMm, double r0Mm, double r1Mm)
   BioheatSolver s(cube(glm::ivec3(2 * half + 1), hMm), {t}, accurate());
   const double p = 0.02;
   s.setRfElectrode(pointAt(c, hMm, p));
-  for (int i = 0; i < 25; ++i) s.step(20.0);
+  for (int i = 0; i < 25; ++i) {
+    s.step(20.0);
+  }
   auto exact = [&](double rMm) {
     const double r = rMm * 1e-3;
     return p * std::exp(-r / lM) / (4.0 * kPi * k * r);
   };
-  return {maxShellError(s, c, hMm, r0Mm, r1Mm, exact), maxRelativeError(s, c, hMm, r0Mm, r1Mm, exact)};
+  return {maxShellError(s, c, hMm, r0Mm, r1Mm, exact),
+          maxRelativeError(s, c, hMm, r0Mm, r1Mm, exact)};
 }
 
 TEST(Bioheat, SteadyPointSourceInPerfusedTissueFollowsTheClosedForm) {
   double last = 1e9;
   for (const double h : {2.0, 1.0, 0.5}) {
     const auto [shell, point] = steadyPointError(h, 6.0, 8.0);
-    std::printf("steady point source, h = %.2f mm, r in [6, 8] mm: shell error %.4f, pointwise %.4f\n",
-                h, shell, point);
+    std::printf(
+        "steady point source, h = %.2f mm, r in [6, 8] mm: shell error %.4f, pointwise %.4f\n", h,
+        shell, point);
     EXPECT_LT(point, last) << "h = " << h;
     last = point;
   }
   const auto [shell, point] = steadyPointError(0.5, 1.5, 6.0);
-  std::printf("steady point source, h = 0.50 mm, r in [3 voxels, 6 mm]: shell error %.4f, pointwise %.4f\n",
-              shell, point);
+  std::printf(
+      "steady point source, h = 0.50 mm, r in [3 voxels, 6 mm]: shell error %.4f, pointwise %.4f\n",
+      shell, point);
   EXPECT_LT(shell, 0.02);
   EXPECT_LT(point, 0.07);  // pointwise: the stencil's anisotropy, +2.8% at 3 voxels on an axis
 }
@@ -147,7 +159,9 @@ double transientPointError(double hMm) {
   const double p = 0.02;
   const double time = 20.0;
   s.setRfElectrode(pointAt(c, hMm, p));
-  for (int i = 0; i < 10; ++i) s.step(time / 10.0);
+  for (int i = 0; i < 10; ++i) {
+    s.step(time / 10.0);
+  }
   return maxRelativeError(s, c, hMm, 2.0, 4.0, [&](double rMm) {
     const double r = rMm * 1e-3;
     return p / (4.0 * kPi * k * r) * std::erfc(r / (2.0 * std::sqrt(alpha * time)));
@@ -168,7 +182,8 @@ void expectFallingErrors(const char* what, F error, double finest) {
 }
 
 TEST(Bioheat, TransientPointSourceFollowsTheClosedForm) {
-  expectFallingErrors("transient point source, relative, r in [2, 4] mm", transientPointError, 0.02);
+  expectFallingErrors("transient point source, relative, r in [2, 4] mm", transientPointError,
+                      0.02);
 }
 
 // A perfused slab between two body-temperature planes 20 mm apart, heated uniformly by a
@@ -182,19 +197,26 @@ double slabError(double hMm) {
   const double aM = 20e-3;
   const int n = int(std::lround(20.0 / hMm)) - 1;
   ClassVolume cls = cube({n, 3, 3}, hMm, 1);
-  for (int x = 0; x < n; ++x) cls.at(x, 1, 1) = 0;
+  for (int x = 0; x < n; ++x) {
+    cls.at(x, 1, 1) = 0;
+  }
   const double q = 10.0 * beta;  // W/m^3: a 10 K rise far from the planes
   const double voxelM3 = std::pow(hMm * 1e-3, 3);
   std::vector<float> field(cls.size(), 0.0F);
-  for (int x = 0; x < n; ++x) field[cls.grid().linear(x, 1, 1)] = float(q * voxelM3);
+  for (int x = 0; x < n; ++x) {
+    field[cls.grid().linear(x, 1, 1)] = float(q * voxelM3);
+  }
   BioheatSolver s(std::move(cls), {t, thermalPreset("air")}, accurate());
   s.setPowerField(field);
-  for (int i = 0; i < 40; ++i) s.step(10.0);
+  for (int i = 0; i < 40; ++i) {
+    s.step(10.0);
+  }
   double worst = 0.0;
   const double qv = double(field[s.grid().linear(0, 1, 1)]) / voxelM3;  // the float-rounded q
   for (int x = 0; x < n; ++x) {
     const double xm = (x + 1) * hMm * 1e-3;
-    const double want = qv / beta * (1.0 - std::cosh((xm - aM / 2) / lM) / std::cosh(aM / (2 * lM)));
+    const double want =
+        qv / beta * (1.0 - std::cosh((xm - aM / 2) / lM) / std::cosh(aM / (2 * lM)));
     worst = std::max(worst, std::abs(s.temperatureC(x, 1, 1) - 37.0 - want) / (qv / beta));
   }
   return worst;
@@ -214,12 +236,16 @@ TEST(Bioheat, DamageAtConstantTemperatureIsExactToRounding) {
     s.setRfElectrode(pointAt({2, 2, 2}, 1.0, 0.0));
     const int steps = 200;
     const double dt = 0.05;
-    for (int i = 0; i < steps; ++i) s.step(dt);
+    for (int i = 0; i < steps; ++i) {
+      s.step(dt);
+    }
     const double time = steps * dt;
-    const double omega = tc >= 43.0
-                             ? t.arrheniusAPerS *
-                                   std::exp(-t.arrheniusEaJPerMol / (kGasConstantJPerMolK * (tc + kKelvinOffset))) * time
-                             : 0.0;
+    const double omega =
+        tc >= 43.0
+            ? t.arrheniusAPerS *
+                  std::exp(-t.arrheniusEaJPerMol / (kGasConstantJPerMolK * (tc + kKelvinOffset))) *
+                  time
+            : 0.0;
     const double cem = std::pow(tc >= 43.0 ? 0.5 : 0.25, 43.0 - tc) * time / 60.0;
     const double tol = steps * 6e-8;  // one float rounding per step
     const Volume<float> o = s.arrheniusOmega();
@@ -241,7 +267,9 @@ TEST(Bioheat, LedgerClosesToRounding) {
   ClassVolume cls = cube({40, 40, 40}, 1.0);
   for (int z = 0; z < 40; ++z) {
     for (int y = 18; y < 22; ++y) {
-      for (int x = 26; x < 30; ++x) cls.at(x, y, z) = 1;
+      for (int x = 26; x < 30; ++x) {
+        cls.at(x, y, z) = 1;
+      }
     }
   }
   BioheatSettings st;
@@ -254,13 +282,16 @@ TEST(Bioheat, LedgerClosesToRounding) {
   hifu[s.grid().linear(12, 20, 20)] = 2.0F;
   s.setPowerField(hifu);
   const glm::ivec3 box0 = s.boxSize();
-  for (int i = 0; i < 60; ++i) s.step(1.0);
+  for (int i = 0; i < 60; ++i) {
+    s.step(1.0);
+  }
   const ThermalLedger l = s.ledger();
-  std::printf("ledger: delivered %.6f J = stored %.6f + perfusion %.6f + boundary %.6f + vessel %.6f + "
-              "electrode %.6f; imbalance %.3e J; box %dx%dx%d after %llu growths\n",
-              l.deliveredJ, l.storedJ, l.perfusionLossJ, l.boundaryLossJ, l.vesselJ, l.electrodeJ,
-              l.imbalanceJ(), s.boxSize().x, s.boxSize().y, s.boxSize().z,
-              static_cast<unsigned long long>(s.boxGrowths()));
+  std::printf(
+      "ledger: delivered %.6f J = stored %.6f + perfusion %.6f + boundary %.6f + vessel %.6f + "
+      "electrode %.6f; imbalance %.3e J; box %dx%dx%d after %llu growths\n",
+      l.deliveredJ, l.storedJ, l.perfusionLossJ, l.boundaryLossJ, l.vesselJ, l.electrodeJ,
+      l.imbalanceJ(), s.boxSize().x, s.boxSize().y, s.boxSize().z,
+      static_cast<unsigned long long>(s.boxGrowths()));
   EXPECT_GT(l.deliveredJ, 0.0);
   EXPECT_GT(l.perfusionLossJ, 0.0);
   EXPECT_GT(l.vesselJ, 0.0);
@@ -277,7 +308,8 @@ TEST(Bioheat, LedgerClosesToRounding) {
 // NaN, nothing below the coldest of T_b and the initial temperature, nothing above T_b plus
 // the delivered energy over the smallest heat capacity; once the sources are off the
 // hottest voxel never warms.
-void expectBounded(BioheatSolver& s, double dtS, int onSteps, int offSteps, double minCapacityJPerK) {
+void expectBounded(BioheatSolver& s, double dtS, int onSteps, int offSteps,
+                   double minCapacityJPerK) {
   for (int i = 0; i < onSteps; ++i) {
     s.step(dtS);
     const ThermalLedger l = s.ledger();
@@ -295,16 +327,22 @@ void expectBounded(BioheatSolver& s, double dtS, int onSteps, int offSteps, doub
     last = s.maxTemperatureC();
   }
   const Volume<float> t = s.temperatureVolumeC();
-  for (std::size_t v = 0; v < t.size(); ++v) ASSERT_TRUE(std::isfinite(t[v]));
+  for (std::size_t v = 0; v < t.size(); ++v) {
+    ASSERT_TRUE(std::isfinite(t[v]));
+  }
 }
 
-double liverCapacity(double hMm) { return 1079.0 * 3540.0 * std::pow(hMm * 1e-3, 3); }
+double liverCapacity(double hMm) {
+  return 1079.0 * 3540.0 * std::pow(hMm * 1e-3, 3);
+}
 
 TEST(BioheatStability, ConductivityJumping1000xBetweenNeighbours) {
   ClassVolume cls = cube({15, 15, 15}, 1.0);
   for (int z = 0; z < 15; ++z) {
     for (int y = 0; y < 15; ++y) {
-      for (int x = 0; x < 15; ++x) cls.at(x, y, z) = std::uint8_t(x > 7 ? 1 : (y > 7 ? 2 : 0));
+      for (int x = 0; x < 15; ++x) {
+        cls.at(x, y, z) = std::uint8_t(x > 7 ? 1 : (y > 7 ? 2 : 0));
+      }
     }
   }
   ThermalTissue high = thermalPreset("liver");
@@ -335,7 +373,8 @@ TEST(BioheatStability, StepOf100TimesTheExplicitBound) {
   BioheatSolver s(cube({21, 21, 21}, 1.0), {thermalPreset("liver")}, accurate());
   s.setRfElectrode(pointAt({10, 10, 10}, 1.0, 0.5));
   const double bound = s.explicitBoundS();
-  const double homogeneous = 1.0 / (6.0 * 0.52 / (1079.0 * 3540.0 * 1e-6) + 6.4e-3 * kBloodRhoC / (1079.0 * 3540.0));
+  const double homogeneous =
+      1.0 / (6.0 * 0.52 / (1079.0 * 3540.0 * 1e-6) + 6.4e-3 * kBloodRhoC / (1079.0 * 3540.0));
   EXPECT_NEAR(bound, homogeneous, 1e-6 * homogeneous);  // the stated bound, from float coefficients
   expectBounded(s, 100.0 * bound, 2, 2, liverCapacity(1.0));
   EXPECT_GE(s.subSteps(), 4U * 111U);
@@ -367,7 +406,9 @@ TEST(BioheatStability, TenKilowattSource) {
 // A scene with every feature, run on 1 and 2 threads.
 std::uint64_t sceneHash(int threads, Volume<float>* temperature) {
   ClassVolume cls = cube({30, 28, 26}, 1.0);
-  for (int z = 0; z < 26; ++z) cls.at(20, 14, z) = 1;
+  for (int z = 0; z < 26; ++z) {
+    cls.at(20, 14, z) = 1;
+  }
   BioheatSettings st;
   st.threads = threads;
   BioheatSolver s(std::move(cls), {thermalPreset("liver"), thermalPreset("blood")}, st);
@@ -375,7 +416,9 @@ std::uint64_t sceneHash(int threads, Volume<float>* temperature) {
   e.cooled = true;
   e.activeLengthMm = 5.0;
   s.setRfElectrode(e);
-  for (int i = 0; i < 20; ++i) s.step(1.0);
+  for (int i = 0; i < 20; ++i) {
+    s.step(1.0);
+  }
   *temperature = s.temperatureVolumeC();
   return s.stateHash();
 }
@@ -424,7 +467,9 @@ TEST(Bioheat, CooledElectrodeDeliversMoreThanUncooled) {
     e.activeLengthMm = 6.0;
     e.cooled = cooled;
     s.setRfElectrode(e);
-    for (int i = 0; i < 30; ++i) s.step(0.5);
+    for (int i = 0; i < 30; ++i) {
+      s.step(0.5);
+    }
     if (cooled) {
       EXPECT_EQ(s.temperatureC(12, 12, 10), 20.0);
     }
@@ -440,10 +485,14 @@ TEST(Bioheat, CooledElectrodeDeliversMoreThanUncooled) {
 // on the far side of the source.
 TEST(Bioheat, VesselCoolsItsNeighbourhood) {
   ClassVolume cls = cube({25, 25, 25}, 1.0);
-  for (int z = 0; z < 25; ++z) cls.at(17, 12, z) = 1;
+  for (int z = 0; z < 25; ++z) {
+    cls.at(17, 12, z) = 1;
+  }
   BioheatSolver s(std::move(cls), {thermalPreset("liver"), thermalPreset("blood")}, accurate());
   s.setRfElectrode(pointAt({12, 12, 12}, 1.0, 1.0));
-  for (int i = 0; i < 30; ++i) s.step(1.0);
+  for (int i = 0; i < 30; ++i) {
+    s.step(1.0);
+  }
   EXPECT_EQ(s.temperatureC(17, 12, 12), 37.0);
   EXPECT_LT(s.temperatureC(16, 12, 12), s.temperatureC(8, 12, 12));
   EXPECT_GT(s.ledger().vesselJ, 0.0);
@@ -457,7 +506,9 @@ TEST(Bioheat, GrowingBoxMatchesTheWholeGrid) {
     st.policy.growThresholdK = 1e-4;
     BioheatSolver s(cube({41, 41, 41}, 1.0), {thermalPreset("liver")}, st);
     s.setRfElectrode(pointAt({20, 20, 20}, 1.0, 0.5));
-    for (int i = 0; i < 30; ++i) s.step(2.0);
+    for (int i = 0; i < 30; ++i) {
+      s.step(2.0);
+    }
     return std::pair(s.temperatureVolumeC(), s.boxGrowths());
   };
   const auto [grown, growths] = run(3);
@@ -489,14 +540,17 @@ TEST(Bioheat, BadInputNamesTheField) {
   });
   bad = thermalPreset("liver");
   bad.perfusionPerS = std::nan("");
-  expectInputError("tissues[0].perfusionPerS",
-                   [&] { BioheatSolver s(cube({4, 4, 4}, 1.0), {bad}, BioheatSettings{}); });
-  expectInputError("tissueClass",
-                   [&] { BioheatSolver s(cube({4, 4, 4}, 1.0, 3), {thermalPreset("liver")}, BioheatSettings{}); });
+  expectInputError("tissues[0].perfusionPerS", [&] {
+    BioheatSolver s(cube({4, 4, 4}, 1.0), {bad}, BioheatSettings{});
+  });
+  expectInputError("tissueClass", [&] {
+    BioheatSolver s(cube({4, 4, 4}, 1.0, 3), {thermalPreset("liver")}, BioheatSettings{});
+  });
   BioheatSettings st;
   st.policy.stabilitySafety = 1.5;
-  expectInputError("bioheat.policy.stabilitySafety",
-                   [&] { BioheatSolver s(cube({4, 4, 4}, 1.0), {thermalPreset("liver")}, st); });
+  expectInputError("bioheat.policy.stabilitySafety", [&] {
+    BioheatSolver s(cube({4, 4, 4}, 1.0), {thermalPreset("liver")}, st);
+  });
   expectInputError("thermalPreset", [] { (void)thermalPreset("livr"); });
   BioheatSolver s(cube({4, 4, 4}, 1.0), {thermalPreset("liver")}, BioheatSettings{});
   expectInputError("dtS", [&] { s.step(0.0); });

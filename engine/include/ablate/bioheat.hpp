@@ -61,24 +61,24 @@ ThermalTissue thermalPreset(const std::string& name, const std::string& where = 
 
 // Tuning constants of the solver, one a line.
 struct BioheatPolicy {
-  double stabilitySafety = 0.9;        // sub-step as a fraction of the explicit bound, (0, 1]
-  int boxMarginVoxels = 8;             // first box: the sources' bounding box grown by this
-  int growWithinVoxels = 2;            // grow a side when a voxel this near its face is warm
-  int growStepVoxels = 8;              // voxels added to a side that grows
-  double growThresholdK = 1e-3;        // |T − T_body| that counts as warm
-  double rollOffTemperatureC = 100.0;  // generator cuts power at this electrode temperature
-  double resumeTemperatureC = 90.0;    // ... and resumes below this one
+  double stabilitySafety = 0.9;         // sub-step as a fraction of the explicit bound, (0, 1]
+  int boxMarginVoxels = 8;              // first box: the sources' bounding box grown by this
+  int growWithinVoxels = 2;             // grow a side when a voxel this near its face is warm
+  int growStepVoxels = 8;               // voxels added to a side that grows
+  double growThresholdK = 1e-3;         // |T − T_body| that counts as warm
+  double rollOffTemperatureC = 100.0;   // generator cuts power at this electrode temperature
+  double resumeTemperatureC = 90.0;     // ... and resumes below this one
   double damageMinTemperatureC = 43.0;  // Arrhenius Ω accumulates only at or above this
-  double maxSourceRiseK = 5.0;         // the RF generator overshoots roll-off by at most this
+  double maxSourceRiseK = 5.0;          // the RF generator overshoots roll-off by at most this
   void validate(const std::string& where) const;
 };
 
 struct BioheatSettings {
-  double bodyTemperatureC = 37.0;          // initial temperature, blood and outer boundary
-  double bloodDensityKgPerM3 = 1050.0;     // ρ_b
+  double bodyTemperatureC = 37.0;            // initial temperature, blood and outer boundary
+  double bloodDensityKgPerM3 = 1050.0;       // ρ_b
   double bloodHeatCapacityJPerKgK = 3617.0;  // c_b
-  bool perfusion = true;                   // false: ex vivo (w = 0 everywhere)
-  int threads = 1;                         // >= 1; results do not depend on it
+  bool perfusion = true;                     // false: ex vivo (w = 0 everywhere)
+  int threads = 1;                           // >= 1; results do not depend on it
   BioheatPolicy policy;
   void validate(const std::string& where = "bioheat") const;
 };
@@ -141,8 +141,8 @@ class BioheatSolver {
 
   [[nodiscard]] const Grid& grid() const;
   [[nodiscard]] double timeS() const;
-  [[nodiscard]] ThermalLedger ledger() const;  // storedJ computed now
-  [[nodiscard]] double explicitBoundS() const;  // the stable sub-step bound of the current box
+  [[nodiscard]] ThermalLedger ledger() const;    // storedJ computed now
+  [[nodiscard]] double explicitBoundS() const;   // the stable sub-step bound of the current box
   [[nodiscard]] std::uint64_t subSteps() const;  // sub-steps taken so far
   [[nodiscard]] double deliveredPowerW() const;  // the RF generator's output in the last sub-step
   [[nodiscard]] bool generatorOn() const;
