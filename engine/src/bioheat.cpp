@@ -451,7 +451,9 @@ void BioheatSolver::step(double dtS) {
     while (left > 0.0) {
       m.controlGenerator();
       double sub = std::min({left, stable, m.riseBoundS()});
-      if (left - sub <= 1e-9 * dtS) sub = left;  // no sliver of a last sub-step
+      if (left - sub <= 1e-9 * dtS) {
+        sub = left;  // no sliver of a last sub-step
+      }
       m.subStep(sub);
       left = sub == left ? 0.0 : left - sub;
     }
