@@ -10,6 +10,7 @@ add_library(ablate_app STATIC
   scenario.cpp
   case.cpp
   stepper.cpp
+  thermal.cpp
   session.cpp
   report.cpp
   outputs.cpp

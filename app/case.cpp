@@ -24,6 +24,13 @@ phantoms::Phantom makePhantom(const VolumeSource& v) {
       if (v.spacingMm > 0) {
         spec.spacingMm = v.spacingMm;
       }
+      if (v.tumourRadiusMm > 0) {
+        spec.tumourRadiusMm = v.tumourRadiusMm;
+      }
+      if (v.vesselRadiusMm > 0) {
+        spec.vesselRadiusMm = v.vesselRadiusMm;
+      }
+      spec.vesselGapMm = v.vesselGapMm.value_or(spec.vesselGapMm);
       return phantoms::liverPhantom(spec);
     }
     case PhantomKind::Slab:
@@ -51,7 +58,8 @@ std::string labelList(const std::map<int, std::string>& names) {
 
 }  // namespace
 
-TissueRules buildTissueRules(const Scenario& s, const std::map<int, std::string>& labelNames) {
+TissueRules buildTissueRules(const Scenario& s, const std::map<int, std::string>& labelNames,
+                             std::vector<ThermalTissue>* thermal) {
   std::vector<TissueRule> rules;
   std::vector<bool> fromPreset;
   if (!s.preset.empty()) {
@@ -77,9 +85,11 @@ TissueRules buildTissueRules(const Scenario& s, const std::map<int, std::string>
   }
   TissueRules out;
   std::map<std::string, int> classOf;
+  std::vector<const TissueRule*> ruleOf;  // per class: the definition that won
   auto classFor = [&](const TissueRule& r) {
     if (auto it = classOf.find(r.name); it != classOf.end()) {
       out.table.tissues[std::size_t(it->second)] = r.tissue;  // the later definition wins
+      ruleOf[std::size_t(it->second)] = &r;
       return it->second;
     }
     const int c = int(out.table.tissues.size());
@@ -87,6 +97,7 @@ TissueRules buildTissueRules(const Scenario& s, const std::map<int, std::string>
       throw InputError(where(s, r.jsonPath), "more than 256 tissues");
     }
     out.table.tissues.push_back(r.tissue);
+    ruleOf.push_back(&r);
     classOf[r.name] = c;
     return c;
   };
@@ -113,6 +124,18 @@ TissueRules buildTissueRules(const Scenario& s, const std::map<int, std::string>
     out.validate("tissues");
     return 0;
   });
+  if (thermal != nullptr) {
+    thermal->clear();
+    for (const TissueRule* r : ruleOf) {
+      if (!r->thermal) {
+        throw InputError(where(s, r->jsonPath + ".thermal"),
+                         "physics.model \"bioheat\" needs thermal properties: no thermal preset "
+                         "is named \"" + r->name +
+                             "\"; add \"thermal\" (liver, tumour, blood, fat, muscle, bone, air)");
+      }
+      thermal->push_back(*r->thermal);
+    }
+  }
   return out;
 }
 
@@ -168,7 +191,8 @@ Case loadCase(const Scenario& s) {
     }
     c.labelNames[spec.label] = e.name;
   }
-  c.rules = buildTissueRules(s, c.labelNames);
+  c.rules = buildTissueRules(s, c.labelNames,
+                             s.physics.model == PhysicsModel::Bioheat ? &c.thermal : nullptr);
   c.classes = classify(c.ct, &c.labels, c.rules);
   if (!s.score.tumour.empty()) {
     c.tumourLabel = labelValue(c.labelNames, s.score.tumour);

@@ -3,6 +3,9 @@
 // the tissue classes per voxel, and which labels are scored. Read once per session.
 #include <map>
 #include <string>
+#include <vector>
+
+#include "ablate/bioheat.hpp"
 
 #include "ablate/tissue.hpp"
 #include "scenario.hpp"
@@ -14,6 +17,7 @@ struct Case {
   LabelVolume labels;
   std::map<int, std::string> labelNames;  // value -> name
   TissueRules rules;
+  std::vector<ThermalTissue> thermal;  // per tissue class, under physics.model "bioheat" only
   ClassVolume classes;
   int tumourLabel = 0;  // 0: no tumour scored
   int tumourClass = -1;
@@ -22,8 +26,11 @@ struct Case {
 
 // Loads everything a run needs; InputError names the scenario file and field on bad input.
 [[nodiscard]] Case loadCase(const Scenario& scenario);
-// The tissue rules for the given labels (preset, then the scenario's own rules).
+// The tissue rules for the given labels (preset, then the scenario's own rules) and, when
+// `thermal` is given, each class's thermal properties (InputError naming the rule's
+// .thermal where it has none).
 [[nodiscard]] TissueRules buildTissueRules(const Scenario& scenario,
-                                           const std::map<int, std::string>& labelNames);
+                                           const std::map<int, std::string>& labelNames,
+                                           std::vector<ThermalTissue>* thermal = nullptr);
 
 }  // namespace ablate::app

@@ -8,6 +8,7 @@
 #include "ablate/io.hpp"
 #include "ablate/scoring.hpp"
 #include "session.hpp"
+#include "thermal.hpp"
 
 namespace ablate::app {
 namespace fs = std::filesystem;
@@ -30,14 +31,17 @@ void writeTextAtomic(const fs::path& path, const std::string& text) {
 
 Timeline::Timeline()
     : csv_("timeS,energyOn,powerW,deliveredJ,absorbedJ,escapedJ,cutoffJ,ablatedMl,"
-           "tumourAblatedMl,coverage,healthyAblatedMl\n") {}
+           "tumourAblatedMl,coverage,healthyAblatedMl,requestedPowerW,deliveredPowerW\n") {}
 
 void Timeline::add(double tEndS, bool energyOn, double powerW, const Ledger& l, double tumourMl,
-                   double healthyMl, double coverage) {
-  char row[512];
-  std::snprintf(row, sizeof row, "%.6g,%d,%.6g,%.17g,%.17g,%.17g,%.17g,%.9g,%.9g,%.9g,%.9g\n",
-                tEndS, energyOn ? 1 : 0, energyOn ? powerW : 0.0, l.emittedJ, l.absorbedJ,
-                l.escapedJ, l.cutoffJ, tumourMl + healthyMl, tumourMl, coverage, healthyMl);
+                   double healthyMl, double coverage, double requestedPowerW,
+                   double deliveredPowerW) {
+  char row[640];
+  std::snprintf(row, sizeof row,
+                "%.6g,%d,%.6g,%.17g,%.17g,%.17g,%.17g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", tEndS,
+                energyOn ? 1 : 0, energyOn ? powerW : 0.0, l.emittedJ, l.absorbedJ, l.escapedJ,
+                l.cutoffJ, tumourMl + healthyMl, tumourMl, coverage, healthyMl, requestedPowerW,
+                deliveredPowerW);
   csv_ += row;
   coverage_.push_back({tEndS, coverage * 100.0});
   healthy_.push_back({tEndS, healthyMl});
@@ -61,6 +65,13 @@ std::vector<std::string> writeVolumes(const fs::path& outDir, const AblationStat
   io::writeVolume(outDir / "ablation.nrrd", ablatedMask(state));
   io::writeVolume(outDir / "energy.nrrd", state.energyVolume());
   return {"ablation.nrrd", "energy.nrrd"};
+}
+
+std::vector<std::string> writeThermalVolumes(const fs::path& outDir,
+                                             const ThermalCoupling& thermal) {
+  io::writeVolume(outDir / "temperature.nrrd", thermal.solver().temperatureVolumeC());
+  io::writeVolume(outDir / "damage.nrrd", thermal.damage());
+  return {"temperature.nrrd", "damage.nrrd"};
 }
 
 std::vector<std::string> writeSlices(const fs::path& outDir, const Session& session,

@@ -1,6 +1,7 @@
 #pragma once
 // The files `ablate run` writes into its output folder, one writer each: timeline.csv and
-// timeline.png, frame_<t>s.png, slice_<axis>.png, ablation.nrrd and energy.nrrd, report.json.
+// timeline.png, frame_<t>s.png, slice_<axis>.png, ablation.nrrd and energy.nrrd (and under
+// bioheat temperature.nrrd and damage.nrrd), report.json.
 // Every writer throws InputError naming the file it could not write.
 #include <filesystem>
 #include <string>
@@ -24,8 +25,10 @@ class Timeline {
  public:
   Timeline();
   // The row for the step ending at `tEndS`; powerW counts only while energy was on.
+  // requestedPowerW and deliveredPowerW are appended columns: the device's request and what
+  // reached tissue (equal under the energy model; less under bioheat after a roll-off).
   void add(double tEndS, bool energyOn, double powerW, const Ledger& total, double tumourMl,
-           double healthyMl, double coverage);
+           double healthyMl, double coverage, double requestedPowerW, double deliveredPowerW);
   // timeline.csv and timeline.png; returns their names.
   std::vector<std::string> write(const std::filesystem::path& outDir) const;
 
@@ -39,6 +42,11 @@ class Timeline {
 // ablation.nrrd (the ablated mask) and energy.nrrd of a state; returns their names.
 std::vector<std::string> writeVolumes(const std::filesystem::path& outDir,
                                       const AblationState& state);
+// temperature.nrrd (float32 °C) and damage.nrrd (float32 Ω or CEM43 minutes) of the bioheat
+// tier, on the CT grid; returns their names.
+class ThermalCoupling;
+std::vector<std::string> writeThermalVolumes(const std::filesystem::path& outDir,
+                                             const ThermalCoupling& thermal);
 // slice_axial.png, slice_coronal.png and slice_sagittal.png through `tipMm`; their names.
 std::vector<std::string> writeSlices(const std::filesystem::path& outDir, const Session& session,
                                      const glm::dvec3& tipMm);

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "session.hpp"
+#include "thermal.hpp"
 
 namespace ablate::app {
 using nlohmann::json;
@@ -58,6 +59,39 @@ json scoreJson(const Scenario& s, const Score& score) {
           {"structures", structures}};
 }
 
+namespace {
+json physicsJson(const Scenario& s) {
+  const PhysicsSpec& p = s.physics;
+  if (p.model == PhysicsModel::Energy) {
+    return {{"model", "energy"}};
+  }
+  return {{"model", "bioheat"},
+          {"bodyTemperatureC", p.bodyTemperatureC},
+          {"perfusion", p.perfusion},
+          {"damage", p.damage == DamageModel::Arrhenius ? "arrhenius" : "cem43"},
+          {"cooledElectrode", p.cooledElectrode}};
+}
+
+json thermalJson(const ThermalCoupling& thermal) {
+  const BioheatSolver& b = thermal.solver();
+  const ThermalLedger l = b.ledger();
+  const glm::ivec3 lo = b.boxLo();
+  const glm::ivec3 n = b.boxSize();
+  return {{"maxTemperatureC", b.maxTemperatureC()},
+          {"deliveredJ", l.deliveredJ},
+          {"requestedJ", l.requestedJ},
+          {"storedJ", l.storedJ},
+          {"perfusionLossJ", l.perfusionLossJ},
+          {"boundaryLossJ", l.boundaryLossJ},
+          {"vesselJ", l.vesselJ},
+          {"electrodeJ", l.electrodeJ},
+          {"imbalanceJ", l.imbalanceJ()},
+          {"rollOffs", l.rollOffs},
+          {"subSteps", b.subSteps()},
+          {"box", {{"lo", {lo.x, lo.y, lo.z}}, {"size", {n.x, n.y, n.z}}, {"growths", b.boxGrowths()}}}};
+}
+}  // namespace
+
 json reportJson(const Session& session, const Score& score, const RunTiming& timing) {
   const Scenario& s = session.scenario();
   const Grid& g = session.scenarioCase().ct.grid();
@@ -80,7 +114,11 @@ json reportJson(const Session& session, const Score& score, const RunTiming& tim
                       {"steps", session.stepsTotal()},
                       {"threads", timing.threads},
                       {"wallS", timing.wallS}};
-  report["stateHash"] = hexHash(state.stateHash());
+  report["stateHash"] = hexHash(session.stepper().stateHash());
+  report["physics"] = physicsJson(s);
+  if (const ThermalCoupling* thermal = session.stepper().thermal()) {
+    report["thermal"] = thermalJson(*thermal);
+  }
   report["device"] = {{"name", session.stepper().deviceName()}, {"events", session.events()}};
   report["simulation"] = {
       {"dtS", s.dtS}, {"durationS", session.endS()}, {"raySteps", l.raySteps}};
@@ -141,7 +179,15 @@ std::string summaryText(const Session& session, const Score& score, int threads,
                 l.emittedJ, l.absorbedJ, l.escapedJ, l.cutoffJ);
   sum << line;
   scoreLines(sum, s, score, session.scenarioCase().tumourLabel > 0);
-  sum << "  state hash " << hexHash(session.state().stateHash()) << "\n";
+  if (const ThermalCoupling* thermal = session.stepper().thermal()) {
+    const ThermalLedger t = thermal->solver().ledger();
+    std::snprintf(line, sizeof line,
+                  "  bioheat    max %.1f degC, %.1f J delivered of %.1f requested, %llu roll-offs\n",
+                  thermal->solver().maxTemperatureC(), t.deliveredJ, t.requestedJ,
+                  static_cast<unsigned long long>(t.rollOffs));
+    sum << line;
+  }
+  sum << "  state hash " << hexHash(session.stepper().stateHash()) << "\n";
   if (report) {
     sum << "  wrote      " << report->string() << " and " << moreFiles << " more files\n";
   }

@@ -136,7 +136,8 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
     const double tEnd = double(k + 1) * s.dtS;
     timeline.add(tEnd, st.energyOn, st.sample.state.powerW, session.state().total(),
                  double(stepper.zone().tumour()) * voxelMl,
-                 double(stepper.zone().healthy()) * voxelMl, stepper.coverage());
+                 double(stepper.zone().healthy()) * voxelMl, stepper.coverage(),
+                 st.requestedPowerW, st.deliveredPowerW);
     frames.writeDue(tEnd, st.sample.state);
     if (tty) {
       drawProgress(k, steps, tEnd, session.endS(), stepper.coverage());
@@ -154,6 +155,10 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   std::vector<std::string> written = frames.written();
   if (opt.writeOutputs) {
     for (const auto& files : {writeVolumes(opt.outDir, session.state()), timeline.write(opt.outDir)}) {
+      written.insert(written.end(), files.begin(), files.end());
+    }
+    if (const ThermalCoupling* thermal = stepper.thermal()) {
+      const auto files = writeThermalVolumes(opt.outDir, *thermal);
       written.insert(written.end(), files.begin(), files.end());
     }
     if (s.render.slices) {

@@ -1,5 +1,6 @@
 #include "scenario.hpp"
 
+#include <algorithm>
 #include <cstdlib>
 
 #include "ablate/devices/scripted.hpp"
@@ -43,6 +44,63 @@ fs::path resolve(const fs::path& scenarioFile, const std::string& p) {
   return (scenarioFile.parent_path() / path).lexically_normal();
 }
 
+// A rule's thermal properties (physics.model "bioheat"): a thermalPreset, by "thermal" or by
+// the rule's name (else blood for a heat sink, air for threshold 0), with its own keys on top.
+void parseThermal(JsonObject& o, TissueRule& r) {
+  const std::vector<std::string> presets = {"liver", "tumour", "blood", "fat",
+                                            "muscle", "bone", "air"};
+  std::optional<std::string> preset;
+  if (o.has("thermal")) {
+    preset = o.choice("thermal", presets);
+  } else if (std::find(presets.begin(), presets.end(), r.name) != presets.end()) {
+    preset = r.name;
+  } else if (r.tissue.heatSink) {
+    preset = "blood";
+  } else if (r.tissue.thresholdJPerMl == 0.0) {
+    preset = "air";
+  }
+  struct Key {
+    const char* name;
+    double ThermalTissue::*field;
+    double lo, hi;
+    bool strictLo;
+  };
+  const Key keys[] = {{"conductivityWPerMK", &ThermalTissue::conductivityWPerMK, 0.0, 1e4, true},
+                      {"densityKgPerM3", &ThermalTissue::densityKgPerM3, 0.0, 1e5, true},
+                      {"heatCapacityJPerKgK", &ThermalTissue::heatCapacityJPerKgK, 0.0, 1e5, true},
+                      {"perfusionPerS", &ThermalTissue::perfusionPerS, 0.0, 1.0, false},
+                      {"arrheniusAPerS", &ThermalTissue::arrheniusAPerS, 0.0, 1e300, false},
+                      {"arrheniusEaJPerMol", &ThermalTissue::arrheniusEaJPerMol, 0.0, 1e7, false}};
+  const bool own = o.has("role") ||
+                   std::any_of(std::begin(keys), std::end(keys),
+                               [&](const Key& k) { return o.has(k.name); });
+  if (!preset) {
+    if (own) {
+      o.fail("thermal", "no thermal preset is named \"" + r.name +
+                            "\": give \"thermal\" (liver, tumour, blood, fat, muscle, bone, air)");
+    }
+    return;  // no thermal properties: an error only under physics.model "bioheat"
+  }
+  ThermalTissue t = thermalPreset(*preset);
+  t.name = r.name;
+  for (const Key& k : keys) {
+    if (o.has(k.name)) {
+      t.*k.field = o.number(k.name, std::nullopt, k.lo, k.hi, k.strictLo);
+    }
+  }
+  t.role = o.choice<ThermalRole>("role",
+                                 {{"tissue", ThermalRole::Tissue},
+                                  {"vessel", ThermalRole::Vessel},
+                                  {"insulating", ThermalRole::Insulating}},
+                                 t.role);
+  try {
+    t.validate(r.jsonPath);
+  } catch (const InputError& e) {
+    throw InputError(o.file() + ": " + e.where(), e.problem());
+  }
+  r.thermal = t;
+}
+
 TissueRule parseRule(JsonObject o) {
   TissueRule r;
   r.jsonPath = o.path();
@@ -69,6 +127,7 @@ TissueRule parseRule(JsonObject o) {
   o.removed("color", look);
   o.removed("opacity", look);
   r.tissue.heatSink = o.boolean("heatSink", false);
+  parseThermal(o, r);
   if (o.has("source")) {
     (void)o.string("source");  // documentation only
   }
@@ -96,6 +155,13 @@ void parseVolume(JsonObject o, Scenario& s) {
                                                          {"slab", PhantomKind::Slab}});
     s.volume.sizeVoxels = o.integer("sizeVoxels", 0, 8, 1024);
     s.volume.spacingMm = o.number("spacingMm", 0.0, 0.0, 100.0);
+    if (s.volume.phantom == PhantomKind::Liver) {
+      s.volume.tumourRadiusMm = o.number("tumourRadiusMm", 0.0, 0.0, 1e3);
+      s.volume.vesselRadiusMm = o.number("vesselRadiusMm", 0.0, 0.0, 1e3);
+      if (o.has("vesselGapMm")) {
+        s.volume.vesselGapMm = o.number("vesselGapMm", std::nullopt, 0.0, 1e3);
+      }
+    }
   }
   o.finish();
 }
@@ -334,6 +400,21 @@ void parseRender(JsonObject o, Scenario& s) {
   o.finish();
 }
 
+void parsePhysics(JsonObject o, Scenario& s) {
+  PhysicsSpec& p = s.physics;
+  p.model = o.choice<PhysicsModel>(
+      "model", {{"energy", PhysicsModel::Energy}, {"bioheat", PhysicsModel::Bioheat}},
+      PhysicsModel::Energy);
+  p.bodyTemperatureC = o.number("bodyTemperatureC", 37.0, 0.0, 60.0);
+  p.perfusion = o.boolean("perfusion", true);
+  p.damage = o.choice<DamageModel>(
+      "damage", {{"arrhenius", DamageModel::Arrhenius}, {"cem43", DamageModel::Cem43}},
+      DamageModel::Arrhenius);
+  p.cooledElectrode = o.boolean("cooledElectrode", true);
+  p.coolantTemperatureC = o.number("coolantTemperatureC", 20.0, -50.0, 100.0);
+  o.finish();
+}
+
 void parseScore(JsonObject o, Scenario& s) {
   s.score.tumour = o.string("tumour", "");
   if (o.has("critical")) {
@@ -387,6 +468,9 @@ Scenario parseScenario(const nlohmann::json& json, const fs::path& file) {
       "precision", {{"float", EnergyPrecision::Float}, {"double", EnergyPrecision::Double}},
       EnergyPrecision::Float);
   sim.finish();
+  if (root.has("physics")) {
+    parsePhysics(root.object("physics"), s);
+  }
   if (root.has("render")) {
     parseRender(root.object("render"), s);
   }

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ablate/beam.hpp"
+#include "ablate/bioheat.hpp"
 #include "ablate/deposition.hpp"
 #include "ablate/error.hpp"
 #include "ablate/render.hpp"
@@ -24,6 +25,20 @@ enum class Space { LPS, RAS };                                 // "LPS", "RAS"
 enum class PhantomKind { LayeredSphere, HardCube, Liver, Slab };  // "layered-sphere", ...
 enum class DeviceType { Scripted, Recording, Hid };            // "scripted", "recording", "hid"
 enum class TransferPreset { Opaque, SemiTransparent };         // "opaque", "semi-transparent"
+enum class PhysicsModel { Energy, Bioheat };                   // "energy", "bioheat"
+enum class DamageModel { Arrhenius, Cem43 };                   // "arrhenius", "cem43"
+
+// physics: which model turns the tool's power into an ablation zone. "energy" (the default,
+// also for files without the key) is the paper's energy-threshold model; "bioheat" solves
+// Pennes' equation (ablate/bioheat.hpp) and ablates where the damage integral says so.
+struct PhysicsSpec {
+  PhysicsModel model = PhysicsModel::Energy;
+  double bodyTemperatureC = 37.0;
+  bool perfusion = true;  // false: ex vivo
+  DamageModel damage = DamageModel::Arrhenius;
+  bool cooledElectrode = true;  // RF needles: tip held at coolantTemperatureC by internal water
+  double coolantTemperatureC = 20.0;
+};
 
 struct VolumeSource {
   std::optional<std::filesystem::path> path;  // resolved against the scenario's folder
@@ -31,6 +46,11 @@ struct VolumeSource {
   std::optional<PhantomKind> phantom;         // when there is no path
   int sizeVoxels = 0;                         // phantom size (0: the phantom's default)
   double spacingMm = 0.0;                     // phantom spacing (0: default)
+  // "liver" phantom only (0: the phantom's default): tumour radius, vessel radius, and the gap
+  // between the tumour's surface and the vessel's wall (0: the tumour touches the vessel).
+  double tumourRadiusMm = 0.0;
+  double vesselRadiusMm = 0.0;
+  std::optional<double> vesselGapMm;
 };
 
 struct LabelsSource {
@@ -54,6 +74,10 @@ struct TissueRule {
   std::optional<std::string> label;              // label name (label rules win)
   std::optional<std::array<double, 2>> huRange;  // inclusive HU range
   Tissue tissue;         // attenuation, threshold, heat sink
+  // Under physics.model "bioheat": the thermal properties, from thermalPreset(thermal, else
+  // name; else "blood" for a heat sink, "air" for threshold 0) with the rule's own keys
+  // (conductivityWPerMK, ...) on top. Unset: no preset fits and the rule gives no "thermal".
+  std::optional<ThermalTissue> thermal;
   std::string jsonPath;  // where it came from, for errors
 };
 
@@ -108,6 +132,7 @@ struct Scenario {
   BeamSpec beam;
   DepositionSettings deposition;  // kernel, stepMm, cutoffFraction (threads from the CLI)
   EnergyPrecision precision = EnergyPrecision::Float;
+  PhysicsSpec physics;
   DeviceSource device;
   double dtS = 1.0;
   double durationS = 60.0;

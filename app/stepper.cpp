@@ -65,6 +65,9 @@ SessionStepper::SessionStepper(const Scenario& s, const Case& c,
       dtS_(s.dtS),
       zone_(state_, c.labels, c.tumourLabel) {
   ds_.threads = threads;
+  if (s.physics.model == PhysicsModel::Bioheat) {
+    thermal_.emplace(s, c, threads);
+  }
   // raySpacingMm 0 (the default): half the smallest voxel spacing (docs/speed-vs-error.md).
   if (beam_.raySpacingMm == 0.0) {
     beam_.raySpacingMm = 0.5 * c.ct.grid().minSpacingMm();
@@ -104,7 +107,17 @@ SessionStepper::Step SessionStepper::step() {
   }
   out.sample = device_.poll(t);
   out.energyOn = out.sample.state.energyOn && out.sample.state.powerW > 0.0;
-  if (out.energyOn) {
+  if (thermal_) {
+    const auto d0 = std::chrono::steady_clock::now();
+    const ThermalCoupling::StepPower p =
+        thermal_->step(beam_, out.sample.state, out.energyOn, ds_, dtS_, state_);
+    out.requestedPowerW = p.requestedW;
+    out.deliveredPowerW = p.deliveredW;
+    out.depositMs =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - d0).count();
+  } else if (out.energyOn) {
+    out.requestedPowerW = out.sample.state.powerW;
+    out.deliveredPowerW = out.sample.state.powerW;
     const auto d0 = std::chrono::steady_clock::now();
     const auto rays = atField(s_, "beam", [&] {
       return castRays(beam_, out.sample.state, out.sample.state.powerW * dtS_);
@@ -117,6 +130,13 @@ SessionStepper::Step SessionStepper::step() {
   ++k_;
   out.tEndS = double(k_) * dtS_;
   return out;
+}
+
+std::uint64_t SessionStepper::stateHash() const {
+  if (!thermal_) {
+    return state_.stateHash();
+  }
+  return combinedHash(state_.stateHash(), thermal_->solver().stateHash());
 }
 
 double SessionStepper::coverage() const {

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,7 @@
 #include "ablate/devices/safety.hpp"
 #include "case.hpp"
 #include "scenario.hpp"
+#include "thermal.hpp"
 
 namespace ablate::app {
 
@@ -35,7 +37,8 @@ class ZoneCounter {
 };
 
 // One session stepped at the scenario's fixed time step: the device is polled at k·dtS behind
-// the safety interlock and, while energy is on, the beam deposits powerW·dtS. `ablate run`
+// the safety interlock and, while energy is on, the beam deposits powerW·dtS (energy model) or
+// the bioheat tier heats the tissue and its damage sets the ablated zone. `ablate run`
 // and `ablate view` both advance through this class, so their states and scores agree.
 // Owns the state and the device; `c` must outlive it.
 class SessionStepper {
@@ -44,7 +47,9 @@ class SessionStepper {
     double tEndS = 0.0;  // simulation time after the step
     devices::DeviceSample sample;
     bool energyOn = false;  // energy was delivered in this step
-    double depositMs = 0.0;
+    double depositMs = 0.0;  // deposition (energy model) or heat solve (bioheat), ms
+    double requestedPowerW = 0.0;  // what the device asked for in this step
+    double deliveredPowerW = 0.0;  // what reached tissue (bioheat: less after a roll-off)
   };
   // `log` receives safety events ("t=1.000 s: energy off: ...").
   SessionStepper(const Scenario& s, const Case& c, std::unique_ptr<devices::ToolDevice> device,
@@ -55,6 +60,10 @@ class SessionStepper {
   [[nodiscard]] const AblationState& state() const { return state_; }
   [[nodiscard]] std::size_t tumourVoxels() const { return tumourVoxels_; }
   [[nodiscard]] const ZoneCounter& zone() const { return zone_; }
+  // The bioheat tier (physics.model "bioheat"), or null under the energy model.
+  [[nodiscard]] const ThermalCoupling* thermal() const { return thermal_ ? &*thermal_ : nullptr; }
+  // report.json's stateHash: the energy state's; under bioheat combined with the solver's.
+  [[nodiscard]] std::uint64_t stateHash() const;
   [[nodiscard]] double coverage() const;  // ablated tumour voxels / tumour voxels (0: none)
   [[nodiscard]] std::string deviceName() const { return device_.name(); }
   // The beam used from the next step on (the viewer edits it live).
@@ -82,6 +91,7 @@ class SessionStepper {
   double dtS_;
   std::int64_t k_ = 0;
   ZoneCounter zone_;
+  std::optional<ThermalCoupling> thermal_;
   std::size_t tumourVoxels_ = 0;
   std::vector<devices::TissueEdit> scheduled_;
   std::size_t nextScheduled_ = 0;

@@ -248,7 +248,7 @@ void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool with
   if (withScore) {
     s.score = app::scoreJson(s_, app::scoreState(s_, c_, stepper_.state()));
     s.scoreAtS = s.timeS;
-    s.stateHash = app::hexHash(stepper_.state().stateHash());
+    s.stateHash = app::hexHash(stepper_.stateHash());
   }
   const std::lock_guard lock(mu_);
   if (step != nullptr) {

@@ -1,5 +1,5 @@
 ablate_add_test(ablate_app_tests
-  SOURCES scenario_test.cpp run_test.cpp calibration_test.cpp
+  SOURCES scenario_test.cpp run_test.cpp calibration_test.cpp bioheat_run_test.cpp
   LIBS ablate_app
   LABELS app)
 add_dependencies(ablate_app_tests ablate)

@@ -104,7 +104,17 @@ TEST(Run, EveryLibraryScenarioProducesACompleteReport) {
     const fs::path out = tempDir(e.path().stem().string());
     const RunResult r = runSmall(e.path(), out);
     expectCompleteReport(r.report, e.path().filename().string());
-    EXPECT_GT(r.report.at("energy").at("absorbedJ").get<double>(), 0.0);
+    const bool bioheat = r.report.at("physics").at("model") == "bioheat";
+    if (bioheat) {
+      // The heat comes from the bioheat tier's electrode or power field.
+      EXPECT_GT(r.report.at("thermal").at("deliveredJ").get<double>(), 0.0);
+      for (const char* f : {"temperature.nrrd", "damage.nrrd"})
+        EXPECT_TRUE(fs::exists(out / f)) << f;
+    } else {
+      EXPECT_EQ(r.report.at("physics").at("model"), "energy");
+      EXPECT_FALSE(r.report.contains("thermal"));
+      EXPECT_GT(r.report.at("energy").at("absorbedJ").get<double>(), 0.0);
+    }
     for (const char* f :
          {"report.json", "ablation.nrrd", "energy.nrrd", "timeline.csv", "timeline.png"})
       EXPECT_TRUE(fs::exists(out / f)) << f;

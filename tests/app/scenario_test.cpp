@@ -221,7 +221,7 @@ TEST(Scenario, SchemaNamesEveryTopLevelKeyTheParserAccepts) {
       json::parse(std::ifstream(fs::path(ABLATE_SOURCE_DIR) / "scenarios/scenario.schema.json"));
   const json& props = schema.at("properties");
   for (const char* key : {"version", "name", "description", "space", "volume", "labels", "lesions",
-                          "tissues", "beam", "device", "simulation", "render", "score"})
+                          "tissues", "beam", "device", "simulation", "physics", "render", "score"})
     EXPECT_TRUE(props.contains(key)) << key;
   EXPECT_EQ(schema.at("additionalProperties"), false);
   for (const auto& [k, v] : props.items()) {

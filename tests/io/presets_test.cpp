@@ -40,7 +40,7 @@ const json& tissue(const json& preset, const std::string& name) {
 
 TEST(Presets, EveryFileHasTheDocumentedShapeAndPhysicalValues) {
   const std::set<std::string> allowed = {"name",            "label",    "huRange", "attenuationPerMm",
-                                         "thresholdJPerMl", "heatSink", "source"};
+                                         "thresholdJPerMl", "heatSink", "thermal", "source"};
   for (const auto& name : kPresets) {
     SCOPED_TRACE(name);
     const json p = load(name);

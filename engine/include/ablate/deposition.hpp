@@ -124,6 +124,14 @@ class AblationState {
   // marks nothing; an edit to the current values is a no-op.
   void setTissueResponse(std::uint8_t tissueClass, double attenuationPerMm, double thresholdJPerMl);
 
+  // Sets each voxel's energy to its threshold times clamp(fill[i], 0, 1): how another physics
+  // model (the bioheat tier's damage, fill = min(1, Ω) or CEM43/240) drives the ablated mask,
+  // the score and the renderer, which read only energy and threshold. fill 1 makes a voxel
+  // ablated (exactly its threshold); a heat sink or threshold-0 tissue stays unablated. The
+  // ledger is untouched (no rays ran); bricks with a changed voxel get a new version. The
+  // energy model never calls it. InputError naming `fill` when its size is not the grid's.
+  void setFill(std::span<const float> fill);
+
   // Change tracking for consumers (renderer, viewer), each keeping its own last-seen version:
   // version() counts deposition steps and threshold edits; brickVersion()[b] is the version
   // of the last step or edit that changed a voxel's energy or threshold in brick b (index

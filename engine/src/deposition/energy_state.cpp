@@ -202,4 +202,44 @@ void AblationState::setTissueResponse(std::uint8_t tissueClass, double attenuati
   }
 }
 
+void AblationState::setFill(std::span<const float> fill) {
+  if (fill.size() != classes_.size()) {
+    throw InputError("fill", "has " + std::to_string(fill.size()) + " voxels, the grid " +
+                                 std::to_string(classes_.size()));
+  }
+  const glm::ivec3 n = classes_.grid().size;
+  const std::uint32_t next = version_ + 1;
+  bool changed = false;
+  for (int z = 0; z < n.z; ++z) {
+    for (int y = 0; y < n.y; ++y) {
+      const std::size_t row =
+          std::size_t(n.x) * (std::size_t(y) + std::size_t(n.y) * std::size_t(z));
+      const std::size_t brickRow =
+          std::size_t(bricks_.x) *
+          (std::size_t(y >> kBrickLog2) + std::size_t(bricks_.y) * std::size_t(z >> kBrickLog2));
+      for (int x = 0; x < n.x; ++x) {
+        const std::size_t v = row + std::size_t(x);
+        const double f = std::clamp(double(fill[v]), 0.0, 1.0);
+        const double e = f >= 1.0 ? double(thresholdJ_[classes_[v]])
+                                  : double(thresholdJ_[classes_[v]]) * f;
+        bool diff = false;
+        if (precision_ == EnergyPrecision::Float) {
+          diff = energyF_[v] != float(e);
+          energyF_[v] = float(e);
+        } else {
+          diff = energyD_[v] != e;
+          energyD_[v] = e;
+        }
+        if (diff) {
+          brickVersion_[brickRow + std::size_t(x >> kBrickLog2)] = next;
+          changed = true;
+        }
+      }
+    }
+  }
+  if (changed) {
+    version_ = next;
+  }
+}
+
 }  // namespace ablate
