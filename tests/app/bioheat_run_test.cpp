@@ -3,6 +3,7 @@
 // the viable cuff beside a 5 mm vessel) and determinism (1 and 2 threads, replay).
 #include <unistd.h>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -43,16 +44,33 @@ json runFor(const Scenario& s, double durationS, int threads = 1) {
   return runScenario(s, std::move(o)).report;
 }
 
-// A smaller liver-rf: 64³ voxels of 1.5 mm, a 10 mm tumour, the needle through its centre.
-json smallRf(double gapMm = 5.0, double vesselRadiusMm = 3.0) {
+// The tumour centre of the liver phantom: liver centre (-0.12 e, 0, 0) + (0.02, -0.03, 0.04) e
+// for an extent of e mm (engine/io/phantoms.cpp).
+std::array<double, 3> tumourCentreMm(double extentMm) {
+  return {-0.10 * extentMm, -0.03 * extentMm, 0.04 * extentMm};
+}
+
+struct Phantom {
+  int sizeVoxels = 64;
+  double spacingMm = 1.5;
+  double tumourRadiusMm = 10.0;
+  double vesselRadiusMm = 3.0;
+  double vesselGapMm = 5.0;
+  [[nodiscard]] double extentMm() const { return double(sizeVoxels) * spacingMm; }
+};
+
+// A smaller liver-rf (by default 64³ voxels of 1.5 mm, a tumour of 10 mm radius), the needle
+// through the tumour centre.
+json smallRf(const Phantom& p = {}) {
   json j = library("liver-rf.json");
-  j["volume"] = {{"phantom", "liver"},         {"sizeVoxels", 64},
-                 {"spacingMm", 1.5},           {"tumourRadiusMm", 10.0},
-                 {"vesselRadiusMm", vesselRadiusMm}, {"vesselGapMm", gapMm}};
-  // The tumour centre of the 64-voxel phantom: liver centre (-0.12 e, 0, 0) + (0.02, -0.03,
-  // 0.04) e with e = 96 mm; the 20 mm active tip ends 10 mm beyond it along +z.
-  const double e = 96.0;
-  const std::array<double, 3> c = {-0.10 * e, -0.03 * e, 0.04 * e};
+  j["volume"] = {{"phantom", "liver"},
+                 {"sizeVoxels", p.sizeVoxels},
+                 {"spacingMm", p.spacingMm},
+                 {"tumourRadiusMm", p.tumourRadiusMm},
+                 {"vesselRadiusMm", p.vesselRadiusMm},
+                 {"vesselGapMm", p.vesselGapMm}};
+  // The 20 mm active tip ends 10 mm beyond the tumour centre along +z.
+  const std::array<double, 3> c = tumourCentreMm(p.extentMm());
   for (auto& k : j["device"]["keyframes"]) {
     k["tipMm"] = {c[0], c[1], c[2] + 10.0};
   }
@@ -96,9 +114,12 @@ TEST(BioheatRun, InVivoTakesMoreEnergyPerAblatedMlThanExVivoAsSong2015) {
 }
 
 namespace {
-// Tumour voxels whose centre lies within 2 mm of a vessel voxel's, in the active tip's z
-// range, and how many of them are not ablated.
-std::pair<int, int> cuffBesideVessel(const Scenario& s) {
+struct Cuff {
+  int near = 0;      // tumour voxels whose centre lies within 2 mm of a vessel voxel's
+  int viable = 0;    // ... not ablated
+  int mirrored = 0;  // ... whose mirror image across the needle (away from the vessel) is ablated
+};
+Cuff cuffBesideVessel(const Scenario& s, double extentMm) {
   SessionOptions so;
   Session session(s, std::move(so));
   for (std::int64_t k = 0; k < session.stepsTotal(); ++k) {
@@ -108,8 +129,9 @@ std::pair<int, int> cuffBesideVessel(const Scenario& s) {
   const Grid& g = c.ct.grid();
   const int vessel = 4;
   const int reach = int(std::ceil(2.0 / g.spacingMm.x));
-  int near = 0;
-  int viable = 0;
+  Cuff out;
+  // The needle runs along z through the tumour centre; the vessel lies beside it in +y.
+  const double axisY = g.worldToIndex(glm::dvec3(0.0, tumourCentreMm(extentMm)[1], 0.0)).y;
   for (int z = reach; z < g.size.z - reach; ++z) {
     for (int y = reach; y < g.size.y - reach; ++y) {
       for (int x = reach; x < g.size.x - reach; ++x) {
@@ -127,26 +149,39 @@ std::pair<int, int> cuffBesideVessel(const Scenario& s) {
           }
         }
         if (close) {
-          ++near;
-          viable += session.state().ablated(v) ? 0 : 1;
+          ++out.near;
+          out.viable += session.state().ablated(v) ? 0 : 1;
+          const int my = int(std::lround(2.0 * axisY - double(y)));
+          out.mirrored += session.state().ablated(g.linear(x, my, z)) ? 1 : 0;
         }
       }
     }
   }
-  return {near, viable};
+  return out;
 }
 }  // namespace
 
 TEST(BioheatRun, AViableCuffSurvivesBesideA5MmVesselUnderBioheatOnly) {
-  const json j = smallRf(0.0, 2.5);  // the tumour touches a 5 mm vessel
-  const auto [nearBio, viableBio] = cuffBesideVessel(variant(j, "bioheat"));
-  const auto [nearEnergy, viableEnergy] = cuffBesideVessel(variant(j, "energy"));
-  std::printf("tumour voxels within 2 mm of the vessel: %d; viable: bioheat %d, energy %d\n",
-              nearBio, viableBio, viableEnergy);
-  ASSERT_GT(nearBio, 10);
-  EXPECT_EQ(nearBio, nearEnergy);
-  EXPECT_GT(viableBio, nearBio / 4);
-  EXPECT_EQ(viableEnergy, 0);
+  // A tumour touching a 5 mm vessel, on 1 mm voxels (2 mm are two voxel layers).
+  Phantom p;
+  p.sizeVoxels = 80;
+  p.spacingMm = 1.0;
+  p.tumourRadiusMm = 8.0;
+  p.vesselRadiusMm = 2.5;
+  p.vesselGapMm = 0.0;
+  const json j = smallRf(p);
+  const Cuff bio = cuffBesideVessel(variant(j, "bioheat"), p.extentMm());
+  const Cuff energy = cuffBesideVessel(variant(j, "energy"), p.extentMm());
+  std::printf("tumour voxels within 2 mm of the vessel: %d; viable: bioheat %d, energy %d; "
+              "their mirror images across the needle ablated under bioheat: %d\n",
+              bio.near, bio.viable, energy.viable, bio.mirrored);
+  ASSERT_GE(bio.near, 5);
+  EXPECT_EQ(bio.near, energy.near);
+  EXPECT_GT(bio.viable, bio.near / 2);
+  EXPECT_EQ(energy.viable, 0);
+  // The cuff is the vessel's doing, not a short reach: as far from the needle on the side
+  // away from the vessel, the tumour is ablated.
+  EXPECT_GT(bio.mirrored, bio.near / 2);
 }
 
 TEST(BioheatRun, OneAndTwoThreadsAndARepeatGiveTheSameStateHash) {
@@ -168,6 +203,21 @@ TEST(BioheatRun, OneAndTwoThreadsAndARepeatGiveTheSameStateHash) {
   EXPECT_NEAR(a.at("thermal").at("imbalanceJ").get<double>(), 0.0, 1e-9 * delivered);
 }
 
+namespace {
+// The message of the InputError that parsing (and, with load, loading) `j` throws; "" if none.
+std::string errorOf(const json& j, bool load = false) {
+  try {
+    const Scenario s = parseScenario(j, "a.json");
+    if (load) {
+      (void)loadCase(s);
+    }
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
 TEST(BioheatRun, PhysicsKeyIsParsedAndCheckedWithItsPath) {
   json j = smallRf();
   j.erase("physics");
@@ -178,35 +228,20 @@ TEST(BioheatRun, PhysicsKeyIsParsedAndCheckedWithItsPath) {
   EXPECT_EQ(s.physics.damage, DamageModel::Cem43);
   EXPECT_FALSE(s.physics.perfusion);
   j["physics"]["model"] = "pennes";
-  try {
-    (void)parseScenario(j, "a.json");
-    ADD_FAILURE() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("a.json: physics.model: unknown value"), std::string::npos)
-        << e.what();
-  }
+  EXPECT_NE(errorOf(j).find("a.json: physics.model: unknown value"), std::string::npos)
+      << errorOf(j);
   j["physics"] = {{"model", "bioheat"}};
   j["tissues"] = {{"preset", "rf-liver"},
                   {"rules", {{{"name", "liver"}, {"label", "liver"}, {"attenuationPerMm", 0.25},
                               {"thresholdJPerMl", 1400}, {"conductivityWPerMK", -1}}}}};
-  try {
-    (void)parseScenario(j, "a.json");
-    ADD_FAILURE() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("tissues.rules[0].conductivityWPerMK"), std::string::npos)
-        << e.what();
-  }
+  EXPECT_NE(errorOf(j).find("tissues.rules[0].conductivityWPerMK"), std::string::npos)
+      << errorOf(j);
   // A rule no thermal preset fits is an error under bioheat only, naming its .thermal.
   j["tissues"]["rules"][0] = {{"name", "gel"}, {"huRange", {-20, 20}}, {"attenuationPerMm", 0.25},
                               {"thresholdJPerMl", 1400}};
-  const Scenario gel = parseScenario(j, "a.json");
-  try {
-    (void)loadCase(gel);
-    ADD_FAILURE() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("tissues.rules[0].thermal"), std::string::npos)
-        << e.what();
-  }
+  EXPECT_EQ(errorOf(j), "");
+  EXPECT_NE(errorOf(j, true).find("tissues.rules[0].thermal"), std::string::npos)
+      << errorOf(j, true);
   j["physics"] = {{"model", "energy"}};
-  EXPECT_NO_THROW((void)loadCase(parseScenario(j, "a.json")));
+  EXPECT_EQ(errorOf(j, true), "");
 }

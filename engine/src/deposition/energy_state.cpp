@@ -57,6 +57,20 @@ std::vector<std::int16_t> uniformBrickClasses(const ClassVolume& classes, glm::i
   return out;
 }
 
+// Calls f(row, brickRow) for every x-row of an n-voxel grid: the linear index of the row's
+// first voxel and of its first brick (the brick of voxel x is brickRow + (x >> kBrickLog2)).
+template <class F>
+void forEachRow(glm::ivec3 n, glm::ivec3 bricks, F&& f) {
+  constexpr int kLog2 = AblationState::kBrickLog2;
+  for (int z = 0; z < n.z; ++z) {
+    for (int y = 0; y < n.y; ++y) {
+      f(std::size_t(n.x) * (std::size_t(y) + std::size_t(n.y) * std::size_t(z)),
+        std::size_t(bricks.x) *
+            (std::size_t(y >> kLog2) + std::size_t(bricks.y) * std::size_t(z >> kLog2)));
+    }
+  }
+}
+
 }  // namespace
 
 AblationState::AblationState(ClassVolume tissueClass, TissueTable table, EnergyPrecision precision)
@@ -186,20 +200,13 @@ void AblationState::setTissueResponse(std::uint8_t tissueClass, double attenuati
   ++version_;
   const glm::ivec3 n = classes_.grid().size;
   const std::uint8_t* cls = classes_.data();
-  for (int z = 0; z < n.z; ++z) {
-    for (int y = 0; y < n.y; ++y) {
-      const std::size_t row =
-          std::size_t(n.x) * (std::size_t(y) + std::size_t(n.y) * std::size_t(z));
-      const std::size_t brickRow =
-          std::size_t(bricks_.x) *
-          (std::size_t(y >> kBrickLog2) + std::size_t(bricks_.y) * std::size_t(z >> kBrickLog2));
-      for (int x = 0; x < n.x; ++x) {
-        if (cls[row + std::size_t(x)] == tissueClass) {
-          brickVersion_[brickRow + std::size_t(x >> kBrickLog2)] = version_;
-        }
+  forEachRow(n, bricks_, [&](std::size_t row, std::size_t brickRow) {
+    for (int x = 0; x < n.x; ++x) {
+      if (cls[row + std::size_t(x)] == tissueClass) {
+        brickVersion_[brickRow + std::size_t(x >> kBrickLog2)] = version_;
       }
     }
-  }
+  });
 }
 
 void AblationState::setFill(std::span<const float> fill) {
@@ -210,33 +217,26 @@ void AblationState::setFill(std::span<const float> fill) {
   const glm::ivec3 n = classes_.grid().size;
   const std::uint32_t next = version_ + 1;
   bool changed = false;
-  for (int z = 0; z < n.z; ++z) {
-    for (int y = 0; y < n.y; ++y) {
-      const std::size_t row =
-          std::size_t(n.x) * (std::size_t(y) + std::size_t(n.y) * std::size_t(z));
-      const std::size_t brickRow =
-          std::size_t(bricks_.x) *
-          (std::size_t(y >> kBrickLog2) + std::size_t(bricks_.y) * std::size_t(z >> kBrickLog2));
-      for (int x = 0; x < n.x; ++x) {
-        const std::size_t v = row + std::size_t(x);
-        const double f = std::clamp(double(fill[v]), 0.0, 1.0);
-        const double e = f >= 1.0 ? double(thresholdJ_[classes_[v]])
-                                  : double(thresholdJ_[classes_[v]]) * f;
-        bool diff = false;
-        if (precision_ == EnergyPrecision::Float) {
-          diff = energyF_[v] != float(e);
-          energyF_[v] = float(e);
-        } else {
-          diff = energyD_[v] != e;
-          energyD_[v] = e;
-        }
-        if (diff) {
-          brickVersion_[brickRow + std::size_t(x >> kBrickLog2)] = next;
-          changed = true;
-        }
+  forEachRow(n, bricks_, [&](std::size_t row, std::size_t brickRow) {
+    for (int x = 0; x < n.x; ++x) {
+      const std::size_t v = row + std::size_t(x);
+      const double f = std::clamp(double(fill[v]), 0.0, 1.0);
+      const double thr = double(thresholdJ_[classes_[v]]);
+      const double e = f >= 1.0 ? thr : thr * f;
+      bool diff = false;
+      if (precision_ == EnergyPrecision::Float) {
+        diff = energyF_[v] != float(e);
+        energyF_[v] = float(e);
+      } else {
+        diff = energyD_[v] != e;
+        energyD_[v] = e;
+      }
+      if (diff) {
+        brickVersion_[brickRow + std::size_t(x >> kBrickLog2)] = next;
+        changed = true;
       }
     }
-  }
+  });
   if (changed) {
     version_ = next;
   }
