@@ -203,6 +203,30 @@ TEST(BioheatRun, OneAndTwoThreadsAndARepeatGiveTheSameStateHash) {
   EXPECT_NEAR(a.at("thermal").at("imbalanceJ").get<double>(), 0.0, 1e-9 * delivered);
 }
 
+TEST(BioheatRun, ARecordedSessionReplaysToTheSameStateHash) {
+  const fs::path dir = fs::temp_directory_path() /
+                       ("ablate_bioheat_replay_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path rec = dir / "session.jsonl";
+  json j = smallRf();
+  j["device"]["keyframes"][1]["timeS"] = 60;
+  j["device"]["keyframes"][1]["energyOn"] = false;  // off mid-way: the generator state matters
+  const Scenario live = variant(j, "bioheat");
+  RunOptions o;
+  o.writeOutputs = false;
+  o.durationS = 120.0;
+  o.recordTo = rec;
+  const json a = runScenario(live, std::move(o)).report;
+  ASSERT_TRUE(fs::exists(rec));
+  j["device"] = {{"type", "recording"}, {"path", rec.string()}};
+  const json b = runFor(variant(j, "bioheat"), 120.0);
+  EXPECT_EQ(a.at("stateHash"), b.at("stateHash"));
+  EXPECT_EQ(a.at("thermal"), b.at("thermal"));
+  EXPECT_GT(a.at("thermal").at("deliveredJ").get<double>(), 0.0);
+  fs::remove_all(dir);
+}
+
 namespace {
 // The message of the InputError that parsing (and, with load, loading) `j` throws; "" if none.
 std::string errorOf(const json& j, bool load = false) {
