@@ -37,8 +37,7 @@ std::vector<float> ThermalCoupling::powerField(const BeamSpec& beam, const ToolS
   if (!energyOn) {
     return {};
   }
-  const auto rays =
-      atField(s_, "beam", [&] { return castRays(beam, pose, pose.powerW * dtS); });
+  const auto rays = atField(s_, "beam", [&] { return castRays(beam, pose, pose.powerW * dtS); });
   AblationState scratch(state.tissueClass(), absorbing_, EnergyPrecision::Double);
   scratch.deposit(rays, ds);
   std::vector<float> w(scratch.energyDouble().size());
@@ -86,7 +85,7 @@ ThermalCoupling::StepPower ThermalCoupling::step(const BeamSpec& beam, const Too
 
 Volume<float> ThermalCoupling::damage() const {
   return s_.physics.damage == DamageModel::Arrhenius ? solver_.arrheniusOmega()
-                                                      : solver_.cem43Minutes();
+                                                     : solver_.cem43Minutes();
 }
 
 std::uint64_t combinedHash(std::uint64_t energyHash, std::uint64_t bioheatHash) {

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include "ablate/phantoms.hpp"
 #include "scenario.hpp"
 #include "session.hpp"
 
@@ -46,22 +47,24 @@ json runFor(const Scenario& s, double durationS, int threads = 1) {
 
 // The tumour centre of the liver phantom: liver centre (-0.12 e, 0, 0) + (0.02, -0.03, 0.04) e
 // for an extent of e mm (engine/io/phantoms.cpp).
-std::array<double, 3> tumourCentreMm(double extentMm) {
-  return {-0.10 * extentMm, -0.03 * extentMm, 0.04 * extentMm};
+std::array<double, 3> tumourCentreMm(double e) {
+  return {-0.10 * e, -0.03 * e, 0.04 * e};
 }
 
-struct Phantom {
-  int sizeVoxels = 64;
-  double spacingMm = 1.5;
-  double tumourRadiusMm = 10.0;
-  double vesselRadiusMm = 3.0;
-  double vesselGapMm = 5.0;
-  [[nodiscard]] double extentMm() const { return double(sizeVoxels) * spacingMm; }
-};
+// The liver phantom of these tests: 64³ voxels of 1.5 mm, a tumour of 10 mm radius.
+phantoms::LiverPhantomSpec smallPhantom() {
+  phantoms::LiverPhantomSpec p;
+  p.sizeVoxels = 64;
+  p.tumourRadiusMm = 10.0;
+  return p;
+}
 
-// A smaller liver-rf (by default 64³ voxels of 1.5 mm, a tumour of 10 mm radius), the needle
-// through the tumour centre.
-json smallRf(const Phantom& p = {}) {
+double extentMm(const phantoms::LiverPhantomSpec& p) {
+  return double(p.sizeVoxels) * p.spacingMm;
+}
+
+// A smaller liver-rf on phantom `p`, the needle through the tumour centre.
+json smallRf(const phantoms::LiverPhantomSpec& p = smallPhantom()) {
   json j = library("liver-rf.json");
   j["volume"] = {{"phantom", "liver"},
                  {"sizeVoxels", p.sizeVoxels},
@@ -70,7 +73,7 @@ json smallRf(const Phantom& p = {}) {
                  {"vesselRadiusMm", p.vesselRadiusMm},
                  {"vesselGapMm", p.vesselGapMm}};
   // The 20 mm active tip ends 10 mm beyond the tumour centre along +z.
-  const std::array<double, 3> c = tumourCentreMm(p.extentMm());
+  const std::array<double, 3> c = tumourCentreMm(extentMm(p));
   for (auto& k : j["device"]["keyframes"]) {
     k["tipMm"] = {c[0], c[1], c[2] + 10.0};
   }
@@ -119,7 +122,7 @@ struct Cuff {
   int viable = 0;    // ... not ablated
   int mirrored = 0;  // ... whose mirror image across the needle (away from the vessel) is ablated
 };
-Cuff cuffBesideVessel(const Scenario& s, double extentMm) {
+Cuff cuffBesideVessel(const Scenario& s, double phantomExtentMm) {
   SessionOptions so;
   Session session(s, std::move(so));
   for (std::int64_t k = 0; k < session.stepsTotal(); ++k) {
@@ -131,7 +134,7 @@ Cuff cuffBesideVessel(const Scenario& s, double extentMm) {
   const int reach = int(std::ceil(2.0 / g.spacingMm.x));
   Cuff out;
   // The needle runs along z through the tumour centre; the vessel lies beside it in +y.
-  const double axisY = g.worldToIndex(glm::dvec3(0.0, tumourCentreMm(extentMm)[1], 0.0)).y;
+  const double axisY = g.worldToIndex(glm::dvec3(0.0, tumourCentreMm(phantomExtentMm)[1], 0.0)).y;
   for (int z = reach; z < g.size.z - reach; ++z) {
     for (int y = reach; y < g.size.y - reach; ++y) {
       for (int x = reach; x < g.size.x - reach; ++x) {
@@ -163,18 +166,19 @@ Cuff cuffBesideVessel(const Scenario& s, double extentMm) {
 
 TEST(BioheatRun, AViableCuffSurvivesBesideA5MmVesselUnderBioheatOnly) {
   // A tumour touching a 5 mm vessel, on 1 mm voxels (2 mm are two voxel layers).
-  Phantom p;
+  phantoms::LiverPhantomSpec p;
   p.sizeVoxels = 80;
   p.spacingMm = 1.0;
   p.tumourRadiusMm = 8.0;
   p.vesselRadiusMm = 2.5;
   p.vesselGapMm = 0.0;
   const json j = smallRf(p);
-  const Cuff bio = cuffBesideVessel(variant(j, "bioheat"), p.extentMm());
-  const Cuff energy = cuffBesideVessel(variant(j, "energy"), p.extentMm());
-  std::printf("tumour voxels within 2 mm of the vessel: %d; viable: bioheat %d, energy %d; "
-              "their mirror images across the needle ablated under bioheat: %d\n",
-              bio.near, bio.viable, energy.viable, bio.mirrored);
+  const Cuff bio = cuffBesideVessel(variant(j, "bioheat"), extentMm(p));
+  const Cuff energy = cuffBesideVessel(variant(j, "energy"), extentMm(p));
+  std::printf(
+      "tumour voxels within 2 mm of the vessel: %d; viable: bioheat %d, energy %d; "
+      "their mirror images across the needle ablated under bioheat: %d\n",
+      bio.near, bio.viable, energy.viable, bio.mirrored);
   ASSERT_GE(bio.near, 5);
   EXPECT_EQ(bio.near, energy.near);
   EXPECT_GT(bio.viable, bio.near / 2);
@@ -196,7 +200,8 @@ TEST(BioheatRun, OneAndTwoThreadsAndARepeatGiveTheSameStateHash) {
   json j = smallRf();
   j["physics"] = {{"model", "bioheat"}, {"bodyTemperatureC", 36.5}};
   j.erase("render");
-  const json d = runFor(parseScenario(j, fs::path(ABLATE_SOURCE_DIR) / "scenarios" / "v.json"), 120.0);
+  const json d =
+      runFor(parseScenario(j, fs::path(ABLATE_SOURCE_DIR) / "scenarios" / "v.json"), 120.0);
   EXPECT_NE(a.at("stateHash"), d.at("stateHash"));
   EXPECT_GT(a.at("thermal").at("deliveredJ").get<double>(), 0.0);
   const double delivered = a.at("thermal").at("deliveredJ").get<double>();
@@ -204,8 +209,8 @@ TEST(BioheatRun, OneAndTwoThreadsAndARepeatGiveTheSameStateHash) {
 }
 
 TEST(BioheatRun, ARecordedSessionReplaysToTheSameStateHash) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("ablate_bioheat_replay_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("ablate_bioheat_replay_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const fs::path rec = dir / "session.jsonl";
@@ -256,12 +261,18 @@ TEST(BioheatRun, PhysicsKeyIsParsedAndCheckedWithItsPath) {
       << errorOf(j);
   j["physics"] = {{"model", "bioheat"}};
   j["tissues"] = {{"preset", "rf-liver"},
-                  {"rules", {{{"name", "liver"}, {"label", "liver"}, {"attenuationPerMm", 0.25},
-                              {"thresholdJPerMl", 1400}, {"conductivityWPerMK", -1}}}}};
+                  {"rules",
+                   {{{"name", "liver"},
+                     {"label", "liver"},
+                     {"attenuationPerMm", 0.25},
+                     {"thresholdJPerMl", 1400},
+                     {"conductivityWPerMK", -1}}}}};
   EXPECT_NE(errorOf(j).find("tissues.rules[0].conductivityWPerMK"), std::string::npos)
       << errorOf(j);
   // A rule no thermal preset fits is an error under bioheat only, naming its .thermal.
-  j["tissues"]["rules"][0] = {{"name", "gel"}, {"huRange", {-20, 20}}, {"attenuationPerMm", 0.25},
+  j["tissues"]["rules"][0] = {{"name", "gel"},
+                              {"huRange", {-20, 20}},
+                              {"attenuationPerMm", 0.25},
                               {"thresholdJPerMl", 1400}};
   EXPECT_EQ(errorOf(j), "");
   EXPECT_NE(errorOf(j, true).find("tissues.rules[0].thermal"), std::string::npos)
