@@ -286,7 +286,10 @@ TEST(Viewer, KeyboardToolMovesTheTipAndSpaceDeliversEnergy) {
 }
 
 TEST(Viewer, TissueThresholdEditAppliesBetweenStepsIsRecordedAndReplays) {
-  const app::Scenario s = scenario("liver-rf.json");
+  app::Scenario s = scenario("liver-rf.json");
+  // The energy model: a lower latent threshold there ablates more (under bioheat the zone is
+  // the damage, which a threshold does not change).
+  s.physics = app::PhysicsSpec{};
   const fs::path file = tempDir("tissue-edit") / "tool.jsonl";
   app::RunOptions ro;
   ro.writeOutputs = false;
