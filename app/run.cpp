@@ -142,7 +142,8 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
     const double tEnd = double(k + 1) * s.dtS;
     timeline.add(tEnd, st.energyOn, st.sample.state.powerW, session.state().total(),
                  double(stepper.zone().tumour()) * voxelMl,
-                 double(stepper.zone().healthy()) * voxelMl, stepper.coverage());
+                 double(stepper.zone().healthy()) * voxelMl, stepper.coverage(),
+                 st.requestedPowerW, st.deliveredPowerW);
     frames.writeDue(tEnd, st.sample.state);
     if (tty) {
       drawProgress(k, steps, tEnd, session.endS(), stepper.coverage());
@@ -161,6 +162,10 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   if (opt.writeOutputs) {
     const std::string finalFrame = written.empty() ? std::string() : written.back();
     for (const auto& files : {writeVolumes(dir, session.state()), timeline.write(dir)}) {
+      written.insert(written.end(), files.begin(), files.end());
+    }
+    if (const ThermalCoupling* thermal = stepper.thermal()) {
+      const auto files = writeThermalVolumes(dir, *thermal);
       written.insert(written.end(), files.begin(), files.end());
     }
     std::vector<std::pair<std::string, std::string>> shown;  // report.html's images

@@ -24,6 +24,11 @@ add_library(ablate_engine STATIC
   src/deposition/executor.cpp
   src/deposition/scheduler.cpp
   src/needle.cpp
+  src/bioheat_tissue.cpp
+  src/bioheat.cpp
+  src/bioheat_kernel.cpp
+  src/bioheat_sources.cpp
+  src/bioheat_access.cpp
 )
 add_library(ablate::engine ALIAS ablate_engine)
 # The deposition's result is a documented function of its inputs, bit for bit, whatever the
@@ -33,6 +38,8 @@ set_source_files_properties(
   src/deposition/energy_state.cpp src/deposition/deposit.cpp src/deposition/task_graph.cpp
   src/deposition/executor.cpp src/deposition/scheduler.cpp
   PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+# The bioheat tier holds to the same rule (its results do not depend on SIMD width or flags).
+set_source_files_properties(src/bioheat.cpp src/bioheat_kernel.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 target_include_directories(ablate_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ablate_engine
   PUBLIC glm::glm ablate_tool_state ablate_error

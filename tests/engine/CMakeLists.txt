@@ -7,3 +7,8 @@ ablate_add_test(ablate_needle_tests
   SOURCES needle_test.cpp
   LIBS ablate::engine
   LABELS engine)
+# The bioheat tier (Pennes + thermal damage), against closed forms.
+ablate_add_test(ablate_bioheat_tests
+  SOURCES bioheat_test.cpp
+  LIBS ablate::engine
+  LABELS engine)
