@@ -1,5 +1,9 @@
 // CT and label-map IO through ITK (NIfTI, NRRD, MetaImage, DICOM via GDCM). ITK stays in this
 // object library; the public header speaks only in ablate volumes.
+// Longer than the ~600-line guide (about 750): the ITK reader and writer templates for every
+// format and pixel type share file-local helpers over ITK types that must not reach a header;
+// the format checks already live in preflight.cpp, nifti_check.cpp and dicom_check.cpp, and a
+// split per format (DICOM series apart) is the next step.
 #include <algorithm>
 #include <array>
 #include <atomic>

@@ -79,17 +79,22 @@ int sliceIndex(const Grid& grid, const SliceSettings& s) {
   return std::clamp(int(std::lround(idx[axis])), 0, grid.size[axis] - 1);
 }
 
-Image renderSlice(const HuVolume& ct, const AblationState& state, const SliceSettings& s,
-                  const std::vector<std::uint8_t>* margin) {
-  s.validate("slice");
-  const Grid& g = ct.grid();
-  if (!(g == state.grid())) {
+void checkSliceInputs(const HuVolume& ct, const AblationState& state,
+                      const std::vector<std::uint8_t>* margin) {
+  if (!(ct.grid() == state.grid())) {
     throw InputError("slice", "the CT volume and the ablation state must share one grid");
   }
   if (margin != nullptr && margin->size() != ct.size()) {
     throw InputError("slice.margin", "mask has " + std::to_string(margin->size()) +
                                          " voxels, the grid " + std::to_string(ct.size()));
   }
+}
+
+Image renderSlice(const HuVolume& ct, const AblationState& state, const SliceSettings& s,
+                  const std::vector<std::uint8_t>* margin) {
+  s.validate("slice");
+  checkSliceInputs(ct, state, margin);
+  const Grid& g = ct.grid();
   const int sIdx = sliceIndex(g, s);
   const glm::ivec3 n = g.size;
   int w = 0, h = 0;

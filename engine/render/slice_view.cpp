@@ -258,14 +258,8 @@ SliceRaster sliceRaster(const Grid& g, SliceAxis axis, int sizePx) {
 SliceView renderSliceView(const HuVolume& ct, const AblationState& state,
                           const SliceViewSettings& s, const std::vector<std::uint8_t>* margin) {
   s.validate("slice");
+  checkSliceInputs(ct, state, margin);
   const Grid& g = ct.grid();
-  if (!(g == state.grid())) {
-    throw InputError("slice", "the CT volume and the ablation state must share one grid");
-  }
-  if (margin != nullptr && margin->size() != ct.size()) {
-    throw InputError("slice.margin", "mask has " + std::to_string(margin->size()) +
-                                         " voxels, the grid " + std::to_string(ct.size()));
-  }
   for (const SliceStructure& st : s.structures) {
     if (st.mask.size() != ct.size()) {
       throw InputError("slice.structures." + st.name, "mask does not match the CT grid");

@@ -9,24 +9,12 @@
 #include <glm/gtc/quaternion.hpp>
 
 #include "ablate/error.hpp"
+#include "ablate/require.hpp"
 
 namespace ablate {
 namespace {
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;
-
-void requirePositive(double v, const std::string& where, const char* unit) {
-  if (!(v > 0.0) || !std::isfinite(v)) {
-    throw InputError(where,
-                     std::string("must be finite and > 0 ") + unit + ", got " + std::to_string(v));
-  }
-}
-void requireNonNegative(double v, const std::string& where, const char* unit) {
-  if (!(v >= 0.0) || !std::isfinite(v)) {
-    throw InputError(where,
-                     std::string("must be finite and >= 0 ") + unit + ", got " + std::to_string(v));
-  }
-}
 
 struct Frame {
   glm::dvec3 u, v, d;  // aperture axes and beam axis, orthonormal

@@ -4,28 +4,11 @@
 
 #include "ablate/bioheat.hpp"
 #include "ablate/error.hpp"
+#include "ablate/require.hpp"
 
 namespace ablate {
 
 namespace {
-
-void requireFinite(double v, const std::string& where, const char* unit) {
-  if (!std::isfinite(v)) {
-    throw InputError(where, std::string("must be finite (") + unit + "), got " + std::to_string(v));
-  }
-}
-void requirePositive(double v, const std::string& where, const char* unit) {
-  if (!(v > 0.0) || !std::isfinite(v)) {
-    throw InputError(where,
-                     std::string("must be finite and > 0 ") + unit + ", got " + std::to_string(v));
-  }
-}
-void requireNonNegative(double v, const std::string& where, const char* unit) {
-  if (!(v >= 0.0) || !std::isfinite(v)) {
-    throw InputError(where,
-                     std::string("must be finite and >= 0 ") + unit + ", got " + std::to_string(v));
-  }
-}
 
 // A temperature a solver can meet: between absolute zero and 1000 °C.
 void requireTemperature(double v, const std::string& where) {

@@ -164,6 +164,18 @@ TEST(Outcome, LayeredSphereHoleCutsThroughEveryLayerWithinTheAperture) {
   expectEnergyBound(o, total, 100.0, 1e-3);
 }
 
+// A bioheat run's thermal ledger: heat reached tissue, no more than was asked for, and every
+// joule is accounted for (delivered = stored + perfusion + boundary + vessels + electrode).
+void expectThermalLedger(const Outcome& o) {
+  ASSERT_EQ(o.report.at("physics").at("model"), "bioheat");
+  const json& t = o.report.at("thermal");
+  const double delivered = t.at("deliveredJ").get<double>();
+  EXPECT_GT(delivered, 0.0);
+  EXPECT_LE(delivered, t.at("requestedJ").get<double>());
+  EXPECT_LE(std::abs(t.at("imbalanceJ").get<double>()), 1e-9 * delivered);
+  EXPECT_LT(t.at("maxTemperatureC").get<double>(), 105.0);  // the generator rolls off at 100
+}
+
 // RF in the liver phantom: 60 W for 12 min through a 20 mm active tip centred in the 12 mm
 // tumour. Every ablatable tissue there holds 1400 J/mL, so absorbed energy bounds the zone.
 TEST(Outcome, LiverRfCoversTheTumourWithinBoundsAndSparesTheVessel) {
@@ -181,11 +193,12 @@ TEST(Outcome, LiverRfCoversTheTumourWithinBoundsAndSparesTheVessel) {
   std::size_t inBody = 0;
   for (int l = 1; l <= 4; ++l) inBody += countAblated(o, ph.labels, l);
   EXPECT_EQ(inBody, total);
-  expectEnergyBound(o, total, 1400.0, voxelMl);
-  // Measured 0.951 (2026-12-16; bit-identical for any thread count). The run is deterministic,
-  // so the band only absorbs deliberate changes to the physics: ±0.05 keeps "nearly all of the
-  // tumour".
-  EXPECT_NEAR(s.at("coverage").get<double>(), 0.951, 0.05);
+  expectThermalLedger(o);
+  // Measured 0.589 under bioheat (2026-12-16; 0.951 under the energy tier before the scenario
+  // moved to bioheat). The cooled point-source electrode rolls off every step, so its zone is
+  // about a third of the published one (docs/bioheat.md): when the electrode model improves
+  // this number rises, and the band (±0.05) makes that a deliberate change of this test.
+  EXPECT_NEAR(s.at("coverage").get<double>(), 0.589, 0.05);
 }
 
 // The needle sits between tumour and vessel. Vessel tissue is a heat sink: it takes energy
@@ -197,11 +210,35 @@ TEST(Outcome, VesselHeatSinkNeverAblatesTheVessel) {
   const json& st = o.report.at("score").at("structures");
   ASSERT_TRUE(st.contains("vessel")) << st.dump();
   EXPECT_EQ(st.at("vessel").at("ablatedMl").get<double>(), 0.0);
-  EXPECT_GT(absorbedJ(o), 0.0);
-  // Measured 0.586 (2026-12-16): the zone, cut off on the vessel side, reaches a little over
-  // half the tumour. ±0.1 absorbs deliberate physics changes; full coverage would mean the heat
-  // sink no longer shapes the zone.
-  EXPECT_NEAR(o.report.at("score").at("coverage").get<double>(), 0.586, 0.1);
+  expectThermalLedger(o);
+  // Measured 0.234 under bioheat (2026-12-16; 0.586 under the energy tier): the vessel, held at
+  // blood temperature, cools its side of the zone. ±0.1 absorbs deliberate physics changes;
+  // full coverage would mean the heat sink no longer shapes the zone.
+  EXPECT_NEAR(o.report.at("score").at("coverage").get<double>(), 0.234, 0.1);
+}
+
+// The ex vivo twin of liver-rf: no perfusion, so no heat is carried away by blood and the same
+// 12 minutes ablate nearly all of the tumour (measured 0.993, 2026-12-16; against 0.589 in vivo).
+TEST(Outcome, RfExVivoLosesNothingToPerfusionAndAblatesMoreThanInVivo) {
+  const Outcome& o = outcome("rf-ex-vivo.json");
+  expectThermalLedger(o);
+  EXPECT_EQ(o.report.at("thermal").at("perfusionLossJ").get<double>(), 0.0);
+  EXPECT_EQ(o.report.at("score").at("structures").at("vessel").at("ablatedMl").get<double>(), 0.0);
+  const double exVivo = o.report.at("score").at("coverage").get<double>();
+  EXPECT_NEAR(exVivo, 0.993, 0.03);
+  EXPECT_GT(exVivo, outcome("liver-rf.json").report.at("score").at("coverage").get<double>());
+}
+
+// A tumour touching a 5 mm portal-vein branch: the vessel, held at blood temperature, is never
+// ablated and a cuff of tumour beside it survives (measured coverage 0.930, 2026-12-16; the
+// viable tissue is within 2 mm of the vessel wall, which tests/app/bioheat_run_test.cpp counts).
+TEST(Outcome, PortalVeinCuffSurvivesBesideTheVessel) {
+  const Outcome& o = outcome("portal-vein-cuff.json");
+  expectThermalLedger(o);
+  const json& score = o.report.at("score");
+  EXPECT_EQ(score.at("structures").at("vessel").at("ablatedMl").get<double>(), 0.0);
+  EXPECT_GT(score.at("residualTumourMl").get<double>(), 0.0);  // the cuff
+  EXPECT_NEAR(score.at("coverage").get<double>(), 0.930, 0.05);
 }
 
 // HIFU: a 30 mm aperture at y = −74.3 mm focused 70 mm deep along +y, its axis swept from

@@ -223,7 +223,8 @@ TEST(OpenDevice, SpecsOpenTheRightSourceOrNameTheProblem) {
       {"hid:/dev/no-such-hidraw",
        hidBackendAvailable() ? "/dev/no-such-hidraw: cannot open to read its report descriptor"
                              : "/dev/no-such-hidraw: this build has no hidapi backend"},
-      {"replay:/no/such/file.jsonl", "/no/such/file.jsonl: cannot open recording"}};
+      {"replay:/no/such/file.jsonl",
+       "/no/such/file.jsonl: file not found; expected a regular file (tool recording)"}};
   for (const auto& [spec, message] : bad) {
     try {
       (void)openDevice(spec);

@@ -178,11 +178,9 @@ TEST(Dicom, TruncatedSliceIsAnInputError) {
   ASSERT_TRUE(fs::exists(victim));
   fs::resize_file(victim, fs::file_size(victim) / 2);
   const std::string e = errorOf(d);
-  // Today the reader names the folder only; the truncated file itself (slice99.dcm) is not yet
-  // named (the truncated-DICOM reader is being changed to fail loudly, naming the file: extend
-  // this then with HasSubstr(victim.string())).
-  EXPECT_THAT(e, HasSubstr(d.string() + ":"));
-  EXPECT_NE(e, "(no error)");
+  // The reader names the truncated file itself and says what is wrong with it.
+  EXPECT_THAT(e, HasSubstr(victim.string() + ":"));
+  EXPECT_THAT(e, HasSubstr("truncated"));
   fs::remove_all(d);
 }
 

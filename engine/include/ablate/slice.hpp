@@ -41,6 +41,11 @@ struct SliceSettings {
                                 const SliceSettings& settings,
                                 const std::vector<std::uint8_t>* margin = nullptr);
 
+// Throws InputError ("slice", "slice.margin") unless the CT, the state and the margin mask
+// (optional) share one grid.
+void checkSliceInputs(const HuVolume& ct, const AblationState& state,
+                      const std::vector<std::uint8_t>* margin);
+
 // The slice index (along the plane's normal axis) that `settings.throughMm` falls in,
 // clamped to the grid.
 [[nodiscard]] int sliceIndex(const Grid& grid, const SliceSettings& settings);
