@@ -103,7 +103,8 @@ CommandRunner registerRecord(CLI::App& app) {
       return -1;
     }
     Scenario s = parseScenario(o->scenario);
-    if (o->device.rfind("hid", 0) == 0) {
+    // Exactly "hid" or "hid:PATH" (a prefix test took "hidrec:FILE" for hid with path "ec:FILE").
+    if (o->device == "hid" || o->device.rfind("hid:", 0) == 0) {
       s.device.type = DeviceType::Hid;
       s.device.path = o->device.size() > 4 ? o->device.substr(4) : std::string();
     } else if (o->device != "scenario") {

@@ -104,6 +104,21 @@ TEST(Cli, PlantAddsALesionWithTheNextFreeLabel) {
   EXPECT_THAT(out, HasSubstr("outside the CT grid"));
 }
 
+TEST(Cli, RecordRefusesADeviceThatIsNotHidByName) {
+  const fs::path scenario = fs::path(ABLATE_SOURCE_DIR) / "scenarios" / "hard-cube.json";
+  for (const char* device : {"hidrec:/tmp/x.txt", "hidden", "tablet"}) {
+    std::string out;
+    const fs::path rec = dir() / "rec.jsonl";
+    EXPECT_EQ(runAblate("record " + scenario.string() + " --device " + device + " --out " +
+                            rec.string(), out),
+              2)
+        << device << ": " << out;
+    EXPECT_THAT(out, HasSubstr("--device"));
+    EXPECT_THAT(out, HasSubstr(std::string("got \"") + device + "\""));
+    EXPECT_FALSE(fs::exists(rec)) << device;
+  }
+}
+
 TEST(Cli, ConvertKeepsGeometry) {
   std::string out;
   const auto ph = ablate::phantoms::hardCubeInSoftCube(24);
