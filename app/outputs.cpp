@@ -4,10 +4,8 @@
 #include <fstream>
 #include <utility>
 
-#include "ablate/images.hpp"
 #include "ablate/io.hpp"
 #include "ablate/scoring.hpp"
-#include "session.hpp"
 #include "thermal.hpp"
 
 namespace ablate::app {
@@ -87,18 +85,6 @@ std::vector<std::string> writeThermalVolumes(const fs::path& outDir,
   io::writeVolume(outDir / "temperature.nrrd", thermal.solver().temperatureVolumeC());
   io::writeVolume(outDir / "damage.nrrd", thermal.damage());
   return {"temperature.nrrd", "damage.nrrd"};
-}
-
-std::vector<std::string> writeSlices(const fs::path& outDir, const Session& session,
-                                     const glm::dvec3& tipMm) {
-  const std::array<render::Image, 3> views = session.slices(tipMm);
-  const std::array<const char*, 3> names = {"axial", "coronal", "sagittal"};
-  std::vector<std::string> files;
-  for (std::size_t a = 0; a < views.size(); ++a) {
-    files.push_back(std::string("slice_") + names[a] + ".png");
-    images::writePng(outDir / files.back(), views[a]);
-  }
-  return files;
 }
 
 void writeReport(const fs::path& outDir, const nlohmann::json& report) {

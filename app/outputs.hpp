@@ -1,7 +1,8 @@
 #pragma once
 // The files `ablate run` writes into its output folder, one writer each: timeline.csv and
-// timeline.png, frame_<t>s.png, slice_<axis>.png, ablation.nrrd and energy.nrrd (and under
-// bioheat temperature.nrrd and damage.nrrd), report.json.
+// timeline.png, frame_<t>s.png, ablation.nrrd and energy.nrrd (and under bioheat
+// temperature.nrrd and damage.nrrd), report.json. The slices, the margin map and report.html
+// are written by outputs_view.hpp.
 // Every writer throws InputError naming the file it could not write.
 #include <filesystem>
 #include <string>
@@ -16,7 +17,6 @@
 
 namespace ablate::app {
 
-class Session;
 
 // Writes through a temporary file renamed into place, so a reader never sees half a file.
 void writeTextAtomic(const std::filesystem::path& path, const std::string& text);
@@ -50,9 +50,6 @@ std::vector<std::string> writeVolumes(const std::filesystem::path& outDir,
 class ThermalCoupling;
 std::vector<std::string> writeThermalVolumes(const std::filesystem::path& outDir,
                                              const ThermalCoupling& thermal);
-// slice_axial.png, slice_coronal.png and slice_sagittal.png through `tipMm`; their names.
-std::vector<std::string> writeSlices(const std::filesystem::path& outDir, const Session& session,
-                                     const glm::dvec3& tipMm);
 // report.json.
 void writeReport(const std::filesystem::path& outDir, const nlohmann::json& report);
 

@@ -48,29 +48,11 @@ std::string rgb(const glm::vec3& c) {
   return buf;
 }
 
-// The JSON value at a dotted path ("score.coverage"), or null when any part is absent.
-const nlohmann::json* at(const nlohmann::json& j, const std::string& path) {
-  const nlohmann::json* cur = &j;
-  std::size_t from = 0;
-  while (from <= path.size()) {
-    const std::size_t dot = path.find('.', from);
-    const std::string key = path.substr(from, dot == std::string::npos ? std::string::npos : dot - from);
-    if (!cur->is_object() || !cur->contains(key)) {
-      return nullptr;
-    }
-    cur = &(*cur)[key];
-    if (dot == std::string::npos) {
-      break;
-    }
-    from = dot + 1;
-  }
-  return cur;
-}
 
 // A table cell showing the number at `path` times `scale`, tagged with the path, the exact
 // JSON value and the scale so that a reader (or test) can trace it back to report.json.
 std::string numberCell(const nlohmann::json& report, const std::string& path, double scale = 1.0) {
-  const nlohmann::json* v = at(report, path);
+  const nlohmann::json* v = jsonAtPath(report, path);
   if (v == nullptr || v->is_null()) {
     return "<td data-key=\"" + escape(path) + "\" data-value=\"null\">–</td>";
   }
@@ -104,10 +86,10 @@ std::string scoreTable(const nlohmann::json& r) {
       {"Energy escaped", "energy.escapedJ", "J", 1.0},
       {"Simulated time", "simulation.durationS", "s", 1.0},
   };
-  if (at(r, "score.dice") != nullptr) {
+  if (jsonAtPath(r, "score.dice") != nullptr) {
     rows.push_back({"Dice against the planned zone", "score.dice", "", 1.0});
   }
-  if (const nlohmann::json* st = at(r, "score.structures"); st != nullptr && st->is_object()) {
+  if (const nlohmann::json* st = jsonAtPath(r, "score.structures"); st != nullptr && st->is_object()) {
     for (const auto& [name, _] : st->items()) {
       rows.push_back({"Critical structure ablated", "score.structures." + name + ".ablatedMl", "mL", 1.0});
       rows.push_back({"Distance to the zone", "score.structures." + name + ".minDistanceMm", "mm", 1.0});
@@ -132,7 +114,7 @@ std::string scoreTable(const nlohmann::json& r) {
 std::string extraTables(const nlohmann::json& r) {
   std::ostringstream o;
   for (const char* section : {"thermal", "needle", "physics"}) {
-    const nlohmann::json* s = at(r, section);
+    const nlohmann::json* s = jsonAtPath(r, section);
     if (s == nullptr || !s->is_object()) {
       continue;
     }
@@ -212,11 +194,12 @@ std::string timelinePanel(const TimelinePanel& p) {
 
 // The margin histogram as bars of the surface fractions, from report.json.
 std::string marginHistogram(const nlohmann::json& r) {
-  const nlohmann::json* h = at(r, "score.marginHistogram");
+  const nlohmann::json* h = jsonAtPath(r, "score.marginHistogram");
   if (h == nullptr || !h->is_object()) {
     return "";
   }
-  const double edge = at(r, "score.marginMm") != nullptr ? at(r, "score.marginMm")->get<double>() : 5.0;
+  const nlohmann::json* marginMm = jsonAtPath(r, "score.marginMm");
+  const double edge = marginMm != nullptr && marginMm->is_number() ? marginMm->get<double>() : 5.0;
   const struct {
     const char* key;
     std::string label;
@@ -232,7 +215,7 @@ std::string marginHistogram(const nlohmann::json& r) {
   const double bw = b.w / 3.0;
   for (int i = 0; i < 3; ++i) {
     const std::string path = std::string("score.marginHistogram.") + bins[i].key;
-    const nlohmann::json* v = at(r, path);
+    const nlohmann::json* v = jsonAtPath(r, path);
     const double f = v != nullptr && v->is_number() ? v->get<double>() : 0.0;
     const double x = b.x0 + bw * i + 20;
     o << "<rect x=\"" << x << "\" y=\"" << b.py(100.0 * f) << "\" width=\"" << bw - 40
@@ -265,6 +248,24 @@ image-rendering:auto;border:1px solid #999}svg.plot text{font-size:12px}
 pre{background:#f4f4f4;padding:1em;overflow:auto;font-size:0.85em})";
 
 }  // namespace
+
+const nlohmann::json* jsonAtPath(const nlohmann::json& j, const std::string& path) {
+  const nlohmann::json* cur = &j;
+  std::size_t from = 0;
+  while (from <= path.size()) {
+    const std::size_t dot = path.find('.', from);
+    const std::string key = path.substr(from, dot == std::string::npos ? std::string::npos : dot - from);
+    if (!cur->is_object() || !cur->contains(key)) {
+      return nullptr;
+    }
+    cur = &(*cur)[key];
+    if (dot == std::string::npos) {
+      break;
+    }
+    from = dot + 1;
+  }
+  return cur;
+}
 
 std::string base64(const std::string& bytes) {
   static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -308,15 +309,15 @@ std::vector<double> niceTicks(double lo, double hi, int target) {
 
 std::string renderHtmlReport(const HtmlReportInputs& in) {
   const nlohmann::json& r = in.report;
-  const nlohmann::json* name = at(r, "scenario.name");
+  const nlohmann::json* name = jsonAtPath(r, "scenario.name");
   const std::string title = name != nullptr && name->is_string() ? name->get<std::string>() : "Ablate run";
   std::ostringstream o;
   o << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>"
     << escape(title) << "</title>\n<style>" << kStyle << "</style></head><body>\n";
   o << "<h1>" << escape(title) << "</h1>\n";
-  if (const nlohmann::json* f = at(r, "scenario.file"); f != nullptr && f->is_string()) {
+  if (const nlohmann::json* f = jsonAtPath(r, "scenario.file"); f != nullptr && f->is_string()) {
     o << "<p>Scenario file <code>" << escape(f->get<std::string>()) << "</code>";
-    if (const nlohmann::json* h = at(r, "stateHash"); h != nullptr && h->is_string()) {
+    if (const nlohmann::json* h = jsonAtPath(r, "stateHash"); h != nullptr && h->is_string()) {
       o << ", state hash <code>" << escape(h->get<std::string>()) << "</code>";
     }
     o << ".</p>\n";

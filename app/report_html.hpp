@@ -41,6 +41,10 @@ struct HtmlReportInputs {
 
 [[nodiscard]] std::string renderHtmlReport(const HtmlReportInputs& inputs);
 
+// The JSON value at a dotted path ("score.coverage", "score.structures.vessel.ablatedMl"), or
+// null when any part is absent; report.html's data-key attributes are such paths.
+[[nodiscard]] const nlohmann::json* jsonAtPath(const nlohmann::json& json, const std::string& path);
+
 // Standard base64 (RFC 4648) of bytes, for data URIs.
 [[nodiscard]] std::string base64(const std::string& bytes);
 

@@ -76,8 +76,7 @@ void colourBar(MarginMap& map, const std::vector<SurfaceMargin>& surface,
   const MapLayout lay;
   std::size_t counts[3] = {0, 0, 0};
   for (const SurfaceMargin& sm : surface) {
-    const glm::vec3 c = marginColor(sm.marginMm, s);
-    counts[c == s.belowZeroColor ? 0 : (c == s.belowMarginColor ? 1 : 2)] += 1;
+    counts[static_cast<int>(marginClass(sm.marginMm, s.marginMm))] += 1;
   }
   const double total = double(std::max<std::size_t>(surface.size(), 1));
   char edge[32];
@@ -118,10 +117,15 @@ void MarginMapSettings::validate(const std::string& where) const {
 }
 
 glm::vec3 marginColor(double marginMm, const MarginMapSettings& s) {
-  if (marginMm < 0.0) {
-    return s.belowZeroColor;
+  switch (marginClass(marginMm, s.marginMm)) {
+    case MarginClass::BelowZero:
+      return s.belowZeroColor;
+    case MarginClass::BelowMargin:
+      return s.belowMarginColor;
+    case MarginClass::AtLeastMargin:
+      return s.atLeastMarginColor;
   }
-  return marginMm >= s.marginMm - 1e-4 ? s.atLeastMarginColor : s.belowMarginColor;
+  return s.belowZeroColor;
 }
 
 glm::dvec2 MarginMap::pixelOf(int view, const glm::dvec3& worldMm) const {

@@ -174,6 +174,14 @@ double structureMinDistanceMm(const Mask& s, const MaskStats& sStats, const Mask
 
 }  // namespace
 
+MarginClass marginClass(double marginMm, double targetMarginMm) {
+  if (marginMm < 0.0) {
+    return MarginClass::BelowZero;
+  }
+  return marginMm >= targetMarginMm - kEdgeTolMm ? MarginClass::AtLeastMargin
+                                                 : MarginClass::BelowMargin;
+}
+
 Score scoreAblation(const Mask& tumour, const Mask& ablated,
                     const std::map<std::string, Mask>& critical, const ScoreOptions& options) {
   const Grid& g = tumour.grid();
@@ -237,12 +245,16 @@ Score scoreAblation(const Mask& tumour, const Mask& ablated,
         sm.marginMm = m;
         score.surfaceMargins.push_back(sm);
         minMarginMm = std::min(minMarginMm, m);
-        if (m < 0.0) {
-          ++below;
-        } else if (m >= options.marginMm - kEdgeTolMm) {
-          ++complete;
-        } else {
-          ++insufficient;
+        switch (marginClass(m, options.marginMm)) {
+          case MarginClass::BelowZero:
+            ++below;
+            break;
+          case MarginClass::BelowMargin:
+            ++insufficient;
+            break;
+          case MarginClass::AtLeastMargin:
+            ++complete;
+            break;
         }
       }
     }

@@ -30,19 +30,6 @@ nlohmann::json sampleReport() {
   })");
 }
 
-// The JSON value at a dotted path.
-const nlohmann::json& at(const nlohmann::json& j, const std::string& path) {
-  const nlohmann::json* cur = &j;
-  std::size_t from = 0;
-  for (;;) {
-    const std::size_t dot = path.find('.', from);
-    cur = &cur->at(path.substr(from, dot == std::string::npos ? std::string::npos : dot - from));
-    if (dot == std::string::npos) {
-      return *cur;
-    }
-    from = dot + 1;
-  }
-}
 
 TEST(ReportHtml, EveryShownNumberIsTheReportsNumber) {
   const nlohmann::json r = sampleReport();
@@ -60,7 +47,9 @@ TEST(ReportHtml, EveryShownNumberIsTheReportsNumber) {
     const std::string key = (*it)[1];
     const std::string value = (*it)[2];
     keys.insert(key);
-    const nlohmann::json& want = at(r, key);
+    const nlohmann::json* found = jsonAtPath(r, key);
+    ASSERT_NE(found, nullptr) << key;
+    const nlohmann::json& want = *found;
     if (value == "null") {
       EXPECT_TRUE(want.is_null()) << key;
       continue;

@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ablate/images.hpp"
+#include "report_html.hpp"
 
 namespace ablate {
 namespace {
@@ -76,18 +77,6 @@ class RunOutputs : public ::testing::Test {
 };
 fs::path RunOutputs::out_;
 
-const nlohmann::json& at(const nlohmann::json& j, const std::string& path) {
-  const nlohmann::json* cur = &j;
-  std::size_t from = 0;
-  for (;;) {
-    const std::size_t dot = path.find('.', from);
-    cur = &cur->at(path.substr(from, dot == std::string::npos ? std::string::npos : dot - from));
-    if (dot == std::string::npos) {
-      return *cur;
-    }
-    from = dot + 1;
-  }
-}
 
 TEST_F(RunOutputs, ReportHtmlHoldsTheReportsNumbersAndNothingExternal) {
   const nlohmann::json report = nlohmann::json::parse(readAll(out_ / "report.json"));
@@ -96,7 +85,9 @@ TEST_F(RunOutputs, ReportHtmlHoldsTheReportsNumbersAndNothingExternal) {
   int n = 0;
   for (auto it = std::sregex_iterator(html.begin(), html.end(), cell); it != std::sregex_iterator();
        ++it, ++n) {
-    EXPECT_EQ(nlohmann::json::parse((*it)[2].str()), at(report, (*it)[1])) << (*it)[1];
+    const nlohmann::json* want = app::jsonAtPath(report, (*it)[1]);
+    ASSERT_NE(want, nullptr) << (*it)[1];
+    EXPECT_EQ(nlohmann::json::parse((*it)[2].str()), *want) << (*it)[1];
   }
   EXPECT_GE(n, 15);
   for (const char* external : {"http:", "https:", "<link", "<script", "url(", "file:"}) {

@@ -31,8 +31,7 @@ struct MarginMapSettings {
   void validate(const std::string& where = "marginMap") const;  // throws InputError
 };
 
-// The colour class of a margin, with SCORE.md's histogram edges (a margin within 1e-4 mm of
-// marginMm reaches it).
+// The colour of a margin's class (marginClass(), scoring.hpp).
 [[nodiscard]] glm::vec3 marginColor(double marginMm, const MarginMapSettings& settings);
 
 struct MarginMap {

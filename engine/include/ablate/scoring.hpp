@@ -64,6 +64,11 @@ struct StructureScore {
   std::optional<double> minDistanceMm;
 };
 
+// The margin histogram's bins (SCORE.md): m < 0, 0 <= m < target, m >= target, where a
+// margin within 1e-4 mm of the target reaches it (float rounding of the distance map).
+enum class MarginClass { BelowZero, BelowMargin, AtLeastMargin };
+[[nodiscard]] MarginClass marginClass(double marginMm, double targetMarginMm);
+
 // One voxel of the tumour's surface with its margin m(t) = −φ_A(t) (SCORE.md) and its outward
 // normal (the sum of the unit directions of its face neighbours outside the tumour, normalised).
 struct SurfaceMargin {
