@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <optional>
+#include <thread>
 
 #include "ablate/images.hpp"
 #include "output_set.hpp"
@@ -135,7 +136,15 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   const bool tty = opt.progress && isatty(STDERR_FILENO) == 1;
 
   frames.writeStart();
+  // A live device stamps its input on the wall clock, so the batch run keeps to it: step k
+  // starts no earlier than k·dtS after the first. Scripts and recordings run flat out.
+  const std::optional<Clock::time_point> paceFrom =
+      stepper.liveDevice() ? std::optional(Clock::now()) : std::nullopt;
   for (std::int64_t k = 0; k < steps; ++k) {
+    if (paceFrom) {
+      std::this_thread::sleep_until(*paceFrom + std::chrono::duration_cast<Clock::duration>(
+                                                    std::chrono::duration<double>(double(k) * s.dtS)));
+    }
     const SessionStepper::Step st = stepper.step();
     lastPose = st.sample.state;
     depositMs += st.depositMs;

@@ -349,6 +349,15 @@ void parseDevice(JsonObject o, Scenario& s) {
     }
   } else {
     d.path = o.has("path") ? fs::path(o.string("path")) : fs::path();
+    d.penEnergy = o.choice<devices::PenEnergySwitch>(
+        "energySwitch", {{"barrel", devices::PenEnergySwitch::BarrelSwitch},
+                         {"tip", devices::PenEnergySwitch::TipSwitch},
+                         {"external", devices::PenEnergySwitch::External}},
+        devices::PenEnergySwitch::BarrelSwitch);
+    d.readTimeoutMs = o.integer("readTimeoutMs", 50, -1, 10000);
+    if (d.readTimeoutMs == 0) {
+      o.fail("readTimeoutMs", "expected -1 (blocking reads) or 1 to 10000 ms, got 0");
+    }
   }
   o.finish();
 }

@@ -14,6 +14,7 @@
 #include "ablate/beam.hpp"
 #include "ablate/bioheat.hpp"
 #include "ablate/deposition.hpp"
+#include "ablate/devices/hid_tool.hpp"
 #include "ablate/error.hpp"
 #include "ablate/render.hpp"
 
@@ -86,6 +87,10 @@ struct DeviceSource {
   nlohmann::json keyframes;       // scripted: parsed by ablate::devices::parseKeyframes
   std::filesystem::path path;     // recording file, or hidraw node for "hid" (may be empty)
   double staleAfterS = 0.2;       // safety interlock
+  // "hid" only: which pen switch holds energy on, and the reader's read timeout (−1: blocking
+  // reads, for emulated devices such as umockdev's, whose preload does not wrap poll()).
+  devices::PenEnergySwitch penEnergy = devices::PenEnergySwitch::BarrelSwitch;
+  int readTimeoutMs = 50;
   std::string jsonPath = "device";
 };
 

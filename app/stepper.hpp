@@ -65,6 +65,8 @@ class SessionStepper {
   // report.json's stateHash: the energy state's; under bioheat combined with the solver's.
   [[nodiscard]] std::uint64_t stateHash() const;
   [[nodiscard]] double coverage() const;  // ablated tumour voxels / tumour voxels (0: none)
+  // True for a plugged-in device: its input comes on the wall clock (ToolDevice::live).
+  [[nodiscard]] bool liveDevice() const { return device_.live(); }
   [[nodiscard]] std::string deviceName() const { return device_.name(); }
   // The beam used from the next step on (the viewer edits it live).
   void setBeam(const BeamSpec& beam) { beam_ = beam; }

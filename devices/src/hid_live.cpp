@@ -81,6 +81,7 @@ class HidapiSource final : public ReportSource {
   [[nodiscard]] DeviceStatus status() const override {
     return shared_->disconnected ? DeviceStatus::Disconnected : DeviceStatus::Ok;
   }
+  [[nodiscard]] bool live() const override { return true; }
 
  private:
   struct Shared {

@@ -21,6 +21,13 @@ std::unique_ptr<ToolDevice> reconnecting(const std::string& path, const HidOpenO
 }  // namespace
 
 std::unique_ptr<ToolDevice> openDevice(const std::string& spec, const ToolMapping& mapping) {
+  HidOpenOptions options;
+  options.mapping = mapping;
+  return openDevice(spec, options);
+}
+
+std::unique_ptr<ToolDevice> openDevice(const std::string& spec, const HidOpenOptions& options) {
+  const ToolMapping& mapping = options.mapping;
   const auto colon = spec.find(':');
   const std::string kind = spec.substr(0, colon);
   const std::string arg = colon == std::string::npos ? "" : spec.substr(colon + 1);
@@ -38,8 +45,6 @@ std::unique_ptr<ToolDevice> openDevice(const std::string& spec, const ToolMappin
         "hid-recorder " + arg);
   }
   if (kind == "hid") {
-    HidOpenOptions options;
-    options.mapping = mapping;
     if (!arg.empty()) {
       return reconnecting(arg, options);
     }

@@ -20,15 +20,18 @@
 #include "scenario.hpp"
 #include "session.hpp"
 #include "shared_data.hpp"
+#include "wacom_capture.hpp"
 
 using namespace ablate;
 using namespace ablate::app;
 using namespace ablate::devices;
 namespace fs = std::filesystem;
+using ablate::testing::decodeByHand;
+using ablate::testing::Pen;
 
 namespace {
 
-constexpr const char* kCapture = "data/hid/wacom_pen_tablet_056a_0081/recording.hid";
+constexpr const char* kCapture = ablate::testing::kWacomCapture;
 constexpr double kDtS = 0.1;
 constexpr double kPenPowerW = 30.0;  // PenMapping::powerW: the capture's pressure sets depth
 
@@ -54,26 +57,6 @@ fs::path hidScenario(const fs::path& dir, double staleAfterMs, double durationS,
     "simulation": {"dtS": )" << kDtS << R"(, "durationS": )" << durationS << R"(},
     "render": {"widthPx": 16, "slices": false},
     "score": {"tumour": "tumour"}})";
-  return p;
-}
-
-// The pen as the capture's report 3 says (flags, X le16 of 16704, Y le16 of 12064, pressure
-// 9 bits of 511), on the default plane: x −100 + 200·X/16704, y −75 + 150·Y/12064, pushed
-// 40·pressure/511 mm along the normal +z.
-struct Pen {
-  bool inRange = false, tip = false;
-  glm::dvec3 tipMm{0.0};
-};
-Pen decodeByHand(const RawReport& r) {
-  Pen p;
-  const auto& b = r.bytes;
-  if (b.size() < 8 || b[0] != 3) return p;
-  const int tool = (b[1] >> 5) & 3;
-  p.inRange = (b[1] & 0x10) != 0 && tool < 2;
-  if (!p.inRange) return p;
-  const int x = b[2] | (b[3] << 8), y = b[4] | (b[5] << 8), pressure = b[6] | ((b[1] & 0x08) << 5);
-  p.tip = (b[1] & 0x01) != 0;
-  p.tipMm = {-100.0 + 200.0 * x / 16704.0, -75.0 + 150.0 * y / 12064.0, 40.0 * pressure / 511.0};
   return p;
 }
 

@@ -45,6 +45,10 @@ class ToolDevice {
   virtual DeviceSample poll(double timeS) = 0;
   // A short human-readable name for logs ("hid 056a:0081 WACOM Pen Tablet", "script").
   [[nodiscard]] virtual std::string name() const = 0;
+  // True when input arrives on the wall clock (a plugged-in device), false for scripts and
+  // recordings, which answer any simulation time at once. A live session paces its steps to
+  // the wall clock so that the device's time stamps and the simulation's time agree.
+  [[nodiscard]] virtual bool live() const { return false; }
 };
 
 }  // namespace ablate::devices

@@ -103,6 +103,8 @@ class ReportSource {
   virtual ~ReportSource() = default;
   virtual std::vector<RawReport> take(double timeS) = 0;
   [[nodiscard]] virtual DeviceStatus status() const = 0;
+  // True when reports are read from a device as they come (stamped on the wall clock).
+  [[nodiscard]] virtual bool live() const { return false; }
 };
 
 // Reports of a hid-recorder file, replayed at their time stamps (plus `offsetS`).
@@ -123,6 +125,7 @@ class HidToolDevice final : public ToolDevice {
                 std::string name);
   DeviceSample poll(double timeS) override;
   [[nodiscard]] std::string name() const override { return name_; }
+  [[nodiscard]] bool live() const override { return source_->live(); }
   [[nodiscard]] const HidDecoder& decoder() const { return decoder_; }
   // Reports that failed to decode (logged, skipped), e.g. a report ID the descriptor lacks.
   [[nodiscard]] std::size_t badReports() const { return badReports_; }

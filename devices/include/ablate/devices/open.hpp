@@ -9,11 +9,14 @@
 #include <string>
 
 #include "ablate/devices/device.hpp"
+#include "ablate/devices/hid_live.hpp"
 #include "ablate/devices/hid_tool.hpp"
 
 namespace ablate::devices {
 
 // Throws InputError naming the spec for an unknown kind or a device that cannot be opened.
 [[nodiscard]] std::unique_ptr<ToolDevice> openDevice(const std::string& spec, const ToolMapping& mapping = {});
+// The same, with the live reader's options as well (the mapping is `options.mapping`).
+[[nodiscard]] std::unique_ptr<ToolDevice> openDevice(const std::string& spec, const HidOpenOptions& options);
 
 }  // namespace ablate::devices

@@ -20,6 +20,7 @@ class ReconnectingDevice final : public ToolDevice {
                      double retryS = 0.5, std::function<void(const std::string&)> log = {});
   DeviceSample poll(double timeS) override;
   [[nodiscard]] std::string name() const override { return name_; }
+  [[nodiscard]] bool live() const override { return true; }  // a plugged-in device, present or not
   [[nodiscard]] int reconnects() const { return reconnects_; }
 
  private:

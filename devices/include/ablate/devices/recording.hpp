@@ -53,6 +53,7 @@ class RecordingDevice final : public ToolDevice {
   RecordingDevice(std::unique_ptr<ToolDevice> inner, const std::filesystem::path& file);
   DeviceSample poll(double timeS) override;
   [[nodiscard]] std::string name() const override { return inner_->name(); }
+  [[nodiscard]] bool live() const override { return inner_->live(); }
   // Records a session edit between two samples (call from the thread that polls).
   void record(const TissueEdit& edit) { recorder_.write(edit); }
 

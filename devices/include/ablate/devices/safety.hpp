@@ -27,6 +27,7 @@ class SafetyInterlock final : public ToolDevice {
   // The inner sample with status Timeout when stale and energyOn only when allowed.
   DeviceSample poll(double timeS) override;
   [[nodiscard]] std::string name() const override { return inner_->name(); }
+  [[nodiscard]] bool live() const override { return inner_->live(); }
   [[nodiscard]] const std::vector<SafetyEvent>& events() const { return events_; }
 
  private:
