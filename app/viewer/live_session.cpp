@@ -245,6 +245,10 @@ void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool with
   s.deviceName = stepper_.deviceName();
   s.tissues = stepper_.state().tissues().tissues;
   s.tissueEditsApplied = editsApplied_;
+  if (const app::ThermalCoupling* thermal = stepper_.thermal()) {
+    s.maxTemperatureC = thermal->solver().maxTemperatureC();
+    s.rollOffs = thermal->solver().ledger().rollOffs;
+  }
   if (withScore) {
     s.score = app::scoreJson(s_, app::scoreState(s_, c_, stepper_.state()));
     s.scoreAtS = s.timeS;
@@ -255,6 +259,8 @@ void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool with
     s.tool = step->sample.state;
     s.deviceStatus = step->sample.status;
     s.energyOn = step->energyOn;
+    s.requestedPowerW = step->requestedPowerW;
+    s.deliveredPowerW = step->deliveredPowerW;
   } else {
     s.tool = status_.tool;
     s.deviceStatus = status_.deviceStatus;

@@ -53,6 +53,12 @@ struct LiveStatus {
   double healthyAblatedMl = 0.0;
   double emittedJ = 0.0;
   double absorbedJ = 0.0;
+  // What the device asked for and what the generator delivered over the last step (they differ
+  // under bioheat while the generator rolls off), and the bioheat tier's state (none: energy).
+  double requestedPowerW = 0.0;
+  double deliveredPowerW = 0.0;
+  std::optional<double> maxTemperatureC;
+  std::uint64_t rollOffs = 0;
   std::optional<nlohmann::json> score;  // report.json's "score" object, when last computed
   double scoreAtS = -1.0;               // simulation time of that score
   std::string stateHash;                // with the score

@@ -99,6 +99,11 @@ void Viewer::drawDevicePanel(const LiveStatus& st) {
                 st.energyOn ? "ON" : "off", st.deviceStatus == devices::DeviceStatus::Timeout ? "yes" : "no");
     ImGui::Text("status %s, %.0f W, tip (%.1f, %.1f, %.1f) mm", statusName(st.deviceStatus), st.tool.powerW,
                 st.tool.tipMm.x, st.tool.tipMm.y, st.tool.tipMm.z);
+    ImGui::Text("power  %.1f W requested, %.1f W delivered", st.requestedPowerW, st.deliveredPowerW);
+    if (st.maxTemperatureC) {
+      ImGui::Text("tissue max %.1f degC, generator roll-offs %llu", *st.maxTemperatureC,
+                  static_cast<unsigned long long>(st.rollOffs));
+    }
     if (opt_.recordTo) {
       ImGui::Text("recording to %s", opt_.recordTo->string().c_str());
     }
