@@ -155,8 +155,17 @@ Case loadCase(const Scenario& s) {
     c.labelNames = std::move(p.labelNames);
   }
   if (s.labels) {
-    io::LabelMap m =
-        atField(s, "labels.path", [&] { return io::readLabels(s.labels->path, c.ct.grid()); });
+    // A DICOM SEG must share a DICOM CT's Frame of Reference (other label files ignore it).
+    io::LabelReadOptions lo;
+    if (s.volume.path) {
+      lo.frameOfReferenceUid = atField(s, "volume.path", [&] {
+        io::CtReadOptions opt;
+        opt.seriesUid = s.volume.seriesUid;
+        return io::ctFrameOfReference(*s.volume.path, opt);
+      });
+    }
+    io::LabelMap m = atField(s, "labels.path",
+                             [&] { return io::readLabels(s.labels->path, c.ct.grid(), lo); });
     c.labels = std::move(m.labels);
     for (const auto& [v, n] : m.names) {
       c.labelNames[v] = n;

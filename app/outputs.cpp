@@ -1,11 +1,14 @@
 #include "outputs.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <utility>
 
 #include "ablate/io.hpp"
 #include "ablate/scoring.hpp"
+#include "case.hpp"
+#include "scenario.hpp"
 #include "thermal.hpp"
 
 namespace ablate::app {
@@ -78,6 +81,29 @@ std::vector<std::string> writeVolumes(const fs::path& outDir, const AblationStat
   io::writeVolume(outDir / "ablation.nrrd", ablatedMask(state));
   io::writeVolume(outDir / "energy.nrrd", state.energyVolume());
   return {"ablation.nrrd", "energy.nrrd"};
+}
+
+std::vector<std::string> writeSegmentation(const fs::path& outDir, const Scenario& s,
+                                           const Case& c, const AblationState& state) {
+  if (!s.volume.path || !io::isDicomSeries(*s.volume.path)) {
+    return {};
+  }
+  const Mask zone = ablatedMask(state);
+  std::vector<io::SegmentSpec> segments{{"ablation zone", io::SegmentKind::AblationZone, &zone}};
+  const bool planted = c.tumourLabel != 0 &&
+                       std::any_of(s.lesions.begin(), s.lesions.end(),
+                                   [&](const LesionEntry& e) { return e.name == s.score.tumour; });
+  Mask tumour(c.labels.grid(), std::uint8_t{0});
+  if (planted) {
+    for (std::size_t v = 0; v < tumour.size(); ++v) {
+      tumour[v] = std::uint8_t(c.labels[v] == c.tumourLabel);
+    }
+    segments.push_back({s.score.tumour, io::SegmentKind::Tumour, &tumour});
+  }
+  io::CtReadOptions opt;
+  opt.seriesUid = s.volume.seriesUid;
+  io::writeDicomSeg(outDir / "ablation.seg.dcm", *s.volume.path, opt, segments);
+  return {"ablation.seg.dcm"};
 }
 
 std::vector<std::string> writeThermalVolumes(const fs::path& outDir,

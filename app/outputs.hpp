@@ -45,6 +45,13 @@ class Timeline {
 // ablation.nrrd (the ablated mask) and energy.nrrd of a state; returns their names.
 std::vector<std::string> writeVolumes(const std::filesystem::path& outDir,
                                       const AblationState& state);
+// ablation.seg.dcm, when the CT was a DICOM series: the ablated zone (segment 1) and, when the
+// scenario planted the scored tumour, the tumour (segment 2), as a DICOM SEG referencing that
+// series (io::writeDicomSeg). Returns its name, or nothing for a CT that is not DICOM.
+struct Case;
+struct Scenario;
+std::vector<std::string> writeSegmentation(const std::filesystem::path& outDir, const Scenario& s,
+                                           const Case& c, const AblationState& state);
 // temperature.nrrd (float32 °C) and damage.nrrd (float32 Ω or CEM43 minutes) of the bioheat
 // tier, on the CT grid; returns their names.
 class ThermalCoupling;

@@ -161,7 +161,9 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
   std::vector<std::string> written = frames.written();
   if (opt.writeOutputs) {
     const std::string finalFrame = written.empty() ? std::string() : written.back();
-    for (const auto& files : {writeVolumes(dir, session.state()), timeline.write(dir)}) {
+    for (const auto& files :
+         {writeVolumes(dir, session.state()),
+          writeSegmentation(dir, s, session.scenarioCase(), session.state()), timeline.write(dir)}) {
       written.insert(written.end(), files.begin(), files.end());
     }
     if (const ThermalCoupling* thermal = stepper.thermal()) {

@@ -9,7 +9,7 @@ if [ "$(id -u)" != 0 ]; then SUDO=sudo; fi
 packages=(
   cmake ninja-build g++ pkg-config git ca-certificates
   libglm-dev nlohmann-json3-dev libcli11-dev
-  libinsighttoolkit5-dev zlib1g-dev libopenimageio-dev openimageio-tools
+  libinsighttoolkit5-dev libdcmtk-dev zlib1g-dev libopenimageio-dev openimageio-tools
   libhidapi-dev libusb-1.0-0-dev umockdev libumockdev-dev
   libglfw3-dev libgl-dev libgl1-mesa-dri libimgui-dev xvfb xauth
   libgtest-dev libgmock-dev libbenchmark-dev

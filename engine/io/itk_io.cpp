@@ -40,6 +40,7 @@
 #include "ablate/error.hpp"
 #include "ablate/io.hpp"
 #include "ablate/regular_file.hpp"
+#include "dicom_seg_detail.hpp"
 #include "io_detail.hpp"
 
 namespace ablate::io {
@@ -706,7 +707,11 @@ HuVolume readCt(const fs::path& path, const CtReadOptions& opt) {
   return huFromFloatImage(*image, gridOf(*image), path);
 }
 
-LabelMap readLabels(const fs::path& path, const Grid& ctGrid) {
+LabelMap readLabels(const fs::path& path, const Grid& ctGrid, const LabelReadOptions& opt) {
+  requireFileOrFolder(path);
+  if (const fs::path seg = detail::findDicomSeg(path); !seg.empty()) {
+    return detail::readDicomSeg(seg, ctGrid, opt);  // on the CT grid itself, never resampled
+  }
   LabelMap m = readLabels(path);
   m.labels = resampleNearest(m.labels, ctGrid, path.string());
   return m;
@@ -715,10 +720,15 @@ LabelMap readLabels(const fs::path& path, const Grid& ctGrid) {
 LabelMap readLabels(const fs::path& path) {
   requireFileOrFolder(path);
   const Format f = formatOf(path);
+  if (!detail::findDicomSeg(path).empty()) {
+    throw InputError(path.string(), "a DICOM SEG is read onto its CT's grid; give the CT");
+  }
   if (f == Format::Dicom || f == Format::Inv3) {
     throw InputError(path.string(), std::string(formatName(f)) +
-                                        " label maps are not supported; expected NIfTI, NRRD, "
-                                        ".seg.nrrd or MetaImage (convert DICOM SEG with dcmqi)");
+                                        (f == Format::Dicom ? " folder holds no DICOM SEG file"
+                                                            : " label maps are not supported") +
+                                        "; expected DICOM SEG, NIfTI, NRRD, .seg.nrrd or "
+                                        "MetaImage");
   }
   if (f == Format::SegNrrd) {
     return readSegNrrd(path);

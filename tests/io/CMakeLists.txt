@@ -9,6 +9,14 @@ ablate_add_test(ablate_io_tests
   LABELS io)
 target_include_directories(ablate_io_tests SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
 
+# DICOM SEG out and in; DCMTK only to inspect and alter the files the engine wrote.
+find_package(DCMTK REQUIRED CONFIG)
+ablate_add_test(ablate_io_seg_tests
+  SOURCES dicom_seg_test.cpp
+  LIBS ablate::engine ${ITK_LIBRARIES} DCMTK::dcmdata
+  LABELS io)
+target_include_directories(ablate_io_seg_tests SYSTEM PRIVATE ${ITK_INCLUDE_DIRS} ${DCMTK_INCLUDE_DIRS})
+
 ablate_add_test(ablate_io_shared_tests
   SOURCES shared_ct_test.cpp
   LIBS ablate::engine

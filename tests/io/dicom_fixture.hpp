@@ -25,6 +25,7 @@ struct SeriesSpec {
   std::string birthDate = "19000101";
   std::string accession = "ACC0";
   std::string filePrefix = "slice";
+  std::string frameOfReferenceUid = "1.2.826.0.1.3680043.9.7777.2";
 };
 
 // HU of voxel (i, j) in slice s: a pattern that makes misordered slices visible.
@@ -78,6 +79,7 @@ inline void writeSeries(const std::filesystem::path& dir, const SeriesSpec& spec
     set("0020|000e", spec.seriesUid);
     set("0008|0018", spec.seriesUid + "." + std::to_string(s + 1));
     set("0020|0013", std::to_string(s + 1));
+    set("0020|0052", spec.frameOfReferenceUid);
     set("0010|0010", spec.patientName);
     set("0010|0020", spec.patientId);
     set("0010|0030", spec.birthDate);
