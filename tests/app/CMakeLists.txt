@@ -15,6 +15,15 @@ ablate_add_test(ablate_app_privacy_tests
   LABELS app)
 target_include_directories(ablate_app_privacy_tests SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
 
+# ablation.seg.dcm from a run on the shared DICOM CT with its SEG as labels (DCMTK in the test
+# only to read the written file's attributes).
+find_package(DCMTK REQUIRED CONFIG)
+ablate_add_test(ablate_app_seg_tests
+  SOURCES seg_run_test.cpp
+  LIBS ablate_app DCMTK::dcmdata
+  LABELS "app;shared-data")
+target_include_directories(ablate_app_seg_tests SYSTEM PRIVATE ${DCMTK_INCLUDE_DIRS})
+
 # libFuzzer on the scenario loader (strict JSON reader + parseScenario), built with clang by
 # the script and run beside the HID fuzz test. It links the project's static libraries, so not
 # in the sanitize build (their g++ sanitizer runtime would clash with clang's).

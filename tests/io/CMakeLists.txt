@@ -22,6 +22,12 @@ ablate_add_test(ablate_io_shared_tests
   LIBS ablate::engine
   LABELS io shared-data)
 
+ablate_add_test(ablate_io_shared_seg_tests
+  SOURCES shared_seg_test.cpp
+  LIBS ablate::engine DCMTK::dcmdata
+  LABELS io shared-data)
+target_include_directories(ablate_io_shared_seg_tests SYSTEM PRIVATE ${DCMTK_INCLUDE_DIRS})
+
 ablate_add_test(ablate_presets_tests
   SOURCES presets_test.cpp
   LIBS ablate::engine nlohmann_json::nlohmann_json
