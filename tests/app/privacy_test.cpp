@@ -1,5 +1,8 @@
 // Patient privacy end to end: a DICOM series whose patient attributes are set goes through
 // `runScenario` (with a recording); no report, log, recording, volume or image carries them.
+// The one exception is ablation.seg.dcm, a DICOM SEG that must file with the CT's own series:
+// it carries the CT's patient and study attributes with their values (io::writeDicomSeg; that
+// it carries none the CT lacks is tests/io/dicom_seg_test.cpp's).
 #include <unistd.h>
 
 #include <filesystem>
@@ -81,11 +84,18 @@ TEST(Privacy, RunOutputsCarryNoPatientAttributes) {
   for (const auto& e : fs::directory_iterator(dir / "out")) {
     ++files;
     const std::string bytes = bytesOf(e.path());
+    const bool seg = e.path().filename() == "ablation.seg.dcm";
     for (const std::string& secret :
-         {std::string("SECRETNAME"), spec.patientId, spec.birthDate, spec.accession})
-      EXPECT_EQ(bytes.find(secret), std::string::npos) << e.path() << " carries " << secret;
+         {std::string("SECRETNAME"), spec.patientId, spec.birthDate, spec.accession}) {
+      if (seg) {
+        EXPECT_NE(bytes.find(secret), std::string::npos) << e.path() << " lacks the CT's " << secret;
+      } else {
+        EXPECT_EQ(bytes.find(secret), std::string::npos) << e.path() << " carries " << secret;
+      }
+    }
   }
-  EXPECT_GE(files, 8);  // report, volumes, timeline, plot, frame, slices, recording
+  EXPECT_GE(files, 9);  // report, volumes, SEG, timeline, plot, frame, slices, recording
+  EXPECT_TRUE(fs::is_regular_file(dir / "out" / "ablation.seg.dcm"));
   for (const std::string& secret :
        {std::string("SECRETNAME"), spec.patientId, spec.birthDate, spec.accession})
     EXPECT_EQ(logs.find(secret), std::string::npos) << "summary or log carries " << secret;
