@@ -3,6 +3,7 @@
 // public header (readLabels) calls in here through io_detail; readDicomSegment is public.
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <fstream>
@@ -283,7 +284,11 @@ namespace detail {
 fs::path findDicomSeg(const fs::path& path) {
   std::error_code ec;
   if (!fs::is_directory(path, ec)) {
-    return fs::is_regular_file(path, ec) && hasPreamble(path) ? path : fs::path();
+    // A `.dcm` file is taken for DICOM even when it is cut before its preamble.
+    std::string ext = path.extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    const bool dicom = ext == ".dcm" || hasPreamble(path);
+    return fs::is_regular_file(path, ec) && dicom ? path : fs::path();
   }
   std::vector<fs::path> segs;
   for (const auto& e : fs::directory_iterator(path, ec)) {

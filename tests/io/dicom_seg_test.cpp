@@ -17,9 +17,10 @@
 
 #include "ablate/io.hpp"
 #include "dicom_fixture.hpp"
+#include "error_of.hpp"
 
 namespace fs = std::filesystem;
-using ablate::InputError;
+using ablate::testing::errorOf;
 using ablate::LabelVolume;
 
 namespace {
@@ -95,16 +96,6 @@ fs::path writeSeg(const Case& c, const std::string& name) {
                             {{"ablation zone", ablate::io::SegmentKind::AblationZone, &c.zone},
                              {"tumour", ablate::io::SegmentKind::Tumour, &c.tumour}});
   return out;
-}
-
-template <class F>
-std::string errorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
 }
 
 }  // namespace
@@ -230,7 +221,8 @@ TEST(DicomSeg, TruncatedOrCorruptFileIsAnErrorNamingIt) {
   const fs::path seg = writeSeg(c, "whole.seg.dcm");
   std::ifstream in(seg, std::ios::binary);
   const std::string bytes{std::istreambuf_iterator<char>(in), {}};
-  for (const std::size_t keep : {std::size_t(200), bytes.size() / 2, bytes.size() - 3}) {
+  for (const std::size_t keep :
+       {std::size_t(0), std::size_t(100), std::size_t(200), bytes.size() / 2, bytes.size() - 3}) {
     const fs::path cut = tmpDir() / ("cut_" + std::to_string(keep) + ".dcm");
     std::ofstream(cut, std::ios::binary).write(bytes.data(), std::streamsize(keep));
     const std::string e = errorOf([&] { (void)ablate::io::readLabels(cut, c.hu.grid()); });

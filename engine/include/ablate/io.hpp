@@ -5,8 +5,8 @@
 //
 // Formats by path: a folder is a DICOM series; `.nii`, `.nii.gz` NIfTI; `.nrrd`, `.nhdr` NRRD;
 // `.mha`, `.mhd` MetaImage; `.inv3` InVesalius project (CT only); `.seg.nrrd` 3D Slicer
-// segmentation and DICOM SEG (labels only; a file with the DICOM preamble, or a folder holding
-// one). Every bad input throws InputError naming the file and problem.
+// segmentation and DICOM SEG (labels only; a `.dcm` file or one with the DICOM preamble, or a
+// folder holding one). Every bad input throws InputError naming the file and problem.
 // Privacy: nothing read from a file's metadata (DICOM patient name, ID, birth date, accession
 // number, ...) is kept; readers return voxels and geometry only. The one exception is
 // writeDicomSeg, whose SEG copies the patient and study attributes its CT series has (and no
