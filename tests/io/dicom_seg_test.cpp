@@ -250,3 +250,19 @@ TEST(DicomSeg, FolderHoldingOneSegIsReadAndSeveralAreAnError) {
   const std::string none = errorOf([&] { (void)ablate::io::readLabels(c.ct, c.hu.grid()); });
   EXPECT_NE(none.find("holds no DICOM SEG file"), std::string::npos) << none;
 }
+
+TEST(DicomSeg, OnACtThatIsNotDicomItIsMatchedByGeometryAlone) {
+  const Case c = makeCase("ct_nifti");
+  const fs::path seg = writeSeg(c, "nifti.seg.dcm");
+  const fs::path nii = tmpDir() / "ct.nii.gz";
+  ablate::io::writeVolume(nii, c.hu);  // NIfTI keeps the geometry in float32
+  const ablate::HuVolume ct = ablate::io::readCt(nii);
+  EXPECT_EQ(ablate::io::ctFrameOfReference(nii), "");
+  const auto m = ablate::io::readLabels(seg, ct.grid(), {});
+  std::size_t n = 0;
+  for (std::size_t v = 0; v < m.labels.size(); ++v) {
+    ASSERT_EQ(m.labels[v] != 0, c.zone[v] != 0) << "voxel " << v;
+    n += m.labels[v] != 0 ? 1 : 0;
+  }
+  EXPECT_EQ(n, 19U);
+}
