@@ -9,7 +9,7 @@
 #include <dcmtk/dcmdata/dcfilefo.h>
 #include <dcmtk/dcmdata/dcitem.h>
 
-#include "ablate/io.hpp"
+#include "io_detail.hpp"
 
 namespace ablate::io::detail {
 
@@ -22,12 +22,5 @@ void quietDcmtk();
 std::unique_ptr<DcmFileFormat> loadDicom(const std::filesystem::path& file, bool headerOnly);
 // A string attribute of `item`, trimmed; "" when absent.
 std::string dicomString(DcmItem& item, const DcmTagKey& tag);
-// `path` as a DICOM SEG file: the path itself when it is a regular file with the DICOM
-// preamble, the one SEG file in it when it is a folder; "" when it is neither. InputError when
-// a folder holds several SEG files.
-std::filesystem::path findDicomSeg(const std::filesystem::path& path);
-// readLabels for a DICOM SEG file (found by findDicomSeg).
-LabelMap readDicomSeg(const std::filesystem::path& file, const Grid& ctGrid,
-                      const LabelReadOptions& opt);
 
 }  // namespace ablate::io::detail

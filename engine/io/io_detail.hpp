@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "ablate/io.hpp"
 #include "ablate/tissue.hpp"
 
 namespace ablate::io::detail {
@@ -52,6 +53,14 @@ void checkNrrdData(const std::filesystem::path& path, std::uint64_t needBytes);
 // A DICOM Part 10 file (one with "DICM" at byte 128) is not cut inside its file meta
 // information, where GDCM asserts instead of failing.
 void checkDicomMeta(const std::string& file, std::uint64_t fileBytes);
+// DICOM SEG (dicom_seg_read.cpp, DCMTK). `path` as a DICOM SEG file: the path itself when it is
+// a regular `.dcm` file or one with the DICOM preamble, the one SEG file in it when it is a
+// folder; "" when it is neither. InputError when a folder holds several SEG files.
+std::filesystem::path findDicomSeg(const std::filesystem::path& path);
+// readLabels for a DICOM SEG file (found by findDicomSeg).
+LabelMap readDicomSeg(const std::filesystem::path& file, const Grid& ctGrid,
+                      const LabelReadOptions& opt);
+
 // Each slice file of a DICOM series parses and holds Rows x Columns x samples x bits of pixel
 // data (uncompressed transfer syntaxes); the error names the file and the slice.
 void checkDicomSlices(const std::vector<std::string>& files);

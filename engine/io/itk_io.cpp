@@ -40,7 +40,6 @@
 #include "ablate/error.hpp"
 #include "ablate/io.hpp"
 #include "ablate/regular_file.hpp"
-#include "dicom_seg_detail.hpp"
 #include "io_detail.hpp"
 
 namespace ablate::io {
