@@ -9,15 +9,16 @@ target_compile_definitions(ablate_app_tests PRIVATE ABLATE_EXE="$<TARGET_FILE:ab
 # Privacy end to end: the DICOM fixture writer needs ITK/GDCM in the test itself.
 find_package(ITK REQUIRED COMPONENTS ITKIOImageBase ITKGDCM ITKIOGDCM)
 find_package(ZLIB REQUIRED)
+# DCMTK only to strip the fixture's patient attributes and read the SEG's.
+find_package(DCMTK REQUIRED CONFIG)
 ablate_add_test(ablate_app_privacy_tests
   SOURCES privacy_test.cpp
-  LIBS ablate_app ${ITK_LIBRARIES} ZLIB::ZLIB
+  LIBS ablate_app ${ITK_LIBRARIES} ZLIB::ZLIB DCMTK::dcmdata
   LABELS app)
-target_include_directories(ablate_app_privacy_tests SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
+target_include_directories(ablate_app_privacy_tests SYSTEM PRIVATE ${ITK_INCLUDE_DIRS} ${DCMTK_INCLUDE_DIRS})
 
 # ablation.seg.dcm from a run on the shared DICOM CT with its SEG as labels (DCMTK in the test
 # only to read the written file's attributes).
-find_package(DCMTK REQUIRED CONFIG)
 ablate_add_test(ablate_app_seg_tests
   SOURCES seg_run_test.cpp
   LIBS ablate_app DCMTK::dcmdata

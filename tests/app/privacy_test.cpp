@@ -1,14 +1,17 @@
 // Patient privacy end to end: a DICOM series whose patient attributes are set goes through
 // `runScenario` (with a recording); no report, log, recording, volume or image carries them.
 // The one exception is ablation.seg.dcm, a DICOM SEG that must file with the CT's own series:
-// it carries the CT's patient and study attributes with their values (io::writeDicomSeg; that
-// it carries none the CT lacks is tests/io/dicom_seg_test.cpp's).
+// it carries the CT's patient and study attributes with their values, and none the CT lacks.
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <vector>
 
+#include <dcmtk/config/osconfig.h>
+#include <dcmtk/dcmdata/dcdeftag.h>
+#include <dcmtk/dcmdata/dcfilefo.h>
 #include <gtest/gtest.h>
 #include <zlib.h>
 
@@ -46,10 +49,9 @@ std::string bytesOf(const fs::path& p) {
   }
   return s;
 }
-}  // namespace
 
-TEST(Privacy, RunOutputsCarryNoPatientAttributes) {
-  const fs::path dir = fs::temp_directory_path() / ("ablate_privacy_" + std::to_string(::getpid()));
+// A DICOM series with every patient attribute set, and a scenario planting a tumour in it.
+ablate::testing::SeriesSpec writeCase(const fs::path& dir) {
   fs::remove_all(dir);
   ablate::testing::SeriesSpec spec;
   spec.patientName = "DOE^JANE^SECRETNAME";
@@ -72,6 +74,14 @@ TEST(Privacy, RunOutputsCarryNoPatientAttributes) {
     "simulation": {"dtS": 1, "durationS": 3},
     "render": {"widthPx": 32, "framesAtS": [1]},
     "score": {"tumour": "tumour"}})";
+  return spec;
+}
+
+}  // namespace
+
+TEST(Privacy, RunOutputsCarryNoPatientAttributes) {
+  const fs::path dir = fs::temp_directory_path() / ("ablate_privacy_" + std::to_string(::getpid()));
+  const ablate::testing::SeriesSpec spec = writeCase(dir);
   std::string logs;
   ablate::app::RunOptions o;
   o.outDir = dir / "out";
@@ -99,5 +109,36 @@ TEST(Privacy, RunOutputsCarryNoPatientAttributes) {
   for (const std::string& secret :
        {std::string("SECRETNAME"), spec.patientId, spec.birthDate, spec.accession})
     EXPECT_EQ(logs.find(secret), std::string::npos) << "summary or log carries " << secret;
+  fs::remove_all(dir);
+}
+
+TEST(Privacy, SegOfACtWithoutPatientAttributesCarriesNone) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("ablate_privacy_anon_" + std::to_string(::getpid()));
+  const ablate::testing::SeriesSpec spec = writeCase(dir);
+  const std::vector<DcmTagKey> tags{DCM_PatientName, DCM_PatientID, DCM_PatientBirthDate,
+                                    DCM_AccessionNumber};
+  for (const auto& e : fs::directory_iterator(dir / "dicom")) {
+    DcmFileFormat ff;
+    ASSERT_TRUE(ff.loadFile(e.path().c_str()).good());
+    for (const DcmTagKey& t : tags) ff.getDataset()->findAndDeleteElement(t);
+    ASSERT_TRUE(ff.saveFile(e.path().c_str(), EXS_LittleEndianExplicit).good());
+  }
+  ablate::app::RunOptions o;
+  o.outDir = dir / "out";
+  (void)ablate::app::runScenario(ablate::app::parseScenario(dir / "case.json"), std::move(o));
+  const fs::path seg = dir / "out" / "ablation.seg.dcm";
+  ASSERT_TRUE(fs::is_regular_file(seg));
+  DcmFileFormat ff;
+  ASSERT_TRUE(ff.loadFile(seg.c_str()).good());
+  for (const DcmTagKey& t : tags) {
+    OFString v;
+    ff.getDataset()->findAndGetOFStringArray(t, v);  // type 2: present, without a value
+    EXPECT_TRUE(v.empty()) << DcmTag(t).getTagName() << " = " << v;
+  }
+  const std::string bytes = slurp(seg);
+  for (const std::string& secret :
+       {std::string("SECRETNAME"), spec.patientId, spec.birthDate, spec.accession})
+    EXPECT_EQ(bytes.find(secret), std::string::npos) << seg << " carries " << secret;
   fs::remove_all(dir);
 }
