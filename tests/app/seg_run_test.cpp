@@ -25,7 +25,7 @@ using ablate::testing::sharedPath;
 namespace {
 
 fs::path scratch(const std::string& name) {
-  const fs::path d =
+  fs::path d =
       fs::temp_directory_path() / ("ablate_seg_run_" + std::to_string(::getpid())) / name;
   fs::remove_all(d);
   fs::create_directories(d);

@@ -27,7 +27,7 @@ namespace {
 
 fs::path tmpDir() {
   static const fs::path d = [] {
-    const fs::path p = fs::temp_directory_path() / ("ablate_seg_" + std::to_string(::getpid()));
+    fs::path p = fs::temp_directory_path() / ("ablate_seg_" + std::to_string(::getpid()));
     fs::remove_all(p);
     fs::create_directories(p);
     return p;
@@ -91,7 +91,7 @@ Case makeCase(const std::string& name, const ablate::testing::SeriesSpec& spec =
 }
 
 fs::path writeSeg(const Case& c, const std::string& name) {
-  const fs::path out = tmpDir() / name;
+  fs::path out = tmpDir() / name;
   ablate::io::writeDicomSeg(out, c.ct, {},
                             {{"ablation zone", ablate::io::SegmentKind::AblationZone, &c.zone},
                              {"tumour", ablate::io::SegmentKind::Tumour, &c.tumour}});

@@ -44,7 +44,7 @@ TEST(SharedSeg, DcmqiLiverSegReadsOntoItsCtWithTheFileOwnBitCount) {
   EXPECT_EQ(seg.names.at(1), "Liver");
   std::size_t liver = 0;
   for (std::size_t i = 0; i < seg.labels.size(); ++i) liver += seg.labels[i] == 1 ? 1 : 0;
-  EXPECT_EQ(liver, rawSetBits(dir + "/liver.dcm", 3U * 512U * 512U));
+  EXPECT_EQ(liver, rawSetBits(dir + "/liver.dcm", std::size_t(3) * 512 * 512));
   EXPECT_EQ(liver, 107098U);  // 36233 + 35645 + 35220 on the three frames
   // dcmqi's NRRD export of the same segmentation, on the same grid: voxel for voxel.
   const auto nrrd = ablate::io::readLabels(dir + "/liver_seg.nrrd", ct.grid());
