@@ -206,7 +206,7 @@ TEST(DicomSeg, GeometryMismatchNamesTheFileAndWhatDiffers) {
   vs.back().spec.zMm = {1.0, 3.0, 5.0, 7.0, 9.0, 11.0};
   for (const Variant& v : vs) {
     const ablate::HuVolume other = ablate::io::readCt([&] {
-      const fs::path d = tmpDir() / (std::string("ct_geo_") + v.name);
+      fs::path d = tmpDir() / (std::string("ct_geo_") + v.name);
       ablate::testing::writeSeries(d, v.spec);
       return d;
     }());
