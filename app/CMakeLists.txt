@@ -11,6 +11,7 @@ add_library(ablate_app STATIC
   case.cpp
   stepper.cpp
   thermal.cpp
+  needle_session.cpp
   session.cpp
   report.cpp
   outputs.cpp

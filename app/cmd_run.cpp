@@ -4,6 +4,7 @@
 
 #include "commands.hpp"
 #include "scenario.hpp"
+#include "needle_session.hpp"
 #include "session.hpp"
 
 namespace ablate::app {
@@ -74,6 +75,7 @@ CommandRunner registerValidate(CLI::App& app) {
     const Scenario s = parseScenario(*file);
     // Loading the case checks label names against the volume's labels and the tissue rules.
     const Case c = loadCase(s);
+    (void)makeNeedleTrack(s, c);  // needle.skinLabel and score.critical against the labels
     std::cout << *file << ": ok (" << c.ct.grid().size.x << "x" << c.ct.grid().size.y << "x"
               << c.ct.grid().size.z << " voxels, " << c.rules.table.tissues.size() << " tissues, "
               << c.labelNames.size() << " labels)\n";

@@ -5,6 +5,7 @@
 #include <map>
 #include <sstream>
 
+#include "needle_session.hpp"
 #include "session.hpp"
 #include "thermal.hpp"
 
@@ -119,6 +120,9 @@ json reportJson(const Session& session, const Score& score, const RunTiming& tim
   if (const ThermalCoupling* thermal = session.stepper().thermal()) {
     report["thermal"] = thermalJson(*thermal);
   }
+  if (const NeedleTrack* needle = session.stepper().needle()) {
+    report["needle"] = needleJson(needle->report());
+  }
   report["device"] = {{"name", session.stepper().deviceName()}, {"events", session.events()}};
   report["simulation"] = {
       {"dtS", s.dtS}, {"durationS", session.endS()}, {"raySteps", l.raySteps}};
@@ -185,6 +189,15 @@ std::string summaryText(const Session& session, const Score& score, int threads,
                   "  bioheat    max %.1f degC, %.1f J delivered of %.1f requested, %llu roll-offs\n",
                   thermal->solver().maxTemperatureC(), t.deliveredJ, t.requestedJ,
                   static_cast<unsigned long long>(t.rollOffs));
+    sum << line;
+  }
+  if (const NeedleTrack* needle = session.stepper().needle()) {
+    const NeedleReport n = needle->report();
+    std::snprintf(line, sizeof line,
+                  "  needle     %d insertions (%d repositionings), track %.1f mm, %d critical "
+                  "punctures, %d control scans (DLP %.1f mGy cm)\n",
+                  n.insertions, n.repositionings, n.trackLengthMm, n.criticalPunctures,
+                  n.controlScans, n.doseLengthProductMGyCm);
     sum << line;
   }
   sum << "  state hash " << hexHash(session.stepper().stateHash()) << "\n";

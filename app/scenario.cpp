@@ -1,6 +1,7 @@
 #include "scenario.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 
 #include "ablate/devices/scripted.hpp"
@@ -442,6 +443,53 @@ void parseScore(JsonObject o, Scenario& s) {
   o.finish();
 }
 
+void parseNeedle(JsonObject o, Scenario& s) {
+  NeedleSpec n;
+  NeedleSettings& ns = n.settings;
+  ns.constrained = o.boolean("constrained", true);
+  ns.lateralToleranceMm = o.number("lateralToleranceMm", 2.0, 0.0, 1e4, true);
+  ns.maxPivotDeg = o.number("maxPivotDeg", 20.0, 0.0, 90.0);
+  if (o.has("skinHu") && o.has("skinLabel")) {
+    o.fail("skinLabel", "give exactly one of skinHu and skinLabel");
+  }
+  if (o.has("skinLabel")) {
+    ns.skinHu.reset();
+    ns.skinLabel = o.string("skinLabel");
+    if (ns.skinLabel.empty()) {
+      o.fail("skinLabel", "expected a label name");
+    }
+  } else {
+    ns.skinHu = o.number("skinHu", -300.0, -1e5, 1e5);
+  }
+  ns.lookAheadMm = o.number("lookAheadMm", 20.0, 0.0, 1e4);
+  ns.ctdiVolMGy = o.number("ctdiVolMGy", 7.7, 0.0, 1e4);
+  ns.scanSlices = o.integer("scanSlices", 4, 1, 4096);
+  ns.scanSliceThicknessMm = o.number("scanSliceThicknessMm", 2.5, 0.0, 1e3, true);
+  const double mask = o.number("scanButtonMask", 0.0, 0.0, double(kScanRequestBit - 1U));
+  if (mask != std::floor(mask)) {
+    o.fail("scanButtonMask", "expected an integer bit mask");
+  }
+  ns.scanButtonMask = std::uint32_t(mask) | kScanRequestBit;
+  if (o.has("scansAtS")) {
+    n.scansAtS = o.numbers("scansAtS");
+    for (std::size_t i = 0; i < n.scansAtS.size(); ++i) {
+      if (n.scansAtS[i] < 0.0) {
+        o.fail("scansAtS", "times must be >= 0 s");
+      }
+      if (i > 0 && !(n.scansAtS[i] > n.scansAtS[i - 1])) {
+        o.fail("scansAtS", "times must increase");
+      }
+    }
+  }
+  o.finish();
+  try {
+    ns.validate("needle");
+  } catch (const InputError& e) {
+    throw InputError(fileLabel(s.file) + ": " + e.where(), e.problem());
+  }
+  s.needle = std::move(n);
+}
+
 }  // namespace
 
 Scenario parseScenario(const fs::path& file) {
@@ -484,6 +532,9 @@ Scenario parseScenario(const nlohmann::json& json, const fs::path& file) {
   }
   if (root.has("score")) {
     parseScore(root.object("score"), s);
+  }
+  if (root.has("needle")) {
+    parseNeedle(root.object("needle"), s);
   }
   root.finish();
   return s;

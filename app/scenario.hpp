@@ -15,6 +15,7 @@
 #include "ablate/bioheat.hpp"
 #include "ablate/deposition.hpp"
 #include "ablate/error.hpp"
+#include "ablate/needle.hpp"
 #include "ablate/render.hpp"
 
 namespace ablate::app {
@@ -120,6 +121,16 @@ struct ScoreSpec {
   double marginMm = 5.0;
 };
 
+// needle: the tool as a rigid needle (ablate/needle.hpp); absent: today's free pose.
+struct NeedleSpec {
+  NeedleSettings settings;  // scanButtonMask holds the file's mask | kScanRequestBit
+  std::vector<double> scansAtS;  // control scans a script requests, s (increasing)
+};
+
+// The ToolState.buttons bit the app sets to request a control scan (a script's scansAtS, the
+// viewer's key); above any bit a HID device reports, and recorded with the stream.
+inline constexpr std::uint32_t kScanRequestBit = 1U << 31;
+
 struct Scenario {
   std::filesystem::path file;
   std::string name;
@@ -139,6 +150,7 @@ struct Scenario {
   double durationS = 60.0;
   RenderSpec render;
   ScoreSpec score;
+  std::optional<NeedleSpec> needle;
   // Maps a point or direction given in the scenario's space to LPS world coordinates.
   [[nodiscard]] glm::dvec3 toWorld(const std::array<double, 3>& p) const;
 };

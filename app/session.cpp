@@ -7,6 +7,7 @@
 #include "ablate/devices/recording.hpp"
 #include "ablate/devices/scripted.hpp"
 #include "ablate/scoring.hpp"
+#include "needle_session.hpp"
 
 namespace ablate::app {
 namespace fs = std::filesystem;
@@ -70,9 +71,12 @@ std::int64_t stepCount(const Scenario& s, const std::optional<double>& durationS
 
 // The session's device: the override, a replayed recording, or the scenario's own; then the
 // recorder around it. `edits` receives the tissue edits a replayed recording holds.
+// With a `needle` key a device that is not a replay gets the scan requests (scansAtS, the
+// viewer's key) as a button bit, inside the recorder, so a recording holds them.
 std::unique_ptr<devices::ToolDevice> openDevice(const Scenario& s, SessionOptions& o,
                                                 std::vector<devices::TissueEdit>& edits,
-                                                devices::RecordingDevice*& recorder) {
+                                                devices::RecordingDevice*& recorder,
+                                                ScanRequestDevice*& scans) {
   std::unique_ptr<devices::ToolDevice> dev;
   if (o.device) {
     dev = std::move(o.device);
@@ -89,6 +93,13 @@ std::unique_ptr<devices::ToolDevice> openDevice(const Scenario& s, SessionOption
     } else {
       dev = makeDevice(s);
     }
+  }
+  const bool replayed = o.replay.has_value() ||
+                        (!o.device && s.device.type == DeviceType::Recording);
+  if (s.needle && !replayed) {
+    auto wrapped = std::make_unique<ScanRequestDevice>(std::move(dev), s.needle->scansAtS);
+    scans = wrapped.get();  // owned by the stepper with the device it wraps
+    dev = std::move(wrapped);
   }
   if (o.recordTo) {
     if (o.recordTo->has_parent_path()) {
@@ -107,7 +118,7 @@ Session::Session(const Scenario& scenario, SessionOptions o)
     : s_(scenario), c_(loadCase(scenario)), steps_(stepCount(scenario, o.durationS)) {
   std::vector<devices::TissueEdit> edits;
   devices::RecordingDevice* recorder = nullptr;
-  std::unique_ptr<devices::ToolDevice> dev = openDevice(s_, o, edits, recorder);
+  std::unique_ptr<devices::ToolDevice> dev = openDevice(s_, o, edits, recorder, scans_);
   stepper_.emplace(s_, c_, std::move(dev), o.threads,
                    [this, log = std::move(o.log)](const std::string& m) {
                      events_.push_back(m);
@@ -119,6 +130,14 @@ Session::Session(const Scenario& scenario, SessionOptions o)
   if (recorder != nullptr) {
     stepper_->setTissueEditSink([recorder](const devices::TissueEdit& e) { recorder->record(e); });
   }
+}
+
+bool Session::requestScan() {
+  if (scans_ == nullptr) {
+    return false;
+  }
+  scans_->request();
+  return true;
 }
 
 render::RenderSettings Session::renderSettings(int widthPx, int heightPx) const {

@@ -25,6 +25,8 @@
 
 namespace ablate::app {
 
+class ScanRequestDevice;
+
 // The device a scenario names, behind nothing (no safety wrapper).
 [[nodiscard]] std::unique_ptr<devices::ToolDevice> makeDevice(const Scenario& scenario);
 // A live HID device (device.type "hid"): device.path, or the first pen, 6-DOF or pedal found.
@@ -59,6 +61,9 @@ class Session {
   [[nodiscard]] const AblationState& state() const { return stepper_->state(); }
   [[nodiscard]] std::int64_t stepsTotal() const { return steps_; }  // of dtS each
   [[nodiscard]] double endS() const { return double(steps_) * s_.dtS; }
+  // Requests a control scan at the next step (the viewer's key); false when the session has
+  // no `needle` key or replays a recording (whose scans are in the stream). Any thread.
+  bool requestScan();
   // Safety events so far ("t=1.000 s: energy off: ..."), written by the thread that steps.
   [[nodiscard]] const std::vector<std::string>& events() const { return events_; }
 
@@ -77,6 +82,7 @@ class Session {
   Case c_;
   std::int64_t steps_ = 0;
   std::vector<std::string> events_;
+  ScanRequestDevice* scans_ = nullptr;  // inside the stepper's device chain, or null
   std::optional<SessionStepper> stepper_;
   mutable std::optional<std::vector<std::uint8_t>> margin_;  // tumour ∪ margin shell
 };

@@ -3,6 +3,8 @@
 #include <chrono>
 #include <cstdio>
 
+#include "needle_session.hpp"
+
 namespace ablate::app {
 
 ZoneCounter::ZoneCounter(const AblationState& st, const LabelVolume& labels, int tumourLabel)
@@ -63,7 +65,8 @@ SessionStepper::SessionStepper(const Scenario& s, const Case& c,
       ds_(s.deposition),
       beam_(s.beam),
       dtS_(s.dtS),
-      zone_(state_, c.labels, c.tumourLabel) {
+      zone_(state_, c.labels, c.tumourLabel),
+      needle_(makeNeedleTrack(s, c)) {
   ds_.threads = threads;
   if (s.physics.model == PhysicsModel::Bioheat) {
     thermal_.emplace(s, c, threads);
@@ -106,6 +109,12 @@ SessionStepper::Step SessionStepper::step() {
     applyEdit(scheduled_[nextScheduled_++]);
   }
   out.sample = device_.poll(t);
+  if (needle_) {
+    NeedleUpdate u = atField(s_, "needle", [&] { return needle_->update(out.sample.state); });
+    out.sample.state = u.tool;
+    out.needleEvents = std::move(u.events);
+    out.criticalAhead = std::move(u.ahead);
+  }
   out.energyOn = out.sample.state.energyOn && out.sample.state.powerW > 0.0;
   if (thermal_) {
     const auto d0 = std::chrono::steady_clock::now();

@@ -13,6 +13,7 @@
 #include "ablate/devices/device.hpp"
 #include "ablate/devices/recording.hpp"
 #include "ablate/devices/safety.hpp"
+#include "ablate/needle.hpp"
 #include "case.hpp"
 #include "scenario.hpp"
 #include "thermal.hpp"
@@ -50,6 +51,9 @@ class SessionStepper {
     double depositMs = 0.0;  // deposition (energy model) or heat solve (bioheat), ms
     double requestedPowerW = 0.0;  // what the device asked for in this step
     double deliveredPowerW = 0.0;  // what reached tissue (bioheat: less after a roll-off)
+    // With a `needle` key: sample.state is the constrained pose; what the track saw happen.
+    std::vector<NeedleEvent> needleEvents;
+    std::optional<CriticalAhead> criticalAhead;  // the planned-track warning
   };
   // `log` receives safety events ("t=1.000 s: energy off: ...").
   SessionStepper(const Scenario& s, const Case& c, std::unique_ptr<devices::ToolDevice> device,
@@ -62,6 +66,8 @@ class SessionStepper {
   [[nodiscard]] const ZoneCounter& zone() const { return zone_; }
   // The bioheat tier (physics.model "bioheat"), or null under the energy model.
   [[nodiscard]] const ThermalCoupling* thermal() const { return thermal_ ? &*thermal_ : nullptr; }
+  // The needle track (scenario key `needle`), or null: the device's pose drives the beam.
+  [[nodiscard]] const NeedleTrack* needle() const { return needle_ ? &*needle_ : nullptr; }
   // report.json's stateHash: the energy state's; under bioheat combined with the solver's.
   [[nodiscard]] std::uint64_t stateHash() const;
   [[nodiscard]] double coverage() const;  // ablated tumour voxels / tumour voxels (0: none)
@@ -92,6 +98,7 @@ class SessionStepper {
   std::int64_t k_ = 0;
   ZoneCounter zone_;
   std::optional<ThermalCoupling> thermal_;
+  std::optional<NeedleTrack> needle_;
   std::size_t tumourVoxels_ = 0;
   std::vector<devices::TissueEdit> scheduled_;
   std::size_t nextScheduled_ = 0;
