@@ -305,3 +305,56 @@ TEST(Outcome, HeadStripTakesSoftTissueAndLeavesBone) {
   EXPECT_GT(soft, 0U);
   EXPECT_EQ(bone, 0U);
 }
+
+// CT-guided liver case on the real TotalSegmentator crop: a 14 mm lesion behind the portal vein.
+// The scripted trainee advances 60 mm along the straight anterior path, scans, withdraws and
+// re-enters 16 mm cranially with an 8° tilt: two skin entries, no re-insertion in the body,
+// no critical structure punctured, the track through liver into the tumour (its diameter,
+// 14 mm, within a voxel), two scans of 4 × 2.5 mm at 7.7 mGy (2 × 7.7 mGy·cm), energy from
+// 126 s. The same case entered straight punctures the portal vein (next test).
+TEST(Outcome, CtGuidedLiverReangledTrackSparesThePortalVein) {
+  ABLATE_REQUIRE_SHARED("data/ct/totalseg-abdomen-3mm");
+  const Outcome& o = outcome("ct-guided-liver.json");
+  const json& n = o.report.at("needle");
+  EXPECT_EQ(n.at("insertions"), 2);
+  EXPECT_EQ(n.at("repositionings"), 0);
+  EXPECT_EQ(n.at("criticalPunctures"), 0);
+  EXPECT_FALSE(n.at("structuresCrossed").contains("portal_vein"));
+  EXPECT_NEAR(n.at("structuresCrossed").at("tumour").get<double>(), 14.0, 3.0);
+  EXPECT_GT(n.at("structuresCrossed").at("liver").get<double>(), 60.0);
+  EXPECT_EQ(n.at("controlScans"), 2);
+  EXPECT_NEAR(n.at("doseLengthProductMGyCm").get<double>(), 2 * 7.7 * 4 * 2.5 / 10.0, 1e-9);
+  EXPECT_DOUBLE_EQ(n.at("timeToFirstEnergyS").get<double>(), 126.0);
+  const json& score = o.report.at("score");
+  // 60 W for 360 s into a 1.4 mL lesion (measured: coverage 1.0, 6.9 mL ablated).
+  EXPECT_GT(score.at("coverage").get<double>(), 0.95);
+  for (const char* vessel : {"portal_vein", "inferior_vena_cava", "aorta"})
+    EXPECT_EQ(score.at("structures").at(vessel).at("ablatedMl").get<double>(), 0.0) << vessel;
+}
+
+TEST(Outcome, CtGuidedLiverStraightPathPuncturesThePortalVein) {
+  ABLATE_REQUIRE_SHARED("data/ct/totalseg-abdomen-3mm");
+  json s = json::parse(std::ifstream(scenarioFile("ct-guided-liver.json")));
+  for (const char* key : {"volume", "labels"})
+    s[key]["path"] = (scenarioFile("") / s[key]["path"].get<std::string>()).string();
+  // From outside the skin straight along +y (LPS: anterior to posterior) to 10 mm past the
+  // lesion centre, no energy.
+  const json& first = s["device"]["keyframes"][0];
+  s["device"]["keyframes"] = json::array(
+      {first, {{"timeS", 60}, {"tipMm", {-35.04, -160.32, 160.3}}, {"direction", {0, 1, 0}},
+               {"energyOn", false}, {"powerW", 0}}});
+  s["simulation"]["durationS"] = 72;
+  const fs::path file = fs::temp_directory_path() /
+                        ("ablate_outcome_straight_" + std::to_string(::getpid()) + ".json");
+  std::ofstream(file) << s.dump();
+  RunOptions ro;
+  ro.writeOutputs = false;
+  const json n = runScenario(parseScenario(file), std::move(ro)).report.at("needle");
+  fs::remove(file);
+  EXPECT_EQ(n.at("insertions"), 1);
+  EXPECT_EQ(n.at("criticalPunctures"), 1);
+  ASSERT_EQ(n.at("punctures").size(), 1u);
+  EXPECT_EQ(n.at("punctures")[0].at("structure"), "portal_vein");
+  // The vein lies 14 to 23 mm in front of the lesion centre on this line (the labels' voxels).
+  EXPECT_GT(n.at("structuresCrossed").at("portal_vein").get<double>(), 3.0);
+}

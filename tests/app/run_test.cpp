@@ -100,6 +100,13 @@ TEST(Run, EveryLibraryScenarioProducesACompleteReport) {
         ADD_FAILURE() << "data/Cranium.inv3 missing: run cmake/setup-debian.sh";
       continue;
     }
+    if (const json j = json::parse(std::ifstream(e.path()));
+        j.at("volume").contains("path") &&
+        !fs::exists(e.path().parent_path() / j["volume"]["path"].get<std::string>())) {
+      if (ablate::testing::sharedDataRequired())
+        ADD_FAILURE() << e.path().filename() << ": its CT is missing (../shared/data)";
+      continue;  // a library case on the shared data, in a clone without it
+    }
     SCOPED_TRACE(e.path().filename().string());
     const fs::path out = tempDir(e.path().stem().string());
     const RunResult r = runSmall(e.path(), out);
@@ -113,7 +120,20 @@ TEST(Run, EveryLibraryScenarioProducesACompleteReport) {
     } else {
       EXPECT_EQ(r.report.at("physics").at("model"), "energy");
       EXPECT_FALSE(r.report.contains("thermal"));
-      EXPECT_GT(r.report.at("energy").at("absorbedJ").get<double>(), 0.0);
+      // A needle case places the needle first: no energy in the first steps.
+      const bool placing = r.report.contains("needle") &&
+                           r.report["needle"].at("timeToFirstEnergyS").is_null();
+      if (placing) {
+        EXPECT_EQ(r.report.at("energy").at("emittedJ").get<double>(), 0.0);
+      } else {
+        EXPECT_GT(r.report.at("energy").at("absorbedJ").get<double>(), 0.0);
+      }
+    }
+    if (r.report.contains("needle")) {
+      for (const char* k : {"entryMm", "insertions", "repositionings", "trackLengthMm",
+                            "structuresCrossed", "criticalPunctures", "controlScans",
+                            "doseLengthProductMGyCm", "timeToFirstEnergyS"})
+        EXPECT_TRUE(r.report["needle"].contains(k)) << "needle." << k;
     }
     for (const char* f :
          {"report.json", "ablation.nrrd", "energy.nrrd", "timeline.csv", "timeline.png"})

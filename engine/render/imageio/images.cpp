@@ -88,6 +88,9 @@ bool drawLabels(render::Image& image, const std::vector<render::SliceLabel>& lab
   OIIO::ImageBuf buf = toBuf(image);
   const float dark[3] = {0.0F, 0.0F, 0.0F};
   for (const render::SliceLabel& l : labels) {
+    if (l.yPx >= image.height || l.xPx >= image.width) {
+      continue;  // below or right of a short image (a legend longer than it): render_text aborts
+    }
     const int baseline = l.yPx + (textPx * 4) / 5;  // render_text places the baseline
     for (int d = 0; d < 4; ++d) {  // outline: the text offset by one pixel each way, dark
       const int dx = d == 0 ? -1 : (d == 1 ? 1 : 0);
