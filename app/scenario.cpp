@@ -386,6 +386,8 @@ void parseRender(JsonObject o, Scenario& s) {
   r.levelHu = o.number("levelHu", 40.0, -1e5, 1e5);
   r.gradientMix = o.boolean("gradientMix", true);
   r.charring = o.boolean("charring", true);
+  r.guidance = o.choice<Guidance>("guidance", {{"live", Guidance::Live}, {"ct", Guidance::Ct}},
+                                  Guidance::Live);
   if (o.has("camera")) {
     JsonObject c = o.object("camera");
     CameraSpec& cam = r.camera;
@@ -535,6 +537,9 @@ Scenario parseScenario(const nlohmann::json& json, const fs::path& file) {
   }
   if (root.has("needle")) {
     parseNeedle(root.object("needle"), s);
+  }
+  if (s.render.guidance == Guidance::Ct && !s.needle) {
+    throw InputError(where(s, "render.guidance"), "\"ct\" needs a needle key (its control scans)");
   }
   root.finish();
   return s;

@@ -28,6 +28,7 @@ enum class DeviceType { Scripted, Recording, Hid };            // "scripted", "r
 enum class TransferPreset { Opaque, SemiTransparent };         // "opaque", "semi-transparent"
 enum class PhysicsModel { Energy, Bioheat };                   // "energy", "bioheat"
 enum class DamageModel { Arrhenius, Cem43 };                   // "arrhenius", "cem43"
+enum class Guidance { Live, Ct };                              // "live", "ct"
 
 // physics: which model turns the tool's power into an ablation zone. "energy" (the default,
 // also for files without the key) is the paper's energy-threshold model; "bioheat" solves
@@ -113,6 +114,9 @@ struct RenderSpec {
   double levelHu = 40.0;
   bool gradientMix = true;
   bool charring = true;
+  // The viewer's slices: "live" follow the tip; "ct" (needs a `needle` key) show only the slab
+  // of the last control scan, and the 3D view is off.
+  Guidance guidance = Guidance::Live;
 };
 
 struct ScoreSpec {

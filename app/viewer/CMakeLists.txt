@@ -67,6 +67,7 @@ file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/raycast_frag.hpp
 
 add_library(ablate_viewer STATIC
   live_session.cpp
+  ct_guidance.cpp
   gpu_raycaster.cpp
   viewer.cpp
   viewer_ui.cpp

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "ablate/scoring.hpp"
+#include "ct_guidance.hpp"
 
 namespace ablate::viewer {
 
@@ -245,6 +246,10 @@ void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool with
   s.deviceName = stepper_.deviceName();
   s.tissues = stepper_.state().tissues().tissues;
   s.tissueEditsApplied = editsApplied_;
+  s.ctGuided = s_.render.guidance == app::Guidance::Ct;
+  if (const NeedleTrack* needle = stepper_.needle()) {
+    s.needle = needle->report();
+  }
   if (withScore) {
     s.score = app::scoreJson(s_, app::scoreState(s_, c_, stepper_.state()));
     s.scoreAtS = s.timeS;
@@ -255,9 +260,11 @@ void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool with
     s.tool = step->sample.state;
     s.deviceStatus = step->sample.status;
     s.energyOn = step->energyOn;
+    s.criticalAhead = step->criticalAhead;
   } else {
     s.tool = status_.tool;
     s.deviceStatus = status_.deviceStatus;
+    s.criticalAhead = status_.criticalAhead;
   }
   if (!withScore) {
     s.score = status_.score;
@@ -275,6 +282,18 @@ void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool with
 
 void LiveSession::renderSlices(const ToolState& tool) {
   std::array<render::Image, 3> imgs = session_.slices(tool.tipMm);
+  if (const NeedleTrack* needle = stepper_.needle(); needle != nullptr && needle->pose().inserted) {
+    drawTrack(imgs, c_.ct.grid(), needle->pose().entryMm, needle->pose().tipMm);
+  }
+  const std::lock_guard lock(mu_);
+  slices_ = std::move(imgs);
+  ++slicesVersion_;
+}
+
+void LiveSession::renderScan() {
+  const NeedleTrack* needle = stepper_.needle();
+  std::array<render::Image, 3> imgs =
+      scanSlices(session_, needle->lastScan(), std::optional<NeedlePose>(needle->pose()));
   const std::lock_guard lock(mu_);
   slices_ = std::move(imgs);
   ++slicesVersion_;
@@ -286,8 +305,13 @@ void LiveSession::run() {
   std::int64_t pacedFrom = 0;
   auto lastSlices = Clock::now() - std::chrono::seconds(1);
   publishStatus(nullptr, false);
+  const bool ctGuided = s_.render.guidance == app::Guidance::Ct;
   if (opt_.slices) {
-    renderSlices(ToolState{});
+    if (ctGuided) {
+      renderScan();  // blank until the first control scan
+    } else {
+      renderSlices(ToolState{});
+    }
   }
   while (true) {
     bool score = false;
@@ -350,7 +374,16 @@ void LiveSession::run() {
       finished_ = true;
     }
     publishStatus(&step, score || last);
-    if (opt_.slices && (last || Clock::now() - lastSlices > std::chrono::milliseconds(100))) {
+    const bool scanned = std::any_of(step.needleEvents.begin(), step.needleEvents.end(),
+                                     [](const NeedleEvent& e) {
+                                       return e.kind == NeedleEventKind::ControlScan;
+                                     });
+    if (ctGuided) {
+      if (opt_.slices && scanned) {
+        renderScan();  // the slices change only when a scan is acquired
+      }
+    } else if (opt_.slices &&
+               (last || Clock::now() - lastSlices > std::chrono::milliseconds(100))) {
       renderSlices(step.sample.state);
       lastSlices = Clock::now();
     }

@@ -62,6 +62,10 @@ struct LiveStatus {
   std::vector<Tissue> tissues;
   // setTissueResponse edits applied so far (replayed ones are not counted).
   std::uint64_t tissueEditsApplied = 0;
+  // With a `needle` key: the report's counts so far and the planned-track warning.
+  std::optional<NeedleReport> needle;
+  std::optional<CriticalAhead> criticalAhead;
+  bool ctGuided = false;  // render.guidance "ct": the slices are the last control scan's
 };
 
 struct LiveOptions {
@@ -106,6 +110,7 @@ class LiveSession {
   void publishChanged();
   void publishStatus(const app::SessionStepper::Step* step, bool withScore);
   void renderSlices(const ToolState& tool);
+  void renderScan();  // CT-guided: the last control scan's slab
 
   app::Session& session_;
   const app::Scenario& s_;

@@ -233,6 +233,10 @@ void Viewer::onKey(int key, int action, int mods) {
     session_->setPaused(ui_->paused);
     return;
   }
+  if (action == GLFW_PRESS && key == GLFW_KEY_C) {
+    (void)setup_->requestScan();  // a control scan at the next step (recorded); needle only
+    return;
+  }
   if (action == GLFW_PRESS && key == GLFW_KEY_ESCAPE) {
     glfwSetWindowShouldClose(window_, GLFW_TRUE);
     return;
@@ -371,7 +375,11 @@ bool Viewer::frame() {
     return false;
   }
   gpu_->uploadBricks(session_->takeBricks());
-  gpu_->render(camera_, settings_, overlays_);
+  // CT-guided: the trainee sees the control scans' slices only; the 3D view is off.
+  const bool view3d = scenario_.render.guidance != app::Guidance::Ct;
+  if (view3d) {
+    gpu_->render(camera_, settings_, overlays_);
+  }
   int fbW = 0, fbH = 0;
   glfwGetFramebufferSize(window_, &fbW, &fbH);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
@@ -379,11 +387,13 @@ bool Viewer::frame() {
   glClearColor(0.08F, 0.08F, 0.1F, 1.0F);
   glClear(GL_COLOR_BUFFER_BIT);
   // The volume view in the window's top-left corner (GL rows run bottom-up in both).
-  glBindFramebuffer(GL_READ_FRAMEBUFFER, gpu_->framebuffer());
-  glBlitFramebuffer(0, 0, opt_.viewPx, opt_.viewPx, 0, fbH - opt_.viewPx, opt_.viewPx, fbH, GL_COLOR_BUFFER_BIT,
-                    GL_NEAREST);
-  glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
-  drawTool();
+  if (view3d) {
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, gpu_->framebuffer());
+    glBlitFramebuffer(0, 0, opt_.viewPx, opt_.viewPx, 0, fbH - opt_.viewPx, opt_.viewPx, fbH,
+                      GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+    drawTool();
+  }
   if (opt_.ui) {
     drawUi();
   }

@@ -89,6 +89,7 @@ class Viewer {
   void drawUi();  // the panels and slice views (viewer_ui.cpp)
   void drawScorePanel(const LiveStatus& st);
   void drawDevicePanel(const LiveStatus& st);
+  void drawNeedlePanel(const LiveStatus& st);
   void drawTransferPanel();
   void drawTissuePanel(const LiveStatus& st);
   void drawBeamPanel();

@@ -56,6 +56,7 @@ void Viewer::drawUi() {
 
   drawScorePanel(st);
   drawDevicePanel(st);
+  drawNeedlePanel(st);
   drawTransferPanel();
   drawTissuePanel(st);
   drawBeamPanel();
@@ -250,11 +251,30 @@ void Viewer::drawBeamPanel() {
   }
 }
 
+void Viewer::drawNeedlePanel(const LiveStatus& st) {
+  if (!st.needle || !ImGui::CollapsingHeader("Needle", ImGuiTreeNodeFlags_DefaultOpen)) {
+    return;
+  }
+  const NeedleReport& n = *st.needle;
+  if (st.criticalAhead) {
+    ImGui::TextColored(ImVec4(1.0F, 0.3F, 0.2F, 1.0F), "WARNING: %s %.1f mm ahead on the track",
+                       st.criticalAhead->structure.c_str(), st.criticalAhead->distanceMm);
+  }
+  ImGui::Text("insertions %d (repositionings %d)   track %.1f mm", n.insertions,
+              n.repositionings, n.trackLengthMm);
+  ImGui::Text("critical punctures %d", n.criticalPunctures);
+  for (const auto& [name, lengthMm] : n.structuresCrossed) {
+    ImGui::Text("  %-16s %.1f mm", name.c_str(), lengthMm);
+  }
+  ImGui::Text("control scans %d   DLP %.1f mGy cm%s", n.controlScans, n.doseLengthProductMGyCm,
+              st.ctGuided ? "   (CT-guided: C scans)" : "");
+}
+
 void Viewer::drawKeysPanel() {
   if (ImGui::CollapsingHeader("Keys")) {
     ImGui::TextWrapped(
         "[ / ]: opacity ramp down / up the density. Wheel: opacity x1.25 per notch. Left drag: orbit. "
-        "P: pause. Esc: close. With --keyboard: A/D, W/S, Q/E move the tip 1 mm (Shift: 5 mm) along "
+        "P: pause. C: control scan (needle). Esc: close. With --keyboard: A/D, W/S, Q/E move the tip 1 mm (Shift: 5 mm) along "
         "x, y, z; arrows tilt 5 deg; Space held: energy; +/-: power 5 W.");
   }
 }

@@ -308,6 +308,16 @@ TEST(NeedleRun, ValidateNamesTheNeedleField) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("needle.maxPivot"), std::string::npos) << e.what();
   }
+  json guided = baseScenario(script(straightIn(-20.0)), nullptr);
+  guided["render"]["guidance"] = "ct";
+  try {
+    (void)parseScenario(writeScenario(dir, guided));
+    ADD_FAILURE() << "CT guidance without a needle accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("render.guidance"), std::string::npos) << e.what();
+  }
+  guided["needle"] = constrained();
+  EXPECT_EQ(parseScenario(writeScenario(dir, guided)).render.guidance, Guidance::Ct);
   // A skin label the case lacks: `ablate validate` loads the case and names the field.
   json label = baseScenario(script(straightIn(-20.0)), {{"skinLabel", "skin"}});
   const fs::path lf = writeScenario(dir, label, "label.json");

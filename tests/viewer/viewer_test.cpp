@@ -399,3 +399,82 @@ TEST(Viewer, TissueEditAfterTheRunReDerivesTheFrame) {
   EXPECT_GT(compare(before, after, 0.05).fractionOver, 0.005);  // the ablated zone grew
   expectClose(after, cpuImage(v));
 }
+
+// CT-guided mode (render.guidance "ct"): the slice views are black until the first control
+// scan, then show that scan and nothing newer while the needle keeps moving, until the next
+// scan (here the C key) replaces them.
+TEST(Viewer, CtGuidedSlicesChangeOnlyWhenAScanIsAcquired) {
+  const fs::path dir = tempDir("ct-guided");
+  const fs::path file = dir / "ct.json";
+  std::ofstream(file) << R"({"volume": {"phantom": "liver", "sizeVoxels": 48, "spacingMm": 3.0},
+    "tissues": {"preset": "rf-liver"},
+    "beam": {"type": "needle", "tipLengthMm": 10, "rays": 60},
+    "device": {"type": "scripted", "keyframes": [
+      {"timeS": 0, "tipMm": [-9.6, -60, -20], "direction": [0, 1, 0]},
+      {"timeS": 16, "tipMm": [-9.6, 20, -20], "direction": [0, 1, 0]}]},
+    "simulation": {"dtS": 1.0, "durationS": 24.0},
+    "needle": {"scansAtS": [6]},
+    "render": {"widthPx": 32, "guidance": "ct"},
+    "score": {"tumour": "tumour", "critical": ["vessel"]}})";
+  const app::Scenario s = app::parseScenario(file);
+  viewer::ViewerOptions o;
+  o.viewPx = 64;
+  o.speed = 8.0;
+  o.visible = false;
+  viewer::Viewer v(s, std::move(o));
+  GLFWwindow* w = v.window();
+  const GLFWkeyfun key = glfwSetKeyCallback(w, nullptr);
+  glfwSetKeyCallback(w, key);
+  const auto allBlack = [](const std::array<render::Image, 3>& views) {
+    for (const auto& img : views)
+      for (const auto& p : img.pixels)
+        if (p.r != 0.0F || p.g != 0.0F || p.b != 0.0F) return false;
+    return true;
+  };
+  const auto same = [](const std::array<render::Image, 3>& a, const std::array<render::Image, 3>& b) {
+    for (std::size_t i = 0; i < a.size(); ++i)
+      if (a[i].pixels != b[i].pixels) return false;
+    return true;
+  };
+  std::array<render::Image, 3> first;
+  std::uint64_t v0 = 0;
+  while ((v0 = v.session().slices(&first)) == 0) ASSERT_TRUE(v.frame());  // the blank views
+  EXPECT_TRUE(allBlack(first));
+  // Step by step: before 6 s nothing changes; at the scan, once.
+  std::array<render::Image, 3> scan1;
+  std::uint64_t vScan = 0;
+  double tipAtScanY = 0.0;
+  while (v.session().status().timeS < 12.0 && !v.session().status().finished) {
+    ASSERT_TRUE(v.frame());
+    std::array<render::Image, 3> now;
+    const std::uint64_t ver = v.session().slices(&now);
+    const viewer::LiveStatus st = v.session().status();
+    const int scans = st.needle ? st.needle->controlScans : -1;
+    if (scans == 0) {
+      EXPECT_EQ(ver, v0);
+      EXPECT_TRUE(allBlack(now));
+    } else if (vScan == 0 && ver != v0) {
+      vScan = ver;
+      scan1 = now;
+      tipAtScanY = st.tool.tipMm.y;
+    } else if (vScan != 0) {
+      EXPECT_EQ(ver, vScan) << "t = " << st.timeS;  // the needle moves, the slices stay
+      EXPECT_TRUE(same(now, scan1)) << "t = " << st.timeS;
+    }
+  }
+  ASSERT_NE(vScan, 0u) << "no scan shown";
+  EXPECT_FALSE(allBlack(scan1));
+  EXPECT_EQ(v.session().status().needle->controlScans, 1);
+  EXPECT_GT(v.session().status().tool.tipMm.y, tipAtScanY);  // it moved on since the scan
+  // The C key: one more scan at the next step, showing the needle where it is now.
+  key(w, GLFW_KEY_C, 0, GLFW_PRESS, 0);
+  std::array<render::Image, 3> scan2;
+  std::uint64_t ver2 = vScan;
+  while (ver2 == vScan && !v.session().status().finished) {
+    ASSERT_TRUE(v.frame());
+    ver2 = v.session().slices(&scan2);
+  }
+  EXPECT_EQ(ver2, vScan + 1);
+  EXPECT_FALSE(same(scan2, scan1));
+  EXPECT_EQ(v.session().status().needle->controlScans, 2);
+}
