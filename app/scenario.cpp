@@ -354,6 +354,20 @@ void parseDevice(JsonObject o, Scenario& s) {
   o.finish();
 }
 
+// A list of times in s, each >= 0 and larger than the one before.
+std::vector<double> increasingTimes(JsonObject& o, const std::string& key) {
+  std::vector<double> t = o.numbers(key);
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (t[i] < 0.0) {
+      o.fail(key, "times must be >= 0 s");
+    }
+    if (i > 0 && !(t[i] > t[i - 1])) {
+      o.fail(key, "times must increase");
+    }
+  }
+  return t;
+}
+
 void parseRender(JsonObject o, Scenario& s) {
   RenderSpec& r = s.render;
   r.widthPx = o.integer("widthPx", 384, 8, 8192);
@@ -363,15 +377,7 @@ void parseRender(JsonObject o, Scenario& s) {
                                          {"semi-transparent", TransferPreset::SemiTransparent}},
                                         TransferPreset::Opaque);
   if (o.has("framesAtS")) {
-    r.framesAtS = o.numbers("framesAtS");
-    for (std::size_t i = 0; i < r.framesAtS.size(); ++i) {
-      if (r.framesAtS[i] < 0.0) {
-        o.fail("framesAtS", "times must be >= 0 s");
-      }
-      if (i > 0 && !(r.framesAtS[i] > r.framesAtS[i - 1])) {
-        o.fail("framesAtS", "times must increase");
-      }
-    }
+    r.framesAtS = increasingTimes(o, "framesAtS");
   }
   // `slices`: true/false, or {"sizePx": N} (written, at N pixels on the long side).
   if (o.has("slices") && o.raw("slices").is_object()) {
@@ -473,15 +479,7 @@ void parseNeedle(JsonObject o, Scenario& s) {
   }
   ns.scanButtonMask = std::uint32_t(mask) | kScanRequestBit;
   if (o.has("scansAtS")) {
-    n.scansAtS = o.numbers("scansAtS");
-    for (std::size_t i = 0; i < n.scansAtS.size(); ++i) {
-      if (n.scansAtS[i] < 0.0) {
-        o.fail("scansAtS", "times must be >= 0 s");
-      }
-      if (i > 0 && !(n.scansAtS[i] > n.scansAtS[i - 1])) {
-        o.fail("scansAtS", "times must increase");
-      }
-    }
+    n.scansAtS = increasingTimes(o, "scansAtS");
   }
   o.finish();
   try {

@@ -15,6 +15,7 @@
 
 #include "scenario.hpp"
 #include "session.hpp"
+#include "temp_dir.hpp"
 
 using namespace ablate;
 using namespace ablate::app;
@@ -23,13 +24,7 @@ using nlohmann::json;
 
 namespace {
 
-fs::path tempDir(const std::string& name) {
-  const fs::path d =
-      fs::temp_directory_path() / ("ablate_needle_run_" + std::to_string(::getpid())) / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+constexpr const char* kTempPrefix = "ablate_needle_run";
 
 // The liver phantom at 64 voxels of 1.5 mm with a vessel of radius 6 mm along z at
 // (x, y) = (-9.6, 20.12) mm (phantoms.hpp: tumour centre (-9.6, -2.88, 3.84), radius 12,
@@ -94,7 +89,7 @@ int runCli(const std::string& args) {
 }  // namespace
 
 TEST(NeedleRun, LengthInsideACylinderIsItsChordWithinOneVoxel) {
-  const fs::path dir = tempDir("chord");
+  const fs::path dir = ablate::testing::freshTempDir(kTempPrefix, "chord");
   // Through the axis (chord 2r) and 3 mm off it (chord 2·sqrt(r² − 9)), through `ablate run`.
   for (const double offMm : {0.0, 3.0}) {
     SCOPED_TRACE(offMm);
@@ -115,7 +110,7 @@ TEST(NeedleRun, LengthInsideACylinderIsItsChordWithinOneVoxel) {
 }
 
 TEST(NeedleRun, LateralSlipBeyondTheToleranceIsOneReinsertionAndWithinItNone) {
-  const fs::path dir = tempDir("slip");
+  const fs::path dir = ablate::testing::freshTempDir(kTempPrefix, "slip");
   const glm::dvec3 y(0.0, 1.0, 0.0);
   for (const double slipMm : {1.5, 3.0}) {
     SCOPED_TRACE(slipMm);
@@ -138,7 +133,7 @@ TEST(NeedleRun, LateralSlipBeyondTheToleranceIsOneReinsertionAndWithinItNone) {
 }
 
 TEST(NeedleRun, ThePivotConeHoldsForEveryStep) {
-  const fs::path dir = tempDir("pivot");
+  const fs::path dir = ablate::testing::freshTempDir(kTempPrefix, "pivot");
   // Inserted along +y, then the device turns 30° about the entry (tip and direction together).
   const double maxDeg = 10.0;
   const glm::dvec3 y(0.0, 1.0, 0.0);
@@ -179,7 +174,7 @@ TEST(NeedleRun, ThePivotConeHoldsForEveryStep) {
 }
 
 TEST(NeedleRun, CriticalPuncturesCountTheCriticalLabelAndNothingElse) {
-  const fs::path dir = tempDir("critical");
+  const fs::path dir = ablate::testing::freshTempDir(kTempPrefix, "critical");
   // Through the vessel (critical): one puncture, however many poses the shaft stays in it.
   const json through =
       run(writeScenario(dir, baseScenario(script(straightIn(-20.0)), constrained())))
@@ -206,7 +201,7 @@ TEST(NeedleRun, CriticalPuncturesCountTheCriticalLabelAndNothingElse) {
 }
 
 TEST(NeedleRun, ScriptedControlScansAreCountedWithTheStatedDose) {
-  const fs::path dir = tempDir("scans");
+  const fs::path dir = ablate::testing::freshTempDir(kTempPrefix, "scans");
   json needle = constrained();
   needle["scansAtS"] = {4.0, 7.0, 8.0};  // 8 s: the next step after 7 s (one poll apart)
   needle["ctdiVolMGy"] = 12.5;
@@ -233,7 +228,7 @@ TEST(NeedleRun, ScriptedControlScansAreCountedWithTheStatedDose) {
 }
 
 TEST(NeedleRun, RecordThenReplayGivesTheSameNeedleFieldsAndStateHash) {
-  const fs::path dir = tempDir("replay");
+  const fs::path dir = ablate::testing::freshTempDir(kTempPrefix, "replay");
   json needle = constrained();
   needle["scansAtS"] = {3.0, 9.0};
   const glm::dvec3 y(0.0, 1.0, 0.0);
@@ -259,7 +254,7 @@ TEST(NeedleRun, RecordThenReplayGivesTheSameNeedleFieldsAndStateHash) {
 }
 
 TEST(NeedleRun, FilesWithoutTheKeyAreUnchanged) {
-  const fs::path dir = tempDir("unchanged");
+  const fs::path dir = ablate::testing::freshTempDir(kTempPrefix, "unchanged");
   // A library scenario run as it is gives the stateHash main gave before the key existed
   // (97e3b4a: `ablate run scenarios/hifu-liver.json --duration 5`), and has no needle object.
   const fs::path lib = fs::path(ABLATE_SOURCE_DIR) / "scenarios" / "hifu-liver.json";
@@ -283,7 +278,7 @@ TEST(NeedleRun, FilesWithoutTheKeyAreUnchanged) {
 }
 
 TEST(NeedleRun, ValidateNamesTheNeedleField) {
-  const fs::path dir = tempDir("validate");
+  const fs::path dir = ablate::testing::freshTempDir(kTempPrefix, "validate");
   json bad = baseScenario(script(straightIn(-20.0)), constrained());
   bad["needle"]["skinLabel"] = "skin";
   EXPECT_THROW((void)parseScenario(writeScenario(dir, bad)), InputError);

@@ -11,6 +11,7 @@
 
 #include "scenario.hpp"
 #include "session.hpp"
+#include "temp_dir.hpp"
 #include "shared_data.hpp"
 
 using namespace ablate;
@@ -21,11 +22,7 @@ using nlohmann::json;
 namespace {
 
 fs::path tempDir(const std::string& name) {
-  const fs::path d =
-      fs::temp_directory_path() / ("ablate_run_test_" + std::to_string(::getpid())) / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
+  return ablate::testing::freshTempDir("ablate_run_test", name);
 }
 
 void expectCompleteReport(const json& r, const std::string& what) {
