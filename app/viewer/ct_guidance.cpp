@@ -8,9 +8,9 @@
 namespace ablate::viewer {
 
 namespace {
-const glm::vec4 kTrackColour(1.0F, 0.85F, 0.1F, 1.0F);
+constexpr glm::vec4 kTrackColour(1.0F, 0.85F, 0.1F, 1.0F);
 constexpr double kTrackStepVoxels = 0.25;  // samples along the shaft, in voxels
-const glm::vec4 kBlank(0.0F, 0.0F, 0.0F, 1.0F);
+constexpr glm::vec4 kBlank(0.0F, 0.0F, 0.0F, 1.0F);
 
 void put(render::Image& img, int x, int y) {
   if (x >= 0 && y >= 0 && x < img.width && y < img.height) {
