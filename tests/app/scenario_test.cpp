@@ -255,10 +255,10 @@ TEST(Scenario, EveryLibraryScenarioParses) {
     EXPECT_NO_THROW((void)parseScenario(e.path())) << e.path();
     ++n;
   }
-  // The library: default, hard-cube, head-strip, hifu-liver, layered-sphere, liver-rf,
-  // portal-vein-cuff, rf-ex-vivo and vessel-heat-sink; every one parses unless its CT is
-  // missing outside CI.
-  EXPECT_EQ(files, 9);
+  // The library: ct-guided-liver, default, hard-cube, head-strip, hifu-liver, layered-sphere,
+  // liver-rf, portal-vein-cuff, rf-ex-vivo and vessel-heat-sink; every one parses unless its
+  // CT is missing outside CI.
+  EXPECT_EQ(files, 10);
   EXPECT_EQ(n + missing, files);
   if (ablate::testing::sharedDataRequired()) {
     EXPECT_EQ(n, files);
