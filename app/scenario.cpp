@@ -1,6 +1,7 @@
 #include "scenario.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 
 #include "ablate/devices/scripted.hpp"
@@ -362,6 +363,20 @@ void parseDevice(JsonObject o, Scenario& s) {
   o.finish();
 }
 
+// A list of times in s, each >= 0 and larger than the one before.
+std::vector<double> increasingTimes(JsonObject& o, const std::string& key) {
+  std::vector<double> t = o.numbers(key);
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (t[i] < 0.0) {
+      o.fail(key, "times must be >= 0 s");
+    }
+    if (i > 0 && !(t[i] > t[i - 1])) {
+      o.fail(key, "times must increase");
+    }
+  }
+  return t;
+}
+
 void parseRender(JsonObject o, Scenario& s) {
   RenderSpec& r = s.render;
   r.widthPx = o.integer("widthPx", 384, 8, 8192);
@@ -371,15 +386,7 @@ void parseRender(JsonObject o, Scenario& s) {
                                          {"semi-transparent", TransferPreset::SemiTransparent}},
                                         TransferPreset::Opaque);
   if (o.has("framesAtS")) {
-    r.framesAtS = o.numbers("framesAtS");
-    for (std::size_t i = 0; i < r.framesAtS.size(); ++i) {
-      if (r.framesAtS[i] < 0.0) {
-        o.fail("framesAtS", "times must be >= 0 s");
-      }
-      if (i > 0 && !(r.framesAtS[i] > r.framesAtS[i - 1])) {
-        o.fail("framesAtS", "times must increase");
-      }
-    }
+    r.framesAtS = increasingTimes(o, "framesAtS");
   }
   // `slices`: true/false, or {"sizePx": N} (written, at N pixels on the long side).
   if (o.has("slices") && o.raw("slices").is_object()) {
@@ -394,6 +401,8 @@ void parseRender(JsonObject o, Scenario& s) {
   r.levelHu = o.number("levelHu", 40.0, -1e5, 1e5);
   r.gradientMix = o.boolean("gradientMix", true);
   r.charring = o.boolean("charring", true);
+  r.guidance = o.choice<Guidance>("guidance", {{"live", Guidance::Live}, {"ct", Guidance::Ct}},
+                                  Guidance::Live);
   if (o.has("camera")) {
     JsonObject c = o.object("camera");
     CameraSpec& cam = r.camera;
@@ -451,6 +460,45 @@ void parseScore(JsonObject o, Scenario& s) {
   o.finish();
 }
 
+void parseNeedle(JsonObject o, Scenario& s) {
+  NeedleSpec n;
+  NeedleSettings& ns = n.settings;
+  ns.constrained = o.boolean("constrained", true);
+  ns.lateralToleranceMm = o.number("lateralToleranceMm", 2.0, 0.0, 1e4, true);
+  ns.maxPivotDeg = o.number("maxPivotDeg", 20.0, 0.0, 90.0);
+  if (o.has("skinHu") && o.has("skinLabel")) {
+    o.fail("skinLabel", "give exactly one of skinHu and skinLabel");
+  }
+  if (o.has("skinLabel")) {
+    ns.skinHu.reset();
+    ns.skinLabel = o.string("skinLabel");
+    if (ns.skinLabel.empty()) {
+      o.fail("skinLabel", "expected a label name");
+    }
+  } else {
+    ns.skinHu = o.number("skinHu", -300.0, -1e5, 1e5);
+  }
+  ns.lookAheadMm = o.number("lookAheadMm", 20.0, 0.0, 1e4);
+  ns.ctdiVolMGy = o.number("ctdiVolMGy", 7.7, 0.0, 1e4);
+  ns.scanSlices = o.integer("scanSlices", 4, 1, 4096);
+  ns.scanSliceThicknessMm = o.number("scanSliceThicknessMm", 2.5, 0.0, 1e3, true);
+  const double mask = o.number("scanButtonMask", 0.0, 0.0, double(kScanRequestBit - 1U));
+  if (mask != std::floor(mask)) {
+    o.fail("scanButtonMask", "expected an integer bit mask");
+  }
+  ns.scanButtonMask = std::uint32_t(mask) | kScanRequestBit;
+  if (o.has("scansAtS")) {
+    n.scansAtS = increasingTimes(o, "scansAtS");
+  }
+  o.finish();
+  try {
+    ns.validate("needle");
+  } catch (const InputError& e) {
+    throw InputError(fileLabel(s.file) + ": " + e.where(), e.problem());
+  }
+  s.needle = std::move(n);
+}
+
 }  // namespace
 
 Scenario parseScenario(const fs::path& file) {
@@ -493,6 +541,12 @@ Scenario parseScenario(const nlohmann::json& json, const fs::path& file) {
   }
   if (root.has("score")) {
     parseScore(root.object("score"), s);
+  }
+  if (root.has("needle")) {
+    parseNeedle(root.object("needle"), s);
+  }
+  if (s.render.guidance == Guidance::Ct && !s.needle) {
+    throw InputError(where(s, "render.guidance"), "\"ct\" needs a needle key (its control scans)");
   }
   root.finish();
   return s;

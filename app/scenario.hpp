@@ -16,6 +16,7 @@
 #include "ablate/deposition.hpp"
 #include "ablate/devices/hid_tool.hpp"
 #include "ablate/error.hpp"
+#include "ablate/needle.hpp"
 #include "ablate/render.hpp"
 
 namespace ablate::app {
@@ -28,6 +29,7 @@ enum class DeviceType { Scripted, Recording, Hid };            // "scripted", "r
 enum class TransferPreset { Opaque, SemiTransparent };         // "opaque", "semi-transparent"
 enum class PhysicsModel { Energy, Bioheat };                   // "energy", "bioheat"
 enum class DamageModel { Arrhenius, Cem43 };                   // "arrhenius", "cem43"
+enum class Guidance { Live, Ct };                              // "live", "ct"
 
 // physics: which model turns the tool's power into an ablation zone. "energy" (the default,
 // also for files without the key) is the paper's energy-threshold model; "bioheat" solves
@@ -117,6 +119,9 @@ struct RenderSpec {
   double levelHu = 40.0;
   bool gradientMix = true;
   bool charring = true;
+  // The viewer's slices: "live" follow the tip; "ct" (needs a `needle` key) show only the slab
+  // of the last control scan, and the 3D view is off.
+  Guidance guidance = Guidance::Live;
 };
 
 struct ScoreSpec {
@@ -124,6 +129,16 @@ struct ScoreSpec {
   std::vector<std::string> critical;  // label names
   double marginMm = 5.0;
 };
+
+// needle: the tool as a rigid needle (ablate/needle.hpp); absent: today's free pose.
+struct NeedleSpec {
+  NeedleSettings settings;  // scanButtonMask holds the file's mask | kScanRequestBit
+  std::vector<double> scansAtS;  // control scans a script requests, s (increasing)
+};
+
+// The ToolState.buttons bit the app sets to request a control scan (a script's scansAtS, the
+// viewer's key); above any bit a HID device reports, and recorded with the stream.
+inline constexpr std::uint32_t kScanRequestBit = 1U << 31;
 
 struct Scenario {
   std::filesystem::path file;
@@ -144,6 +159,7 @@ struct Scenario {
   double durationS = 60.0;
   RenderSpec render;
   ScoreSpec score;
+  std::optional<NeedleSpec> needle;
   // Maps a point or direction given in the scenario's space to LPS world coordinates.
   [[nodiscard]] glm::dvec3 toWorld(const std::array<double, 3>& p) const;
 };

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "ablate/scoring.hpp"
+#include "ct_guidance.hpp"
 
 namespace ablate::viewer {
 
@@ -249,6 +250,10 @@ void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool with
     s.maxTemperatureC = thermal->solver().maxTemperatureC();
     s.rollOffs = thermal->solver().ledger().rollOffs;
   }
+  s.ctGuided = s_.render.guidance == app::Guidance::Ct;
+  if (const NeedleTrack* needle = stepper_.needle()) {
+    s.needle = needle->report();
+  }
   if (withScore) {
     s.score = app::scoreJson(s_, app::scoreState(s_, c_, stepper_.state()));
     s.scoreAtS = s.timeS;
@@ -261,9 +266,11 @@ void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool with
     s.energyOn = step->energyOn;
     s.requestedPowerW = step->requestedPowerW;
     s.deliveredPowerW = step->deliveredPowerW;
+    s.criticalAhead = step->criticalAhead;
   } else {
     s.tool = status_.tool;
     s.deviceStatus = status_.deviceStatus;
+    s.criticalAhead = status_.criticalAhead;
   }
   if (!withScore) {
     s.score = status_.score;
@@ -281,6 +288,18 @@ void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool with
 
 void LiveSession::renderSlices(const ToolState& tool) {
   std::array<render::Image, 3> imgs = session_.slices(tool.tipMm);
+  if (const NeedleTrack* needle = stepper_.needle(); needle != nullptr && needle->pose().inserted) {
+    drawTrack(imgs, c_.ct.grid(), needle->pose().entryMm, needle->pose().tipMm);
+  }
+  const std::lock_guard lock(mu_);
+  slices_ = std::move(imgs);
+  ++slicesVersion_;
+}
+
+void LiveSession::renderScan() {
+  const NeedleTrack* needle = stepper_.needle();
+  std::array<render::Image, 3> imgs =
+      scanSlices(session_, needle->lastScan(), std::optional<NeedlePose>(needle->pose()));
   const std::lock_guard lock(mu_);
   slices_ = std::move(imgs);
   ++slicesVersion_;
@@ -292,8 +311,13 @@ void LiveSession::run() {
   std::int64_t pacedFrom = 0;
   auto lastSlices = Clock::now() - std::chrono::seconds(1);
   publishStatus(nullptr, false);
+  const bool ctGuided = s_.render.guidance == app::Guidance::Ct;
   if (opt_.slices) {
-    renderSlices(ToolState{});
+    if (ctGuided) {
+      renderScan();  // blank until the first control scan
+    } else {
+      renderSlices(ToolState{});
+    }
   }
   while (true) {
     bool score = false;
@@ -356,7 +380,16 @@ void LiveSession::run() {
       finished_ = true;
     }
     publishStatus(&step, score || last);
-    if (opt_.slices && (last || Clock::now() - lastSlices > std::chrono::milliseconds(100))) {
+    const bool scanned = std::any_of(step.needleEvents.begin(), step.needleEvents.end(),
+                                     [](const NeedleEvent& e) {
+                                       return e.kind == NeedleEventKind::ControlScan;
+                                     });
+    if (ctGuided) {
+      if (opt_.slices && scanned) {
+        renderScan();  // the slices change only when a scan is acquired
+      }
+    } else if (opt_.slices &&
+               (last || Clock::now() - lastSlices > std::chrono::milliseconds(100))) {
       renderSlices(step.sample.state);
       lastSlices = Clock::now();
     }
