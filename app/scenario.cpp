@@ -70,7 +70,9 @@ void parseThermal(JsonObject& o, TissueRule& r) {
                       {"heatCapacityJPerKgK", &ThermalTissue::heatCapacityJPerKgK, 0.0, 1e5, true},
                       {"perfusionPerS", &ThermalTissue::perfusionPerS, 0.0, 1.0, false},
                       {"arrheniusAPerS", &ThermalTissue::arrheniusAPerS, 0.0, 1e300, false},
-                      {"arrheniusEaJPerMol", &ThermalTissue::arrheniusEaJPerMol, 0.0, 1e7, false}};
+                      {"arrheniusEaJPerMol", &ThermalTissue::arrheniusEaJPerMol, 0.0, 1e7, false},
+                      {"electricalConductivitySPerM", &ThermalTissue::electricalConductivitySPerM,
+                       0.0, 1e8, false}};
   const bool own = o.has("role") ||
                    std::any_of(std::begin(keys), std::end(keys),
                                [&](const Key& k) { return o.has(k.name); });

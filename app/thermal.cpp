@@ -61,6 +61,7 @@ ThermalCoupling::StepPower ThermalCoupling::step(const BeamSpec& beam, const Too
     e.cooled = s_.physics.cooledElectrode;
     e.coolantTemperatureC = s_.physics.coolantTemperatureC;
     e.requestedPowerW = p.requestedW;
+    e.source = RfSource::Potential;  // the Joule heat from the potential solved on the grid
     atField(s_, "device", [&] {
       solver_.setRfElectrode(e);
       return 0;

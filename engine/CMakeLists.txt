@@ -27,6 +27,7 @@ add_library(ablate_engine STATIC
   src/bioheat_tissue.cpp
   src/bioheat.cpp
   src/bioheat_kernel.cpp
+  src/bioheat_potential.cpp
   src/bioheat_sources.cpp
   src/bioheat_access.cpp
 )

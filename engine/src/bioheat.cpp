@@ -44,7 +44,9 @@ double BioheatSolver::Impl::conductivity(glm::ivec3 g) const {
   return t.role == ThermalRole::Insulating ? 0.0 : t.conductivityWPerMK;
 }
 
-// G = (A/h)·2 k_a k_b/(k_a + k_b) for the face between g and g + e_axis, in W/K.
+// G = (A/h)·2 k_a k_b/(k_a + k_b) for the face between g and g + e_axis, in W/K. Between
+// tissue and a vessel, blood temperature holds at the vessel wall, the face: G = (A/h)·2k of
+// the tissue (the half voxel between its centre and the wall).
 double BioheatSolver::Impl::faceConductance(glm::ivec3 g, int axis) const {
   glm::ivec3 h = g;
   h[axis] += 1;
@@ -55,7 +57,17 @@ double BioheatSolver::Impl::faceConductance(glm::ivec3 g, int axis) const {
   }
   const glm::dvec3 sp = classes.grid().spacingMm * 1e-3;
   const double area = sp.x * sp.y * sp.z / sp[axis];
+  const bool va = isVessel(g);
+  const bool vb = isVessel(h);
+  if (va != vb) {
+    return area / sp[axis] * 2.0 * (va ? kb : ka);
+  }
   return area / sp[axis] * (2.0 * ka * kb / (ka + kb));
+}
+
+bool BioheatSolver::Impl::isVessel(glm::ivec3 g) const {
+  g = glm::clamp(g, glm::ivec3(0), classes.grid().size - 1);
+  return tissues[classes.at(g.x, g.y, g.z)].role == ThermalRole::Vessel;
 }
 
 IBox BioheatSolver::Impl::sourceBounds() const {
@@ -218,6 +230,10 @@ void BioheatSolver::Impl::mapSources() {
   for (const HeatVoxel& h : rfHeat) {
     rfHeatBox.push_back(BoxHeat{at(h.voxel), h.share});
   }
+  rfSensedBox.clear();
+  for (const std::size_t v : rfSensed) {
+    rfSensedBox.push_back(at(v));
+  }
   fieldBox.clear();
   for (const auto& [v, w] : field) {
     fieldBox.push_back(BoxHeat{at(v), w});
@@ -234,13 +250,13 @@ double& BioheatSolver::Impl::termOf(std::uint8_t kind) {
   return led.boundaryLossJ;
 }
 
-// The impedance-controlled generator: off when the hottest heated voxel reaches the
+// The impedance-controlled generator: off when the hottest sensed voxel reaches the
 // roll-off temperature, on again once it has cooled below the resume temperature.
 void BioheatSolver::Impl::controlGenerator() {
   const BioheatPolicy& p = s.policy;
   sensorC = -std::numeric_limits<double>::infinity();
-  for (const BoxHeat& h : rfHeatBox) {
-    sensorC = std::max(sensorC, a.tempC[h.at]);
+  for (const std::size_t i : rfSensedBox) {
+    sensorC = std::max(sensorC, a.tempC[i]);
   }
   if (rf && generatorOn && sensorC >= p.rollOffTemperatureC) {
     generatorOn = false;
@@ -396,7 +412,11 @@ void BioheatSolver::setRfElectrode(const std::optional<RfElectrode>& electrode) 
   detail::RfVoxels v;
   if (electrode) {
     electrode->validate("rf");
-    v = detail::rfVoxels(m.classes, m.tissues, *electrode);
+    if (m.rf && m.rf->samePlacement(*electrode)) {
+      m.rf->requestedPowerW = electrode->requestedPowerW;  // same voxels and shares
+      return;
+    }
+    v = detail::rfVoxels(m.classes, m.tissues, *electrode, m.s.policy);
   }
   m.rf = electrode;
   m.electrodeVoxels = std::move(v.held);
@@ -404,6 +424,9 @@ void BioheatSolver::setRfElectrode(const std::optional<RfElectrode>& electrode) 
   for (const auto& [voxel, share] : v.heat) {
     m.rfHeat.push_back(HeatVoxel{voxel, share});
   }
+  m.rfSensed = std::move(v.sensed);
+  m.potentialIterations = v.iterations;
+  m.potentialResidual = v.residual;
   m.generatorOn = true;
   m.rebuild(detail::unite(m.box, m.sourceBounds()));
 }

@@ -26,6 +26,18 @@ std::uint64_t BioheatSolver::subSteps() const {
 double BioheatSolver::deliveredPowerW() const {
   return impl_->deliveredW;
 }
+int BioheatSolver::potentialIterations() const { return impl_->potentialIterations; }
+
+double BioheatSolver::potentialResidual() const { return impl_->potentialResidual; }
+
+Volume<float> BioheatSolver::rfPowerShares() const {
+  Volume<float> out(impl_->classes.grid(), 0.0F);
+  for (const detail::HeatVoxel& h : impl_->rfHeat) {
+    out[h.voxel] += float(h.share);
+  }
+  return out;
+}
+
 bool BioheatSolver::generatorOn() const {
   return impl_->generatorOn;
 }

@@ -55,13 +55,22 @@ struct DamageConstants {
 void bioheatDamage(BioheatBox& box, const DamageConstants& d, double dtS, int threads);
 
 // The voxels of an RF electrode (see RfElectrode): `held` (sorted; cooled only) at the
-// coolant temperature, `heat` the (voxel, share of the power) pairs, shares summing to 1.
+// coolant temperature, `heat` the (voxel, share of the power) pairs, shares summing to 1,
+// `sensed` the voxels the generator measures (all heated ones for the point source), and the
+// potential solve's CG iterations and relative residual.
 struct RfVoxels {
   std::vector<std::size_t> held;
   std::vector<std::pair<std::size_t, double>> heat;
+  std::vector<std::size_t> sensed;
+  int iterations = 0;
+  double residual = 0.0;
 };
 RfVoxels rfVoxels(const ClassVolume& classes, const std::vector<ThermalTissue>& tissues,
-                  const RfElectrode& electrode);
+                  const RfElectrode& electrode, const BioheatPolicy& policy);
+// RfSource::Potential: with out.held the electrode's voxels (sorted, unique), fills out.heat,
+// out.sensed, out.iterations and out.residual (bioheat_potential.cpp).
+void potentialJoule(const ClassVolume& classes, const std::vector<ThermalTissue>& tissues,
+                    const BioheatPolicy& policy, RfVoxels& out);
 
 struct HeatVoxel {
   std::size_t voxel;  // grid linear index
@@ -123,6 +132,10 @@ struct BioheatSolver::Impl {
   std::optional<RfElectrode> rf;
   std::vector<std::size_t> electrodeVoxels;  // held at the coolant temperature (sorted)
   std::vector<detail::HeatVoxel> rfHeat;
+  std::vector<std::size_t> rfSensed;         // grid indices the generator measures
+  std::vector<std::size_t> rfSensedBox;      // ... as padded box indices
+  int potentialIterations = 0;
+  double potentialResidual = 0.0;
   std::vector<std::pair<std::size_t, double>> field;  // (voxel, W)
   double fieldTotalW = 0.0;
 
@@ -143,6 +156,7 @@ struct BioheatSolver::Impl {
   [[nodiscard]] double body() const { return s.bodyTemperatureC; }
   [[nodiscard]] detail::VoxelKind kindOf(std::size_t v) const;
   [[nodiscard]] double conductivity(glm::ivec3 g) const;
+  [[nodiscard]] bool isVessel(glm::ivec3 g) const;
   [[nodiscard]] double faceConductance(glm::ivec3 g, int axis) const;
   [[nodiscard]] detail::IBox sourceBounds() const;
   void rebuild(const detail::IBox& next);

@@ -1,4 +1,5 @@
-// The RF electrode's voxels (the point-source approximation along the active tip).
+// The RF electrode's voxels: the point-source approximation along the active tip, or the
+// electrode's voxels for the potential solve (bioheat_potential.cpp).
 #include <algorithm>
 #include <cmath>
 
@@ -32,13 +33,52 @@ std::vector<std::size_t> tipHits(const Grid& g, const RfElectrode& e) {
   return hits;
 }
 
+// The tip's voxels and every voxel whose centre lies within radiusMm of the active segment.
+std::vector<std::size_t> electrodeBody(const Grid& g, const RfElectrode& e,
+                                       std::vector<std::size_t> hits) {
+  const glm::dvec3 a = e.tipMm;
+  const glm::dvec3 b = e.tipMm + glm::normalize(e.axis) * e.activeLengthMm;
+  const glm::dvec3 ia = g.worldToIndex(a);
+  const glm::dvec3 ib = g.worldToIndex(b);
+  const glm::dvec3 pad(e.radiusMm / g.minSpacingMm() + 1.0);
+  const glm::ivec3 lo = glm::max(glm::ivec3(glm::floor(glm::min(ia, ib) - pad)), glm::ivec3(0));
+  const glm::ivec3 hi = glm::min(glm::ivec3(glm::ceil(glm::max(ia, ib) + pad)), g.size - 1);
+  const glm::dvec3 ab = b - a;
+  const double len2 = glm::dot(ab, ab);
+  for (int z = lo.z; z <= hi.z; ++z) {
+    for (int y = lo.y; y <= hi.y; ++y) {
+      for (int x = lo.x; x <= hi.x; ++x) {
+        const glm::dvec3 p = g.indexToWorld(glm::dvec3(x, y, z));
+        const double t = len2 > 0.0 ? glm::clamp(glm::dot(p - a, ab) / len2, 0.0, 1.0) : 0.0;
+        if (glm::length(p - (a + t * ab)) <= e.radiusMm) {
+          hits.push_back(g.linear(x, y, z));
+        }
+      }
+    }
+  }
+  std::sort(hits.begin(), hits.end());
+  hits.erase(std::unique(hits.begin(), hits.end()), hits.end());
+  return hits;
+}
+
 }  // namespace
 
 RfVoxels rfVoxels(const ClassVolume& classes, const std::vector<ThermalTissue>& tissues,
-                  const RfElectrode& electrode) {
+                  const RfElectrode& electrode, const BioheatPolicy& policy) {
   const Grid& g = classes.grid();
   const std::vector<std::size_t> hits = tipHits(g, electrode);
   RfVoxels out;
+  if (electrode.source == RfSource::Potential) {
+    out.held = electrodeBody(g, electrode, hits);
+    potentialJoule(classes, tissues, policy, out);
+    if (!electrode.cooled) {
+      // Uncooled, the metal follows the tissue's temperature and is sensed with it.
+      out.sensed.insert(out.sensed.end(), out.held.begin(), out.held.end());
+      std::sort(out.sensed.begin(), out.sensed.end());
+      out.held.clear();
+    }
+    return out;
+  }
   if (!electrode.cooled) {
     for (std::size_t k = 0; k < hits.size();) {
       std::size_t e = k;
@@ -46,6 +86,7 @@ RfVoxels rfVoxels(const ClassVolume& classes, const std::vector<ThermalTissue>& 
         ++e;
       }
       out.heat.emplace_back(hits[k], double(e - k) / double(hits.size()));
+      out.sensed.push_back(hits[k]);
       k = e;
     }
     return out;
@@ -80,6 +121,7 @@ RfVoxels rfVoxels(const ClassVolume& classes, const std::vector<ThermalTissue>& 
   for (const std::size_t w : ring) {
     out.heat.emplace_back(w, 1.0 / double(ring.size()));
   }
+  out.sensed = ring;
   return out;
 }
 

@@ -100,6 +100,27 @@ TEST(BioheatRun, ZoneLevelsOffWithPerfusionButNotUnderTheEnergyModel) {
   EXPECT_LT(e24 / e12, 2.4);
 }
 
+// The library's ex vivo scenario (cooled electrode, 20 mm active tip, 60 W requested, 12 min,
+// no perfusion) ablates a zone inside the published ex vivo cooled-electrode range:
+// Cool-tip, 3 cm target, 12 min, bovine liver: 28.5 ± 6.5 cm³ (PMC4463338,
+// physics-anchors.md); Song 2015 (PMC4628443), 17 G internally cooled, ex vivo: 23.86 ± 3.82.
+TEST(BioheatRun, ExVivoTwelveMinuteCooledZoneLiesInThePublishedRange) {
+  json j = library("rf-ex-vivo.json");
+  j.erase("render");
+  const Scenario s = parseScenario(j, fs::path(ABLATE_SOURCE_DIR) / "scenarios" / "rf-ex-vivo.json");
+  const json r = runFor(s, 720.0);
+  const double ml = r.at("ablatedMl").get<double>();
+  std::printf("ex vivo 12 min cooled zone: %.1f mL (published 28.5 +- 6.5; Song 2015 17 G: "
+              "23.9 +- 3.8); delivered %.0f J, %d roll-offs, max %.1f degC\n",
+              ml, r.at("thermal").at("deliveredJ").get<double>(),
+              r.at("thermal").at("rollOffs").get<int>(),
+              r.at("thermal").at("maxTemperatureC").get<double>());
+  EXPECT_GE(ml, 28.5 - 6.5);
+  EXPECT_LE(ml, 28.5 + 6.5);
+  const double delivered = r.at("thermal").at("deliveredJ").get<double>();
+  EXPECT_NEAR(r.at("thermal").at("imbalanceJ").get<double>(), 0.0, 1e-9 * delivered);
+}
+
 TEST(BioheatRun, InVivoTakesMoreEnergyPerAblatedMlThanExVivoAsSong2015) {
   const json j = smallRf();
   const json inVivo = runFor(variant(j, "bioheat", true), 720.0);
@@ -121,6 +142,8 @@ struct Cuff {
   int near = 0;      // tumour voxels whose centre lies within 2 mm of a vessel voxel's
   int viable = 0;    // ... not ablated
   int mirrored = 0;  // ... whose mirror image across the needle (away from the vessel) is ablated
+  int wall = 0;        // tumour voxels sharing a face with a vessel voxel (the wall layer)
+  int wallViable = 0;  // ... not ablated
 };
 Cuff cuffBesideVessel(const Scenario& s, double phantomExtentMm) {
   SessionOptions so;
@@ -151,6 +174,16 @@ Cuff cuffBesideVessel(const Scenario& s, double phantomExtentMm) {
             }
           }
         }
+        bool touches = false;
+        for (int f = 0; f < 6; ++f) {
+          glm::ivec3 q(x, y, z);
+          q[f / 2] += f % 2 == 0 ? -1 : 1;
+          touches = touches || c.labels[g.linear(q.x, q.y, q.z)] == vessel;
+        }
+        if (touches) {
+          ++out.wall;
+          out.wallViable += session.state().ablated(v) ? 0 : 1;
+        }
         if (close) {
           ++out.near;
           out.viable += session.state().ablated(v) ? 0 : 1;
@@ -177,11 +210,18 @@ TEST(BioheatRun, AViableCuffSurvivesBesideA5MmVesselUnderBioheatOnly) {
   const Cuff energy = cuffBesideVessel(variant(j, "energy"), extentMm(p));
   std::printf(
       "tumour voxels within 2 mm of the vessel: %d; viable: bioheat %d, energy %d; "
-      "their mirror images across the needle ablated under bioheat: %d\n",
-      bio.near, bio.viable, energy.viable, bio.mirrored);
+      "their mirror images across the needle ablated under bioheat: %d; on the wall: %d, "
+      "viable: bioheat %d, energy %d\n",
+      bio.near, bio.viable, energy.viable, bio.mirrored, bio.wall, bio.wallViable,
+      energy.wallViable);
   ASSERT_GE(bio.near, 5);
+  ASSERT_GE(bio.wall, 1);
   EXPECT_EQ(bio.near, energy.near);
-  EXPECT_GT(bio.viable, bio.near / 2);
+  // The layer on the wall survives whole under bioheat (the cuff is about a voxel, 1 mm,
+  // thick once the zone reaches its published size), and nothing within 2 mm survives under
+  // the energy model.
+  EXPECT_EQ(bio.wallViable, bio.wall);
+  EXPECT_GE(bio.viable, bio.wall);
   EXPECT_EQ(energy.viable, 0);
   // The cuff is the vessel's doing, not a short reach: as far from the needle on the side
   // away from the vessel, the tumour is ablated.

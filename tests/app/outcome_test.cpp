@@ -194,11 +194,12 @@ TEST(Outcome, LiverRfCoversTheTumourWithinBoundsAndSparesTheVessel) {
   for (int l = 1; l <= 4; ++l) inBody += countAblated(o, ph.labels, l);
   EXPECT_EQ(inBody, total);
   expectThermalLedger(o);
-  // Measured 0.589 under bioheat (2026-12-16; 0.951 under the energy tier before the scenario
-  // moved to bioheat). The cooled point-source electrode rolls off every step, so its zone is
-  // about a third of the published one (docs/bioheat.md): when the electrode model improves
-  // this number rises, and the band (±0.05) makes that a deliberate change of this test.
-  EXPECT_NEAR(s.at("coverage").get<double>(), 0.589, 0.05);
+  // Measured 0.951 under bioheat with the Joule heat from the solved potential (2026-12-16;
+  // 0.589 with the cooled point source, whose zone was about a third of the published one;
+  // 0.951 under the energy tier). The zone is 10.0 mL, in vivo (Song 2015, 17 G in vivo:
+  // 7.8 ± 1.7, 15 G: 10.3 ± 2.3 cm³); a rim of the 24 mm tumour on the vessel's side stays
+  // viable. The band (±0.03) makes a change of the electrode model a deliberate change here.
+  EXPECT_NEAR(s.at("coverage").get<double>(), 0.951, 0.03);
 }
 
 // The needle sits between tumour and vessel. Vessel tissue is a heat sink: it takes energy
@@ -211,14 +212,16 @@ TEST(Outcome, VesselHeatSinkNeverAblatesTheVessel) {
   ASSERT_TRUE(st.contains("vessel")) << st.dump();
   EXPECT_EQ(st.at("vessel").at("ablatedMl").get<double>(), 0.0);
   expectThermalLedger(o);
-  // Measured 0.234 under bioheat (2026-12-16; 0.586 under the energy tier): the vessel, held at
-  // blood temperature, cools its side of the zone. ±0.1 absorbs deliberate physics changes;
-  // full coverage would mean the heat sink no longer shapes the zone.
-  EXPECT_NEAR(o.report.at("score").at("coverage").get<double>(), 0.234, 0.1);
+  // Measured 0.384 under bioheat with the solved potential (2026-12-16; 0.234 with the point
+  // source, 0.586 under the energy tier): the vessel, held at blood temperature at its wall,
+  // cools its side of the zone. ±0.1 absorbs deliberate physics changes; full coverage would
+  // mean the heat sink no longer shapes the zone.
+  EXPECT_NEAR(o.report.at("score").at("coverage").get<double>(), 0.384, 0.1);
 }
 
 // The ex vivo twin of liver-rf: no perfusion, so no heat is carried away by blood and the same
-// 12 minutes ablate nearly all of the tumour (measured 0.993, 2026-12-16; against 0.589 in vivo).
+// 12 minutes ablate nearly all of the tumour (measured 0.993 with the solved potential and with
+// the point source, 2026-12-16; against 0.951 in vivo) in a 25.9 mL zone.
 TEST(Outcome, RfExVivoLosesNothingToPerfusionAndAblatesMoreThanInVivo) {
   const Outcome& o = outcome("rf-ex-vivo.json");
   expectThermalLedger(o);
@@ -230,15 +233,17 @@ TEST(Outcome, RfExVivoLosesNothingToPerfusionAndAblatesMoreThanInVivo) {
 }
 
 // A tumour touching a 5 mm portal-vein branch: the vessel, held at blood temperature, is never
-// ablated and a cuff of tumour beside it survives (measured coverage 0.930, 2026-12-16; the
-// viable tissue is within 2 mm of the vessel wall, which tests/app/bioheat_run_test.cpp counts).
+// ablated and a cuff of tumour beside it survives (measured coverage 0.977 and 0.05 mL of
+// residual tumour with the solved potential, 2026-12-16; 0.930 with the point source, whose
+// zone was smaller; the viable tissue lies on the vessel wall, which
+// tests/app/bioheat_run_test.cpp counts).
 TEST(Outcome, PortalVeinCuffSurvivesBesideTheVessel) {
   const Outcome& o = outcome("portal-vein-cuff.json");
   expectThermalLedger(o);
   const json& score = o.report.at("score");
   EXPECT_EQ(score.at("structures").at("vessel").at("ablatedMl").get<double>(), 0.0);
   EXPECT_GT(score.at("residualTumourMl").get<double>(), 0.0);  // the cuff
-  EXPECT_NEAR(score.at("coverage").get<double>(), 0.930, 0.05);
+  EXPECT_NEAR(score.at("coverage").get<double>(), 0.977, 0.015);
 }
 
 // HIFU: a 30 mm aperture at y = −74.3 mm focused 70 mm deep along +y, its axis swept from

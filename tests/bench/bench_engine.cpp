@@ -8,6 +8,8 @@
 // stencil's memory traffic at 36 bytes an update (stream_bytes_per_s).
 #include <sys/resource.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <map>
 #include <memory>
@@ -65,6 +67,28 @@ void runDeposit(benchmark::State& state, const bench::BeamCase& beam, glm::ivec3
   state.counters["state_bytes_per_voxel"] = double(st->stateBytes()) / double(st->grid().voxelCount());
 }
 
+// The machine's stream bandwidth on one thread: the best of five passes of the STREAM triad
+// a[i] = b[i] + s·c[i] over three 64 MiB double arrays, counted as 24 bytes an element (two
+// reads, one write; write-allocate not counted, as STREAM does).
+double streamBytesPerS() {
+  static const double rate = [] {
+    const std::size_t n = std::size_t(8) << 20;
+    std::vector<double> a(n, 0.0), b(n, 1.0), c(n, 2.0);
+    double best = 0.0;
+    for (int pass = 0; pass < 5; ++pass) {
+      const auto t0 = std::chrono::steady_clock::now();
+      for (std::size_t i = 0; i < n; ++i) {
+        a[i] = b[i] + 3.0 * c[i];
+      }
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      benchmark::DoNotOptimize(a.data());
+      best = std::max(best, 24.0 * double(n) / s);
+    }
+    return best;
+  }();
+  return rate;
+}
+
 void runBioheat(benchmark::State& state, int n, int threads) {
   Grid g;
   g.size = glm::ivec3(n);
@@ -77,14 +101,22 @@ void runBioheat(benchmark::State& state, int n, int threads) {
   field[g.linear(n / 2, n / 2, n / 2)] = 0.1F;
   solver.setPowerField(field);
   const double dt = 20.0 * st.policy.stabilitySafety * solver.explicitBoundS();
+  const double streamRate = streamBytesPerS();
   const std::uint64_t sub0 = solver.subSteps();
+  const auto t0 = std::chrono::steady_clock::now();
   for (auto _ : state) {
     solver.step(dt);
     benchmark::DoNotOptimize(solver.timeS());
   }
+  const double wallS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double updates = double(solver.subSteps() - sub0) * double(g.voxelCount());
   state.counters["voxel_updates_per_s"] = benchmark::Counter(updates, benchmark::Counter::kIsRate);
-  state.counters["stream_bytes_per_s"] = benchmark::Counter(36.0 * updates, benchmark::Counter::kIsRate);
+  // Bytes an update moves from memory: T read and written (double), five float coefficients.
+  constexpr double kBytesPerUpdate = 36.0;
+  state.counters["stream_bytes_per_s"] =
+      benchmark::Counter(kBytesPerUpdate * updates, benchmark::Counter::kIsRate);
+  state.counters["machine_stream_bytes_per_s"] = streamRate;
+  state.counters["stream_fraction"] = wallS > 0.0 ? kBytesPerUpdate * updates / wallS / streamRate : 0.0;
 }
 
 }  // namespace

@@ -52,6 +52,7 @@ struct ThermalTissue {
   double arrheniusAPerS = 7.39e39;      // frequency factor A
   double arrheniusEaJPerMol = 2.577e5;  // activation energy Ea
   ThermalRole role = ThermalRole::Tissue;
+  double electricalConductivitySPerM = 0.333;  // σ at RF (about 500 kHz): the Joule heat's path
   void validate(const std::string& where) const;  // throws InputError naming the field
 };
 
@@ -70,6 +71,11 @@ struct BioheatPolicy {
   double resumeTemperatureC = 90.0;     // ... and resumes below this one
   double damageMinTemperatureC = 43.0;  // Arrhenius Ω accumulates only at or above this
   double maxSourceRiseK = 5.0;          // the RF generator overshoots roll-off by at most this
+  int potentialMarginVoxels = 16;       // the potential's ground: this far beyond the electrode
+  double potentialTolerance = 1e-9;     // CG stops at this residual relative to the right side
+  int potentialMaxIterations = 4000;    // ... or after this many iterations
+  double jouleCutoffOfPeak = 1e-4;      // Joule shares below this fraction of the peak dropped
+  double sensorShareOfPeak = 0.05;      // the generator senses voxels with at least this share
   void validate(const std::string& where) const;
 };
 
@@ -83,11 +89,23 @@ struct BioheatSettings {
   void validate(const std::string& where = "bioheat") const;
 };
 
-// An RF electrode as the published point-source approximation: the requested power is the
-// Joule heat, spread evenly along the active tip (the voxels nearest to points every half
-// voxel from tipMm to tipMm + axis·activeLengthMm; one voxel for a point). Uncooled, the
-// heat goes into those voxels; cooled, they are held at coolantTemperatureC and the heat goes
-// into their free face neighbours. The generator measures the hottest heated voxel.
+// How an RF electrode's Joule heat is spread (docs/bioheat.md).
+enum class RfSource : std::uint8_t {
+  // The point-source approximation: the power spread evenly along the active tip. Uncooled,
+  // into the tip's voxels; cooled, into their free face neighbours.
+  Point,
+  // The electric potential solved on the grid: ∇·(σ∇φ) = 0, φ = 1 on the electrode's voxels
+  // and 0 at ground policy.potentialMarginVoxels beyond them; each face's Joule heat
+  // G_σ(φ_a − φ_b)², scaled so that the total is the generator's power (fixed power).
+  Potential,
+};
+
+// An RF electrode along its active tip: the voxels nearest to points every half voxel from
+// tipMm to tipMm + axis·activeLengthMm (one voxel for a point) and, for the Potential source,
+// every voxel whose centre lies within radiusMm of that segment. Cooled, those voxels are held
+// at coolantTemperatureC (internal water). The generator senses the hottest heated voxel
+// (Potential: those with at least policy.sensorShareOfPeak of the largest share, and the
+// electrode's own voxels when uncooled): the tissue at the electrode.
 struct RfElectrode {
   glm::dvec3 tipMm{0.0};
   glm::dvec3 axis{0.0, 0.0, 1.0};  // from the tip back along the shaft
@@ -95,7 +113,11 @@ struct RfElectrode {
   bool cooled = false;
   double coolantTemperatureC = 20.0;
   double requestedPowerW = 0.0;
+  RfSource source = RfSource::Point;
+  double radiusMm = 0.75;  // 17 G electrode (1.47 mm across); Potential source only
   void validate(const std::string& where) const;
+  // Equal but for requestedPowerW: the same voxels and Joule shares.
+  [[nodiscard]] bool samePlacement(const RfElectrode& o) const;
 };
 
 // Energy in J, in double. delivered = stored + perfusionLoss + boundaryLoss + vessel +
@@ -129,7 +151,9 @@ class BioheatSolver {
 
   // Sources. The electrode (none: std::nullopt) and the power field (W per voxel on the CT
   // grid, empty: none; the deposition's absorbed energy per step over the step's time) take
-  // effect from the next step. Errors name rf.* or powerField.
+  // effect from the next step. Errors name rf.* or powerField. An electrode of the same
+  // placement as the current one (samePlacement) only changes the requested power: its
+  // voxels, Joule shares and the generator's on/off state carry over.
   void setRfElectrode(const std::optional<RfElectrode>& electrode);
   void setPowerField(std::span<const float> wattsPerVoxel);
 
@@ -146,6 +170,12 @@ class BioheatSolver {
   [[nodiscard]] std::uint64_t subSteps() const;  // sub-steps taken so far
   [[nodiscard]] double deliveredPowerW() const;  // the RF generator's output in the last sub-step
   [[nodiscard]] bool generatorOn() const;
+  // Potential source: CG iterations of the last solve and its relative residual.
+  [[nodiscard]] int potentialIterations() const;
+  [[nodiscard]] double potentialResidual() const;
+  // Each voxel's share of the RF electrode's power on the CT grid (sums to 1; empty without
+  // an electrode).
+  [[nodiscard]] Volume<float> rfPowerShares() const;
 
   // The solved box in grid indices [boxLo, boxLo + boxSize) and how often it grew.
   [[nodiscard]] glm::ivec3 boxLo() const;
