@@ -320,3 +320,36 @@ TEST(BioheatRun, PhysicsKeyIsParsedAndCheckedWithItsPath) {
   j["physics"] = {{"model", "energy"}};
   EXPECT_EQ(errorOf(j, true), "");
 }
+
+// Both models run every library scenario (each scenario under its own model and under the
+// other), for three steps, with the same state hash on 1 and 2 threads.
+TEST(BioheatRun, BothModelsRunEveryLibraryScenarioThreadIndependently) {
+  int ran = 0;
+  for (const auto& e : fs::directory_iterator(fs::path(ABLATE_SOURCE_DIR) / "scenarios")) {
+    if (e.path().extension() != ".json" || e.path().filename() == "scenario.schema.json") {
+      continue;
+    }
+    json j = json::parse(std::ifstream(e.path()));
+    if (j.at("volume").contains("path") &&
+        !fs::exists(fs::path(ABLATE_SOURCE_DIR) / j["volume"]["path"].get<std::string>())) {
+      continue;  // the head CT, when absent (run_test.cpp reports that)
+    }
+    for (const char* model : {"energy", "bioheat"}) {
+      SCOPED_TRACE(e.path().filename().string() + " under " + model);
+      j["physics"] = {{"model", model}};
+      j.erase("render");
+      const Scenario s = parseScenario(j, e.path());
+      const json a = runFor(s, 3.0 * s.dtS, 1);
+      const json b = runFor(s, 3.0 * s.dtS, 2);
+      EXPECT_EQ(a.at("physics").at("model"), model);
+      EXPECT_EQ(a.at("stateHash"), b.at("stateHash"));
+      if (std::string(model) == "bioheat") {
+        EXPECT_GT(a.at("thermal").at("deliveredJ").get<double>(), 0.0);
+        const double delivered = a.at("thermal").at("deliveredJ").get<double>();
+        EXPECT_LE(std::abs(a.at("thermal").at("imbalanceJ").get<double>()), 1e-9 * delivered);
+      }
+      ++ran;
+    }
+  }
+  EXPECT_GE(ran, 14);
+}
