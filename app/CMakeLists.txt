@@ -21,6 +21,7 @@ add_library(ablate_app STATIC
   exact_cases.cpp
   study.cpp
   study_ct.cpp
+  study_model.cpp
   study_write.cpp
   report_html.cpp
   output_set.cpp

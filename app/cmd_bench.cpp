@@ -5,9 +5,20 @@
 
 #include "commands.hpp"
 #include "study.hpp"
+#include "study_model.hpp"
 
 namespace ablate::app {
 namespace {
+
+int runModelFrontOnly(const std::string& outDir, bool quick) {
+  const std::string machine = study::machineDescription();
+  std::cout << "ablate bench --model-front" << (quick ? " --quick" : "") << " on " << machine
+            << "\n";
+  const std::vector<study::ModelRow> front = study::runModelFront({quick, &std::cout});
+  study::writeModelFront(front, outDir, machine);
+  std::cout << "wrote " << outDir << "/model_front.{csv,md}\n";
+  return 0;
+}
 
 int runBench(const std::string& outDir, bool quick) {
   study::StudyOptions opt;
@@ -18,6 +29,9 @@ int runBench(const std::string& outDir, bool quick) {
   const study::StudyResult r = study::runStudy(opt);
   study::writeStudy(r, outDir, machine);
   std::cout << "wrote " << outDir << "/speed_vs_error.{csv,md,png}\n";
+  const std::vector<study::ModelRow> front = study::runModelFront({quick, &std::cout});
+  study::writeModelFront(front, outDir, machine);
+  std::cout << "wrote " << outDir << "/model_front.{csv,md}\n";
   for (const study::Row& row : r.rows) {
     if (row.knee) {
       std::cout << "knee of " << row.caseName << ": " << row.family << ", h " << row.knobs.voxelMm
@@ -43,8 +57,16 @@ CommandRunner registerBench(CLI::App& app) {
   auto out = std::make_shared<std::string>("bench");
   auto quick = std::make_shared<bool>(false);
   cmd->add_option("--out", *out, "output folder");
+  auto modelOnly = std::make_shared<bool>(false);
   cmd->add_flag("--quick", *quick, "the reduced study run in CI (about a minute)");
-  return [cmd, out, quick]() { return *cmd ? runBench(*out, *quick) : -1; };
+  cmd->add_flag("--model-front", *modelOnly,
+                "only the model front: energy and coarse bioheat against a fine bioheat run");
+  return [cmd, out, quick, modelOnly]() {
+    if (!*cmd) {
+      return -1;
+    }
+    return *modelOnly ? runModelFrontOnly(*out, *quick) : runBench(*out, *quick);
+  };
 }
 
 }  // namespace ablate::app
