@@ -87,32 +87,40 @@ Region layRegion(const ClassVolume& classes, const std::vector<ThermalTissue>& t
   return r;
 }
 
+// Calls f(q, i) for every region voxel q (index i) in index order.
+template <class F>
+void forEachVoxel(const Region& r, F&& f) {
+  const glm::ivec3 n = r.box.size;
+  for (int z = 0; z < n.z; ++z) {
+    for (int y = 0; y < n.y; ++y) {
+      for (int x = 0; x < n.x; ++x) {
+        const glm::ivec3 q(x, y, z);
+        f(q, r.at(q));
+      }
+    }
+  }
+}
+
 // y = A x over the free voxels (electrode voxels are fixed, their x ignored as 0).
 void apply(const Region& r, const std::vector<double>& x, std::vector<double>& y) {
   const glm::ivec3 n = r.box.size;
   const std::ptrdiff_t st[3] = {1, n.x, std::ptrdiff_t(n.x) * n.y};
-  for (int z = 0; z < n.z; ++z) {
-    for (int yy = 0; yy < n.y; ++yy) {
-      for (int xx = 0; xx < n.x; ++xx) {
-        const glm::ivec3 q(xx, yy, z);
-        const std::size_t i = r.at(q);
-        if (r.fixedV[i] != 0) {
-          y[i] = 0.0;
-          continue;
-        }
-        double sum = 0.0;
-        for (int a = 0; a < 3; ++a) {
-          sum += r.gLo[a][i] * x[i];
-          sum += r.g[a][i] * (x[i] - (q[a] + 1 < n[a] ? x[i + std::size_t(st[a])] : 0.0));
-          if (q[a] > 0) {
-            const std::size_t j = i - std::size_t(st[a]);
-            sum += r.g[a][j] * (x[i] - x[j]);
-          }
-        }
-        y[i] = sum;
+  forEachVoxel(r, [&](glm::ivec3 q, std::size_t i) {
+    if (r.fixedV[i] != 0) {
+      y[i] = 0.0;
+      return;
+    }
+    double sum = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      sum += r.gLo[a][i] * x[i];
+      sum += r.g[a][i] * (x[i] - (q[a] + 1 < n[a] ? x[i + std::size_t(st[a])] : 0.0));
+      if (q[a] > 0) {
+        const std::size_t j = i - std::size_t(st[a]);
+        sum += r.g[a][j] * (x[i] - x[j]);
       }
     }
-  }
+    y[i] = sum;
+  });
 }
 
 double dot(const std::vector<double>& a, const std::vector<double>& b) {
@@ -141,19 +149,13 @@ std::vector<double> solvePotential(const Region& r, const BioheatPolicy& p, RfVo
   std::vector<double> diag(n, 0.0);
   const glm::ivec3 s = r.box.size;
   const std::ptrdiff_t st[3] = {1, s.x, std::ptrdiff_t(s.x) * s.y};
-  for (int z = 0; z < s.z; ++z) {
-    for (int y = 0; y < s.y; ++y) {
-      for (int x = 0; x < s.x; ++x) {
-        const glm::ivec3 q(x, y, z);
-        const std::size_t i = r.at(q);
-        double d = 0.0;
-        for (int ax = 0; ax < 3; ++ax) {
-          d += r.gLo[ax][i] + r.g[ax][i] + (q[ax] > 0 ? r.g[ax][i - std::size_t(st[ax])] : 0.0);
-        }
-        diag[i] = r.fixedV[i] != 0 ? 0.0 : d;
-      }
+  forEachVoxel(r, [&](glm::ivec3 q, std::size_t i) {
+    double d = 0.0;
+    for (int ax = 0; ax < 3; ++ax) {
+      d += r.gLo[ax][i] + r.g[ax][i] + (q[ax] > 0 ? r.g[ax][i - std::size_t(st[ax])] : 0.0);
     }
-  }
+    diag[i] = r.fixedV[i] != 0 ? 0.0 : d;
+  });
   auto precondition = [&](const std::vector<double>& res, std::vector<double>& z) {
     for (std::size_t i = 0; i < n; ++i) {
       z[i] = diag[i] > 0.0 ? res[i] / diag[i] : 0.0;
@@ -211,34 +213,28 @@ void potentialJoule(const ClassVolume& classes, const std::vector<ThermalTissue>
   const glm::ivec3 s = r.box.size;
   std::vector<double> heat(phi.size(), 0.0);
   const std::ptrdiff_t st[3] = {1, s.x, std::ptrdiff_t(s.x) * s.y};
-  for (int z = 0; z < s.z; ++z) {
-    for (int y = 0; y < s.y; ++y) {
-      for (int x = 0; x < s.x; ++x) {
-        const glm::ivec3 q(x, y, z);
-        const std::size_t i = r.at(q);
-        for (int a = 0; a < 3; ++a) {
-          if (r.fixedV[i] == 0) {
-            heat[i] += r.gLo[a][i] * phi[i] * phi[i];  // to ground across the −axis face
-          }
-          if (q[a] + 1 == s[a]) {
-            heat[i] += r.fixedV[i] == 0 ? r.g[a][i] * phi[i] * phi[i] : 0.0;
-            continue;
-          }
-          const std::size_t j = i + std::size_t(st[a]);
-          const double d = phi[i] - phi[j];
-          const double q2 = r.g[a][i] * d * d;
-          if (r.fixedV[i] != 0) {
-            heat[j] += q2;
-          } else if (r.fixedV[j] != 0) {
-            heat[i] += q2;
-          } else {
-            heat[i] += 0.5 * q2;
-            heat[j] += 0.5 * q2;
-          }
-        }
+  forEachVoxel(r, [&](glm::ivec3 q, std::size_t i) {
+    for (int a = 0; a < 3; ++a) {
+      if (r.fixedV[i] == 0) {
+        heat[i] += r.gLo[a][i] * phi[i] * phi[i];  // to ground across the −axis face
+      }
+      if (q[a] + 1 == s[a]) {
+        heat[i] += r.fixedV[i] == 0 ? r.g[a][i] * phi[i] * phi[i] : 0.0;
+        continue;
+      }
+      const std::size_t j = i + std::size_t(st[a]);
+      const double d = phi[i] - phi[j];
+      const double q2 = r.g[a][i] * d * d;
+      if (r.fixedV[i] != 0) {
+        heat[j] += q2;
+      } else if (r.fixedV[j] != 0) {
+        heat[i] += q2;
+      } else {
+        heat[i] += 0.5 * q2;
+        heat[j] += 0.5 * q2;
       }
     }
-  }
+  });
   const double peak = *std::max_element(heat.begin(), heat.end());
   if (!(peak > 0.0)) {
     throw InputError("rf", "no current flows from the electrode (insulating tissue around it)");
@@ -251,21 +247,16 @@ void potentialJoule(const ClassVolume& classes, const std::vector<ThermalTissue>
   const Grid& grid = classes.grid();
   out.heat.clear();
   out.sensed.clear();
-  for (int z = 0; z < s.z; ++z) {
-    for (int y = 0; y < s.y; ++y) {
-      for (int x = 0; x < s.x; ++x) {
-        const std::size_t i = r.at({x, y, z});
-        if (heat[i] > 0.0) {
-          const glm::ivec3 gi = r.box.lo + glm::ivec3(x, y, z);
-          const std::size_t v = grid.linear(gi.x, gi.y, gi.z);
-          out.heat.emplace_back(v, heat[i] / kept);
-          if (heat[i] >= p.sensorShareOfPeak * peak) {
-            out.sensed.push_back(v);
-          }
-        }
+  forEachVoxel(r, [&](glm::ivec3 q, std::size_t i) {
+    if (heat[i] > 0.0) {
+      const glm::ivec3 gi = r.box.lo + q;
+      const std::size_t v = grid.linear(gi.x, gi.y, gi.z);
+      out.heat.emplace_back(v, heat[i] / kept);
+      if (heat[i] >= p.sensorShareOfPeak * peak) {
+        out.sensed.push_back(v);
       }
     }
-  }
+  });
 }
 
 }  // namespace ablate::detail
