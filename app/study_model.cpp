@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <fstream>
 #include <limits>
 #include <ostream>
@@ -38,9 +39,13 @@ std::vector<RfCase> rfCases() {
       {"liver-rf", 144.0, json::object(), 20.0, {-14.4, -4.3, 15.8}, 720.0, true},
       {"rf-ex-vivo", 144.0, json::object(), 20.0, {-14.4, -4.3, 15.8}, 720.0, false},
       {"vessel-heat-sink", 144.0, json::object(), 15.0, {-14.4, 5.7, 13.3}, 600.0, true},
-      {"portal-vein-cuff", 96.0,
-       {{"tumourRadiusMm", 8.0}, {"vesselRadiusMm", 2.5}, {"vesselGapMm", 0.0}}, 20.0,
-       {-9.6, -2.9, 13.8}, 720.0, true},
+      {"portal-vein-cuff",
+       96.0,
+       {{"tumourRadiusMm", 8.0}, {"vesselRadiusMm", 2.5}, {"vesselGapMm", 0.0}},
+       20.0,
+       {-9.6, -2.9, 13.8},
+       720.0,
+       true},
   };
 }
 
@@ -78,6 +83,7 @@ struct Zone {
   double ml = 0.0;
   double minMarginMm = std::numeric_limits<double>::quiet_NaN();
   double secondsPerSimS = 0.0;
+  double cpuSecondsPerSimS = 0.0;
 };
 
 Zone runZone(const RfCase& c, double h, double dtS, const std::string& model, double durationS) {
@@ -86,9 +92,11 @@ Zone runZone(const RfCase& c, double h, double dtS, const std::string& model, do
   so.durationS = durationS;
   app::Session session(s, std::move(so));
   const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t c0 = std::clock();
   for (std::int64_t k = 0; k < session.stepsTotal(); ++k) {
     (void)session.stepper().step();
   }
+  const double cpuS = double(std::clock() - c0) / CLOCKS_PER_SEC;
   const double wallS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   Zone z;
   z.grid = session.scenarioCase().ct.grid();
@@ -102,6 +110,7 @@ Zone runZone(const RfCase& c, double h, double dtS, const std::string& model, do
     z.minMarginMm = *score.minMarginMm;
   }
   z.secondsPerSimS = wallS / session.endS();
+  z.cpuSecondsPerSimS = cpuS / session.endS();
   return z;
 }
 
@@ -117,7 +126,8 @@ double diceAgainst(const Zone& z, const Zone& ref) {
         const bool inRef = ref.ablated[ref.grid.linear(i, j, k)] != 0;
         const glm::dvec3 w = ref.grid.indexToWorld(glm::dvec3(i, j, k));
         const glm::ivec3 q(glm::round(z.grid.worldToIndex(w)));
-        const bool inZ = z.grid.contains(q.x, q.y, q.z) && z.ablated[z.grid.linear(q.x, q.y, q.z)] != 0;
+        const bool inZ =
+            z.grid.contains(q.x, q.y, q.z) && z.ablated[z.grid.linear(q.x, q.y, q.z)] != 0;
         both += inRef && inZ ? 1 : 0;
         a += inZ ? 1 : 0;
         b += inRef ? 1 : 0;
@@ -145,8 +155,8 @@ std::vector<ModelRow> runModelFront(const ModelFrontOptions& options) {
     const double durationS = options.quick ? 120.0 : c.durationS;
     const Setting ref = options.quick ? Setting{"reference", native, 2.0}
                                       : Setting{"reference", native * 2.0 / 3.0, 2.0};
-    std::vector<Setting> tiers = {{"energy", native, 6.0}, {"bioheat", native, 6.0},
-                                  {"bioheat", native * 2.0, 6.0}};
+    std::vector<Setting> tiers = {
+        {"energy", native, 6.0}, {"bioheat", native, 6.0}, {"bioheat", native * 2.0, 6.0}};
     if (!options.quick) {
       tiers.push_back({"bioheat", native, 18.0});
       tiers.push_back({"bioheat", native * 4.0 / 3.0, 6.0});
@@ -155,14 +165,14 @@ std::vector<ModelRow> runModelFront(const ModelFrontOptions& options) {
     tiers.insert(tiers.begin(), ref);
     for (const Setting& t : tiers) {
       const bool isRef = t.tier == "reference";
-      const Zone z = isRef ? reference
-                           : runZone(c, t.voxelMm, t.dtS, t.tier, durationS);
+      const Zone z = isRef ? reference : runZone(c, t.voxelMm, t.dtS, t.tier, durationS);
       ModelRow r;
       r.caseName = c.name;
       r.tier = t.tier;
       r.voxelMm = t.voxelMm;
       r.dtS = t.dtS;
       r.secondsPerSimS = z.secondsPerSimS;
+      r.cpuSecondsPerSimS = z.cpuSecondsPerSimS;
       r.ablatedMl = z.ml;
       r.referenceMl = reference.ml;
       r.dice = isRef ? 1.0 : diceAgainst(z, reference);
@@ -173,7 +183,8 @@ std::vector<ModelRow> runModelFront(const ModelFrontOptions& options) {
       if (options.log != nullptr) {
         *options.log << "model front " << c.name << ": " << t.tier << " h " << t.voxelMm
                      << " mm, dt " << t.dtS << " s: " << r.ablatedMl << " mL, Dice " << r.dice
-                     << ", " << r.secondsPerSimS * 1e3 << " ms per simulated s\n";
+                     << ", " << r.secondsPerSimS * 1e3 << " ms (CPU " << r.cpuSecondsPerSimS * 1e3
+                     << " ms) per simulated s\n";
       }
     }
   }
@@ -184,23 +195,26 @@ void writeModelFront(const std::vector<ModelRow>& rows, const fs::path& outDir,
                      const std::string& machine) {
   fs::create_directories(outDir);
   std::ofstream csv(outDir / "model_front.csv");
-  csv << "case,tier,voxel_mm,dt_s,s_per_sim_s,ablated_ml,reference_ml,dice,volume_error,"
+  csv << "case,tier,voxel_mm,dt_s,s_per_sim_s,cpu_s_per_sim_s,ablated_ml,reference_ml,dice,volume_"
+         "error,"
          "min_margin_mm,margin_error_mm\n";
   std::ofstream md(outDir / "model_front.md");
   md << "# Model front (" << machine << ")\n\n"
-     << "| case | tier | voxel mm | dt s | ms per simulated s | mL | reference mL | Dice | "
+     << "| case | tier | voxel mm | dt s | ms per simulated s | CPU ms | mL | reference mL | Dice "
+        "| "
         "volume error | min margin mm | margin error mm |\n"
-     << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+     << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const ModelRow& r : rows) {
     csv << r.caseName << ',' << r.tier << ',' << r.voxelMm << ',' << r.dtS << ','
-        << r.secondsPerSimS << ',' << r.ablatedMl << ',' << r.referenceMl << ',' << r.dice << ','
-        << r.volumeError << ',' << r.minMarginMm << ',' << r.marginErrorMm << '\n';
+        << r.secondsPerSimS << ',' << r.cpuSecondsPerSimS << ',' << r.ablatedMl << ','
+        << r.referenceMl << ',' << r.dice << ',' << r.volumeError << ',' << r.minMarginMm << ','
+        << r.marginErrorMm << '\n';
     std::ostringstream line;
     line.precision(3);
     line << "| " << r.caseName << " | " << r.tier << " | " << r.voxelMm << " | " << r.dtS << " | "
-         << r.secondsPerSimS * 1e3 << " | " << r.ablatedMl << " | " << r.referenceMl << " | "
-         << r.dice << " | " << r.volumeError << " | " << r.minMarginMm << " | "
-         << r.marginErrorMm << " |\n";
+         << r.secondsPerSimS * 1e3 << " | " << r.cpuSecondsPerSimS * 1e3 << " | " << r.ablatedMl
+         << " | " << r.referenceMl << " | " << r.dice << " | " << r.volumeError << " | "
+         << r.minMarginMm << " | " << r.marginErrorMm << " |\n";
     md << line.str();
   }
   if (!csv || !md) {

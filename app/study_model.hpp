@@ -16,13 +16,14 @@ struct ModelRow {
   std::string tier;      // "energy", "bioheat" or "reference"
   double voxelMm = 0.0;
   double dtS = 0.0;
-  double secondsPerSimS = 0.0;  // wall time of the stepping per simulated second
+  double secondsPerSimS = 0.0;     // wall time of the stepping per simulated second
+  double cpuSecondsPerSimS = 0.0;  // ... its CPU time (the honest figure on a shared machine)
   double ablatedMl = 0.0;
   double referenceMl = 0.0;
-  double dice = 1.0;            // against the reference zone
-  double volumeError = 0.0;     // |V − V_ref| / V_ref
-  double minMarginMm = 0.0;     // NaN when the score has none
-  double marginErrorMm = 0.0;   // |margin − reference margin| (NaN when either is missing)
+  double dice = 1.0;           // against the reference zone
+  double volumeError = 0.0;    // |V − V_ref| / V_ref
+  double minMarginMm = 0.0;    // NaN when the score has none
+  double marginErrorMm = 0.0;  // |margin − reference margin| (NaN when either is missing)
 };
 
 struct ModelFrontOptions {

@@ -28,12 +28,14 @@ struct Region {
   std::vector<double> g[3];          // conductance to the +axis neighbour (or ground), S
   std::vector<double> gLo[3];        // conductance to ground across the −axis face, S
   [[nodiscard]] std::size_t at(glm::ivec3 q) const {
-    return std::size_t(q.x) +
-           std::size_t(box.size.x) * (std::size_t(q.y) + std::size_t(box.size.y) * std::size_t(q.z));
+    return std::size_t(q.x) + std::size_t(box.size.x) *
+                                  (std::size_t(q.y) + std::size_t(box.size.y) * std::size_t(q.z));
   }
 };
 
-double harmonic(double a, double b) { return a > 0.0 && b > 0.0 ? 2.0 * a * b / (a + b) : 0.0; }
+double harmonic(double a, double b) {
+  return a > 0.0 && b > 0.0 ? 2.0 * a * b / (a + b) : 0.0;
+}
 
 Region layRegion(const ClassVolume& classes, const std::vector<ThermalTissue>& tissues,
                  const std::vector<std::size_t>& electrode, int margin) {
@@ -46,7 +48,8 @@ Region layRegion(const ClassVolume& classes, const std::vector<ThermalTissue>& t
   }
   Region r;
   r.box = clipToGrid(lo - margin, hi + margin, grid.size);
-  const std::size_t n = std::size_t(r.box.size.x) * std::size_t(r.box.size.y) * std::size_t(r.box.size.z);
+  const std::size_t n =
+      std::size_t(r.box.size.x) * std::size_t(r.box.size.y) * std::size_t(r.box.size.z);
   r.sigma.assign(n, 0.0);
   r.fixedV.assign(n, 0);
   for (int z = 0; z < r.box.size.z; ++z) {

@@ -59,7 +59,8 @@ TEST(BioheatPotential, SmallElectrodeGivesTheInverseFourthPowerProfile) {
   for (int z = 0; z < n; ++z) {
     for (int y = 0; y < n; ++y) {
       for (int x = 0; x < n; ++x) {
-        const double r = std::sqrt(double((x - 24) * (x - 24) + (y - 24) * (y - 24) + (z - 24) * (z - 24)));
+        const double r =
+            std::sqrt(double((x - 24) * (x - 24) + (y - 24) * (y - 24) + (z - 24) * (z - 24)));
         const int k = int(std::floor(r + 0.5));
         if (k < int(shell.size())) {
           shell[std::size_t(k)] += double(q.at(x, y, z));
@@ -87,7 +88,8 @@ TEST(BioheatPotential, InsulatingTissueTakesNoJouleHeat) {
       }
     }
   }
-  BioheatSolver s(std::move(cls), {thermalPreset("liver"), thermalPreset("air")}, BioheatSettings{});
+  BioheatSolver s(std::move(cls), {thermalPreset("liver"), thermalPreset("air")},
+                  BioheatSettings{});
   s.setRfElectrode(potentialAt({15.0, 15.0, 10.0}, 8.0, 20.0, true));
   const Volume<float> q = s.rfPowerShares();
   EXPECT_NEAR(sum(q), 1.0, 1e-5);
@@ -114,10 +116,11 @@ TEST(BioheatPotential, CooledElectrodeHoldsItsTipAndClosesTheLedger) {
     s.setRfElectrode(e);  // the same placement: shares and generator state carry over
   }
   const ThermalLedger l = s.ledger();
-  std::printf("cooled potential electrode, 120 s at 50 W requested: delivered %.1f J, "
-              "%llu roll-offs, max %.2f degC, electrode took %.1f J, imbalance %.3e J\n",
-              l.deliveredJ, static_cast<unsigned long long>(l.rollOffs), s.maxTemperatureC(),
-              l.electrodeJ, l.imbalanceJ());
+  std::printf(
+      "cooled potential electrode, 120 s at 50 W requested: delivered %.1f J, "
+      "%llu roll-offs, max %.2f degC, electrode took %.1f J, imbalance %.3e J\n",
+      l.deliveredJ, static_cast<unsigned long long>(l.rollOffs), s.maxTemperatureC(), l.electrodeJ,
+      l.imbalanceJ());
   EXPECT_EQ(s.temperatureC(20, 20, 20), e.coolantTemperatureC);
   EXPECT_LE(std::abs(l.imbalanceJ()), 1e-9 * l.deliveredJ);
   EXPECT_GT(l.rollOffs, 0U);
