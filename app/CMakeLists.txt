@@ -12,6 +12,7 @@ add_library(ablate_app STATIC
   stepper.cpp
   thermal.cpp
   session.cpp
+  preflight.cpp
   report.cpp
   outputs.cpp
   run.cpp

@@ -120,10 +120,13 @@ TissueRules buildTissueRules(const Scenario& s, const std::map<int, std::string>
       out.labelRules[v] = c;
     }
   }
-  atField(s, "tissues", [&] {
+  // The table's own checks name class indices, not JSON paths: report them under "tissues"
+  // (each rule's values were checked at its own path while parsing).
+  try {
     out.validate("tissues");
-    return 0;
-  });
+  } catch (const InputError& e) {
+    throw InputError(where(s, "tissues"), e.problem());
+  }
   if (thermal != nullptr) {
     thermal->clear();
     for (const TissueRule* r : ruleOf) {

@@ -28,8 +28,17 @@ int runBench(const std::string& outDir, bool quick) {
     std::cerr << "ablate bench: an exact case does not converge (see the observed orders above)\n";
     return 1;
   }
-  if (!r.threadIndependent()) {
-    std::cerr << "ablate bench: results depend on the thread count\n";
+  for (const study::ThreadCheck& c : r.threadChecks) {
+    if (c.pairs == 0) {
+      std::cerr << "ablate bench: case \"" << c.caseName
+                << "\" has no rows to compare across thread counts (no run at 1 and at 2 "
+                   "threads with the same voxel size)\n";
+    } else if (!c.identical) {
+      std::cerr << "ablate bench: case \"" << c.caseName
+                << "\": results depend on the thread count\n";
+    }
+  }
+  if (r.threadChecks.empty() || !r.threadIndependent()) {
     return 1;
   }
   return 0;

@@ -58,8 +58,8 @@ CommandRunner registerDemo(CLI::App& app) {
   auto* cmd = app.add_subcommand("demo", "run the built-in deposition demo and print its ledger");
   auto steps = std::make_shared<int>(60);
   auto threads = std::make_shared<int>(1);
-  cmd->add_option("--steps", *steps, "time steps of 1 s")->check(CLI::PositiveNumber);
-  cmd->add_option("--threads", *threads, "worker threads")->check(CLI::PositiveNumber);
+  cmd->add_option("--steps", *steps, "time steps of 1 s")->check(integerIn(1, 1000000));
+  cmd->add_option("--threads", *threads, "worker threads")->check(integerIn(1, 256));
   return [cmd, steps, threads]() { return *cmd ? runDemo(*steps, *threads) : -1; };
 }
 

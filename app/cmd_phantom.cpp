@@ -63,8 +63,8 @@ CommandRunner registerPhantom(CLI::App& app) {
   cmd->add_option("name", a->name, "layered-sphere | hard-cube | liver | slab")->required();
   cmd->add_option("--out", a->out, "CT output (.nrrd, .nii, .nii.gz)")->required();
   cmd->add_option("--labels-out", a->labelsOut, "label map output");
-  cmd->add_option("--size", a->sizeVoxels, "voxels per axis")->check(CLI::PositiveNumber);
-  cmd->add_option("--spacing", a->spacingMm, "voxel size in mm")->check(CLI::PositiveNumber);
+  cmd->add_option("--size", a->sizeVoxels, "voxels per axis")->check(integerIn(1, 512));
+  cmd->add_option("--spacing", a->spacingMm, "voxel size in mm")->check(positiveFinite("mm"));
   return [cmd, a]() { return *cmd ? runPhantom(*a) : -1; };
 }
 

@@ -89,8 +89,8 @@ CommandRunner registerRender(CLI::App& app) {
   auto size = std::make_shared<int>(512);
   auto out = std::make_shared<std::string>("ablate-");
   cmd->add_option("--steps", *steps, "time steps of 1 s at 60 W")->check(CLI::NonNegativeNumber);
-  cmd->add_option("--threads", *threads, "worker threads")->check(CLI::PositiveNumber);
-  cmd->add_option("--size", *size, "image size in pixels")->check(CLI::Range(16, 4096));
+  cmd->add_option("--threads", *threads, "worker threads")->check(integerIn(1, 256));
+  cmd->add_option("--size", *size, "image size in pixels")->check(integerIn(16, 4096));
   cmd->add_option("--out", *out, "output path prefix");
   return [cmd, steps, threads, size, out]() {
     return *cmd ? runRender(*steps, *threads, *size, *out) : -1;

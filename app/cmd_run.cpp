@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "commands.hpp"
+#include "preflight.hpp"
 #include "scenario.hpp"
 #include "session.hpp"
 
@@ -24,11 +25,11 @@ CommandRunner registerRun(CLI::App& app) {
   cmd->add_option("scenario", o->scenario, "scenario file (JSON)")->required();
   cmd->add_option("--out", o->out, "output folder (created)")->capture_default_str();
   cmd->add_option("--threads", o->threads, "worker threads (results do not depend on it)")
-      ->check(CLI::Range(1, 256));
+      ->check(integerIn(1, 256));
   cmd->add_option("--duration", o->durationS, "override simulation.durationS (s)")
-      ->check(CLI::PositiveNumber);
+      ->check(positiveFinite("s"));
   cmd->add_option("--render-size", o->renderSizePx, "override the frame size (pixels)")
-      ->check(CLI::Range(8, 8192));
+      ->check(integerIn(8, kRunLimits.maxSidePx));
   cmd->add_option("--record", o->record, "also record the device stream to this JSON Lines file");
   cmd->add_flag("--quiet", o->quiet, "print nothing but errors");
   return [cmd, o]() -> int {
@@ -72,8 +73,13 @@ CommandRunner registerValidate(CLI::App& app) {
       return -1;
     }
     const Scenario s = parseScenario(*file);
-    // Loading the case checks label names against the volume's labels and the tissue rules.
-    const Case c = loadCase(s);
+    // The session a run would start, up to its first step: the case (label names, tissue
+    // rules), the caps, the camera, the device's script or recording (a hid device is not
+    // opened) and the state. So validate refuses what run refuses, with the same message.
+    SessionOptions so;
+    so.openHid = false;
+    const Session session(s, std::move(so));
+    const Case& c = session.scenarioCase();
     std::cout << *file << ": ok (" << c.ct.grid().size.x << "x" << c.ct.grid().size.y << "x"
               << c.ct.grid().size.z << " voxels, " << c.rules.table.tissues.size() << " tissues, "
               << c.labelNames.size() << " labels)\n";
@@ -97,7 +103,7 @@ CommandRunner registerRecord(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--out", o->out, "recording file (JSON Lines)")->required();
   cmd->add_option("--duration", o->durationS, "override simulation.durationS (s)")
-      ->check(CLI::PositiveNumber);
+      ->check(positiveFinite("s"));
   return [cmd, o]() -> int {
     if (!*cmd) {
       return -1;
@@ -114,6 +120,7 @@ CommandRunner registerRecord(CLI::App& app) {
     RunOptions ro;
     ro.writeOutputs = false;
     ro.recordTo = o->out;
+    ro.recordOption = "--out";
     ro.progress = true;
     if (o->durationS > 0) {
       ro.durationS = o->durationS;

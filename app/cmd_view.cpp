@@ -27,10 +27,10 @@ CommandRunner registerView(CLI::App& app) {
   auto* cmd = app.add_subcommand("view", "practise interactively: a live window with GPU rendering and panels");
   cmd->add_option("scenario", o->scenario, "scenario file (JSON)")->required();
   cmd->add_option("--size", o->sizePx, "volume view size (pixels)")->check(CLI::Range(64, 4096))->capture_default_str();
-  cmd->add_option("--threads", o->threads, "deposition threads (results do not depend on it)")->check(CLI::Range(1, 256));
+  cmd->add_option("--threads", o->threads, "deposition threads (results do not depend on it)")->check(integerIn(1, 256));
   cmd->add_option("--speed", o->speed, "simulated seconds per wall second; 0: as fast as possible")
       ->check(CLI::NonNegativeNumber)->capture_default_str();
-  cmd->add_option("--duration", o->durationS, "override simulation.durationS (s)")->check(CLI::PositiveNumber);
+  cmd->add_option("--duration", o->durationS, "override simulation.durationS (s)")->check(positiveFinite("s"));
   cmd->add_flag("--keyboard", o->keyboard, "drive the tool with mouse and keyboard instead of the scenario's device");
   cmd->add_option("--record", o->record, "record the device stream to this JSON Lines file");
   cmd->add_option("--replay", o->replay, "replay a recording instead of the scenario's device");

@@ -11,6 +11,10 @@ int runAblate(int argc, char** argv) {
   using namespace ablate::app;
   CLI::App app{"Ablate: practise tumour ablation on real CT"};
   app.require_subcommand(1);
+  app.fallthrough();  // --verbose may follow the subcommand
+  bool verbose = false;
+  app.add_flag("--verbose", verbose,
+               "after an error, also print the library's own text (ITK's messages)");
   const std::vector<CommandRegistrar> registrars = {
       registerRun,     registerValidate, registerRecord, registerDevices, registerPhantom,
       registerPlant,   registerConvert,  registerRender, registerBench,   registerView,
@@ -32,6 +36,9 @@ int runAblate(int argc, char** argv) {
     }
   } catch (const ablate::InputError& e) {
     std::cerr << "ablate: " << e.what() << "\n";
+    if (verbose && !e.detail().empty()) {
+      std::cerr << e.detail() << "\n";
+    }
     return 2;
   } catch (const std::exception& e) {
     std::cerr << "ablate: internal error: " << e.what() << "\n";

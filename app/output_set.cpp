@@ -6,6 +6,7 @@
 #include <unistd.h>
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <system_error>
 
@@ -37,10 +38,38 @@ void syncFolder(const fs::path& dir) {
   }
 }
 
+// Removes the siblings ".<name>.<kind>-<pid>" of `target` whose process is gone.
+void removeDeadSiblings(const fs::path& parent, const fs::path& target, const char* kind) {
+  const std::string full = sibling(target, kind, 0);
+  const std::string prefix = full.substr(0, full.size() - 1);
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(parent, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind(prefix, 0) != 0) {
+      continue;
+    }
+    char* end = nullptr;
+    const long pid = std::strtol(name.c_str() + prefix.size(), &end, 10);
+    if (end != nullptr && *end == '\0' && !processAlive(pid)) {
+      fs::remove_all(e.path(), ec);
+    }
+  }
+}
+
+fs::path parentOf(const fs::path& p) { return p.parent_path().empty() ? fs::path(".") : p.parent_path(); }
+
+void syncFile(const fs::path& file) {
+  const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd >= 0) {
+    (void)::fsync(fd);
+    ::close(fd);
+  }
+}
+
 }  // namespace
 
 void removeStaleOutputSets(const fs::path& outDir) {
-  const fs::path parent = outDir.parent_path().empty() ? fs::path(".") : outDir.parent_path();
+  const fs::path parent = parentOf(outDir);
   std::error_code ec;
   if (!fs::is_directory(parent, ec)) {
     return;
@@ -56,18 +85,7 @@ void removeStaleOutputSets(const fs::path& outDir) {
     }
   }
   for (const char* kind : {"staging", "old"}) {
-    const std::string prefix = sibling(outDir, kind, 0).substr(0, sibling(outDir, kind, 0).size() - 1);
-    for (const fs::directory_entry& e : fs::directory_iterator(parent, ec)) {
-      const std::string name = e.path().filename().string();
-      if (name.rfind(prefix, 0) != 0) {
-        continue;
-      }
-      char* end = nullptr;
-      const long pid = std::strtol(name.c_str() + prefix.size(), &end, 10);
-      if (end != nullptr && *end == '\0' && !processAlive(pid)) {
-        fs::remove_all(e.path(), ec);
-      }
-    }
+    removeDeadSiblings(parent, outDir, kind);
   }
 }
 
@@ -80,7 +98,7 @@ OutputSet::OutputSet(fs::path outDir, const std::string& option)
                      "is not a folder (a file, a device or a link); expected a folder to write "
                      "the run's outputs into, or a path that does not exist yet");
   }
-  const fs::path parent = out_.parent_path().empty() ? fs::path(".") : out_.parent_path();
+  const fs::path parent = parentOf(out_);
   fs::create_directories(parent, ec);
   if (ec || !fs::is_directory(parent)) {
     throw InputError(option_ + " " + out_.string(),
@@ -133,6 +151,58 @@ void OutputSet::commit() {
     (void)::fsync(fd);
     ::close(fd);
   }
+}
+
+RecordingFile::RecordingFile(fs::path target, const std::string& option)
+    : target_(std::move(target)), option_(option) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(target_, ec);
+  if (fs::exists(st) && !fs::is_regular_file(st)) {
+    throw InputError(option_ + " " + target_.string(),
+                     "is not a regular file (a folder or a device); expected a recording file "
+                     "(JSON Lines) to write, or a path that does not exist yet");
+  }
+  const fs::path parent = parentOf(target_);
+  fs::create_directories(parent, ec);
+  if (ec || !fs::is_directory(parent)) {
+    throw InputError(option_ + " " + target_.string(),
+                     "cannot create its folder: " + ec.message());
+  }
+  removeDeadSiblings(parent, target_, "part");
+  temp_ = parent / sibling(target_, "part", long(::getpid()));
+}
+
+RecordingFile::~RecordingFile() {
+  if (!committed_ && !keptPrefix()) {
+    std::error_code ec;
+    fs::remove(temp_, ec);
+  }
+}
+
+bool RecordingFile::keptPrefix() const {
+  std::FILE* f = std::fopen(temp_.c_str(), "rb");
+  if (f == nullptr) {
+    return false;
+  }
+  int lines = 0;
+  for (int ch = std::fgetc(f); ch != EOF && lines < 2; ch = std::fgetc(f)) {
+    lines += ch == '\n' ? 1 : 0;
+  }
+  std::fclose(f);
+  return lines >= 2;
+}
+
+void RecordingFile::commit() {
+  syncFile(temp_);
+  std::error_code ec;
+  fs::rename(temp_, target_, ec);
+  if (ec) {
+    throw InputError(option_ + " " + target_.string(),
+                     "cannot rename the finished recording onto it: " + ec.message() +
+                         "; the recording is in " + temp_.string());
+  }
+  committed_ = true;
+  syncFile(parentOf(target_));
 }
 
 }  // namespace ablate::app

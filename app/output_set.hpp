@@ -38,4 +38,34 @@ class OutputSet {
 // Removes the staging and old folders that earlier, killed runs left beside `outDir`.
 void removeStaleOutputSets(const std::filesystem::path& outDir);
 
+// A recording (JSON Lines) written under a temporary name beside its target,
+// ".<name>.part-<pid>", and renamed onto the target by commit(). The recorder flushes every
+// line, so a kill leaves a valid prefix under the temporary name (replayable as it is), and the
+// target keeps the earlier recording byte for byte until commit(). The next RecordingFile for
+// the same target removes temporary files whose process is gone.
+class RecordingFile {
+ public:
+  // Throws InputError naming `option` when `target` is a folder or a device, or its folder
+  // cannot be created. Creates nothing but that folder.
+  explicit RecordingFile(std::filesystem::path target, const std::string& option);
+  // Without commit(): removes the temporary file if it holds no sample (header only),
+  // otherwise leaves it (the valid prefix; see keptPrefix()).
+  ~RecordingFile();
+  RecordingFile(const RecordingFile&) = delete;
+  RecordingFile& operator=(const RecordingFile&) = delete;
+
+  [[nodiscard]] const std::filesystem::path& tempPath() const { return temp_; }
+  [[nodiscard]] const std::filesystem::path& target() const { return target_; }
+  // True when the temporary file holds more than its header line.
+  [[nodiscard]] bool keptPrefix() const;
+  // Syncs the temporary file and renames it onto the target.
+  void commit();
+
+ private:
+  std::filesystem::path target_;
+  std::filesystem::path temp_;
+  std::string option_;
+  bool committed_ = false;
+};
+
 }  // namespace ablate::app

@@ -200,13 +200,15 @@ std::string marginHistogram(const nlohmann::json& r) {
   }
   const nlohmann::json* marginMm = jsonAtPath(r, "score.marginMm");
   const double edge = marginMm != nullptr && marginMm->is_number() ? marginMm->get<double>() : 5.0;
+  // report.json's keys carry the margin rounded to an integer (report.cpp): 0to5, atLeast5.
+  const std::string m = std::to_string(std::lround(edge));
   const struct {
-    const char* key;
+    std::string key;
     std::string label;
     const char* color;
   } bins[] = {{"below0", "m < 0 (residual)", "#e61f1a"},
-              {"0to5", "0 ≤ m < " + fmt(edge, Fmt::Tick) + " mm", "#ffa60d"},
-              {"atLeast5", "m ≥ " + fmt(edge, Fmt::Tick) + " mm", "#26cc40"}};
+              {"0to" + m, "0 ≤ m < " + fmt(edge, Fmt::Tick) + " mm", "#ffa60d"},
+              {"atLeast" + m, "m ≥ " + fmt(edge, Fmt::Tick) + " mm", "#26cc40"}};
   PlotBox b;
   b.yHi = 100.0;
   std::ostringstream o;

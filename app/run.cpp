@@ -108,21 +108,50 @@ void drawProgress(std::int64_t k, std::int64_t steps, double tEndS, double endS,
   std::fflush(stderr);
 }
 
+RunResult runStaged(const Scenario& s, RunOptions opt, OutputSet* outputs,
+                    RecordingFile* recording);
+
 }  // namespace
 
 RunResult runScenario(const Scenario& s, RunOptions opt) {
-  const auto t0 = Clock::now();
-  SessionOptions so;
-  so.threads = opt.threads;
-  so.durationS = opt.durationS;
-  so.device = std::move(opt.device);
-  so.recordTo = opt.recordTo;
-  so.log = opt.log;
-  // The outputs are staged beside --out and swapped in as one set at the end (output_set.hpp).
+  // The outputs are staged beside --out and swapped in as one set at the end, the recording
+  // written beside its target and renamed onto it at the end (output_set.hpp).
   std::optional<OutputSet> outputs;
   if (opt.writeOutputs) {
     outputs.emplace(opt.outDir);
   }
+  std::optional<RecordingFile> recording;
+  if (opt.recordTo) {
+    recording.emplace(*opt.recordTo, opt.recordOption);
+  }
+  const auto log = opt.log;
+  try {
+    return runStaged(s, std::move(opt), outputs ? &*outputs : nullptr,
+                     recording ? &*recording : nullptr);
+  } catch (...) {
+    if (recording && recording->keptPrefix() && log) {
+      log("the run failed; the recording so far (a valid prefix) is kept in " +
+              recording->tempPath().string() + "; " + recording->target().string() +
+              " is unchanged");
+    }
+    throw;
+  }
+}
+
+namespace {
+
+RunResult runStaged(const Scenario& s, RunOptions opt, OutputSet* outputs,
+                    RecordingFile* recording) {
+  const auto t0 = Clock::now();
+  SessionOptions so;
+  so.threads = opt.threads;
+  so.durationS = opt.durationS;
+  so.renderSizePx = opt.renderSizePx;
+  so.device = std::move(opt.device);
+  if (recording != nullptr) {
+    so.recordTo = recording->tempPath();
+  }
+  so.log = opt.log;
   const fs::path dir = outputs ? outputs->stagingDir() : opt.outDir;
   Session session(s, std::move(so));
   SessionStepper& stepper = session.stepper();
@@ -187,11 +216,18 @@ RunResult runScenario(const Scenario& s, RunOptions opt) {
     report["outputs"] = written;
     writeReport(dir, report);
     writeHtmlReport(dir, session, report, timeline.panels(), shown);
+  }
+  if (recording != nullptr) {
+    recording->commit();  // every line is flushed already; the open file follows the rename
+  }
+  if (outputs != nullptr) {
     outputs->commit();
   }
   const auto reportFile =
       opt.writeOutputs ? std::optional<fs::path>(opt.outDir / "report.json") : std::nullopt;
   return {report, summaryText(session, score, opt.threads, reportFile, written.size() - 1)};
 }
+
+}  // namespace
 
 }  // namespace ablate::app

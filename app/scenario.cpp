@@ -5,6 +5,7 @@
 
 #include "ablate/devices/scripted.hpp"
 #include "json_reader.hpp"
+#include "preflight.hpp"
 
 namespace ablate::app {
 namespace fs = std::filesystem;
@@ -153,8 +154,10 @@ void parseVolume(JsonObject o, Scenario& s) {
                                                          {"hard-cube", PhantomKind::HardCube},
                                                          {"liver", PhantomKind::Liver},
                                                          {"slab", PhantomKind::Slab}});
-    s.volume.sizeVoxels = o.integer("sizeVoxels", 0, 8, 1024);
-    s.volume.spacingMm = o.number("spacingMm", 0.0, 0.0, 100.0);
+    s.volume.sizeVoxels = o.integer("sizeVoxels", 0, 8, kRunLimits.maxPhantomSizeVoxels);
+    if (o.has("spacingMm")) {  // absent: the phantom's default; given: > 0, as the schema says
+      s.volume.spacingMm = o.number("spacingMm", std::nullopt, 0.0, 100.0, true);
+    }
     if (s.volume.phantom == PhantomKind::Liver) {
       s.volume.tumourRadiusMm = o.number("tumourRadiusMm", 0.0, 0.0, 1e3);
       s.volume.vesselRadiusMm = o.number("vesselRadiusMm", 0.0, 0.0, 1e3);
@@ -297,7 +300,7 @@ void parseBeam(JsonObject o, Scenario& s) {
       std::holds_alternative<NeedleBeam>(b.shape) ||
       (std::holds_alternative<ConeBeam>(b.shape) && std::get<ConeBeam>(b.shape).radiusMm == 0.0);
   if (countRays) {
-    b.rays = o.integer("rays", std::nullopt, 1, 10000000);
+    b.rays = o.integer("rays", std::nullopt, 1, int(kRunLimits.maxRaysPerStep));
     if (b.profile == Profile::Gaussian) {
       b.sigmaDeg = o.number("sigmaDeg", std::nullopt, 0.0, 360.0, true);
     }
@@ -355,8 +358,8 @@ void parseDevice(JsonObject o, Scenario& s) {
 
 void parseRender(JsonObject o, Scenario& s) {
   RenderSpec& r = s.render;
-  r.widthPx = o.integer("widthPx", 384, 8, 8192);
-  r.heightPx = o.integer("heightPx", r.widthPx, 8, 8192);
+  r.widthPx = o.integer("widthPx", 384, 8, kRunLimits.maxSidePx);
+  r.heightPx = o.integer("heightPx", r.widthPx, 8, kRunLimits.maxSidePx);
   r.transfer = o.choice<TransferPreset>("transfer",
                                         {{"opaque", TransferPreset::Opaque},
                                          {"semi-transparent", TransferPreset::SemiTransparent}},
@@ -376,7 +379,7 @@ void parseRender(JsonObject o, Scenario& s) {
   if (o.has("slices") && o.raw("slices").is_object()) {
     JsonObject sl = o.object("slices");
     r.slices = sl.boolean("enabled", true);
-    r.slicesSizePx = sl.integer("sizePx", 512, 16, 8192);
+    r.slicesSizePx = sl.integer("sizePx", 512, 16, kRunLimits.maxSidePx);
     sl.finish();
   } else {
     r.slices = o.boolean("slices", true);
@@ -399,7 +402,7 @@ void parseRender(JsonObject o, Scenario& s) {
       cam.framing = false;
       cam.eyeMm = c.vec3("eyeMm");
       cam.targetMm = c.vec3("targetMm");
-      cam.heightMm = c.number("heightMm", 200.0, 0.0, 1e5, true);
+      cam.heightMm = c.number("heightMm", 200.0, 1.0, 1e5);  // scenarios/README.md, "Bounds"
     } else {
       cam.viewDir = c.vec3("viewDir", std::array<double, 3>{0.0, 1.0, 0.0});
     }
@@ -486,6 +489,7 @@ Scenario parseScenario(const nlohmann::json& json, const fs::path& file) {
     parseScore(root.object("score"), s);
   }
   root.finish();
+  checkScenarioBounds(s);
   return s;
 }
 

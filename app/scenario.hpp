@@ -151,7 +151,7 @@ auto atField(const Scenario& s, const std::string& path, F&& f) -> decltype(f())
   try {
     return f();
   } catch (const InputError& e) {
-    throw InputError(where(s, path), e.what());
+    throw InputError(where(s, path), e.what(), e.detail());
   }
 }
 

@@ -7,6 +7,7 @@
 #include "ablate/devices/recording.hpp"
 #include "ablate/devices/scripted.hpp"
 #include "ablate/scoring.hpp"
+#include "preflight.hpp"
 
 namespace ablate::app {
 namespace fs = std::filesystem;
@@ -60,12 +61,22 @@ render::TransferFunction scenarioTransfer(const Scenario& s) {
 
 namespace {
 
-std::int64_t stepCount(const Scenario& s, const std::optional<double>& durationS) {
-  const auto steps = std::int64_t(std::llround(durationS.value_or(s.durationS) / s.dtS));
-  if (steps < 1) {
-    throw InputError(where(s, "simulation.durationS"), "shorter than one time step dtS");
+// A device that is never opened: `ablate validate` checks a hid scenario without the tool.
+class UnopenedDevice final : public devices::ToolDevice {
+ public:
+  devices::DeviceSample poll(double timeS) override {
+    devices::DeviceSample d;
+    d.status = devices::DeviceStatus::Ended;
+    d.state.timeS = timeS;
+    return d;
   }
-  return steps;
+  [[nodiscard]] std::string name() const override { return "hid (not opened)"; }
+};
+
+// The case's checks before anything else is allocated for the run (preflight.hpp).
+std::int64_t preflight(const Scenario& s, const Case& c, const SessionOptions& o) {
+  preflightRun(s, c, {o.durationS, o.renderSizePx});
+  return checkedStepCount(s, o.durationS);
 }
 
 // The session's device: the override, a replayed recording, or the scenario's own; then the
@@ -86,6 +97,8 @@ std::unique_ptr<devices::ToolDevice> openDevice(const Scenario& s, SessionOption
     if (rec) {
       edits = rec->tissueEdits;  // a replay repeats the recorded tissue edits
       dev = std::make_unique<devices::ReplayDevice>(std::move(*rec));
+    } else if (s.device.type == DeviceType::Hid && !o.openHid) {
+      dev = std::make_unique<UnopenedDevice>();
     } else {
       dev = makeDevice(s);
     }
@@ -104,7 +117,7 @@ std::unique_ptr<devices::ToolDevice> openDevice(const Scenario& s, SessionOption
 }  // namespace
 
 Session::Session(const Scenario& scenario, SessionOptions o)
-    : s_(scenario), c_(loadCase(scenario)), steps_(stepCount(scenario, o.durationS)) {
+    : s_(scenario), c_(loadCase(scenario)), steps_(preflight(scenario, c_, o)) {
   std::vector<devices::TissueEdit> edits;
   devices::RecordingDevice* recorder = nullptr;
   std::unique_ptr<devices::ToolDevice> dev = openDevice(s_, o, edits, recorder);

@@ -38,6 +38,8 @@ namespace ablate::app {
 struct SessionOptions {
   int threads = 1;                                // deposition threads (results do not depend on it)
   std::optional<double> durationS;                // overrides simulation.durationS
+  std::optional<int> renderSizePx;                // the frame size a run will ask for (checked)
+  bool openHid = true;                            // false (validate): a hid device is not opened
   std::unique_ptr<devices::ToolDevice> device;    // overrides the scenario's device and `replay`
   std::optional<std::filesystem::path> replay;    // a recording replayed instead, with its edits
   std::optional<std::filesystem::path> recordTo;  // records the device stream and tissue edits
@@ -90,6 +92,7 @@ struct RunOptions {
   std::optional<double> durationS;                // overrides simulation.durationS
   std::optional<int> renderSizePx;                // overrides render.widthPx/heightPx
   std::optional<std::filesystem::path> recordTo;  // record the device stream (JSON Lines)
+  std::string recordOption = "--record";          // names recordTo in errors
   std::unique_ptr<devices::ToolDevice> device;    // overrides the scenario's device
   std::function<void(const std::string&)> log;    // safety events and notes
 };

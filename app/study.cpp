@@ -67,15 +67,18 @@ bool inRaySpacingTable(Variation v) {
 }
 
 ThreadCheck threadCheck(const std::vector<Row>& rows, const std::string& caseName, bool values) {
-  ThreadCheck tc{caseName, true};
+  ThreadCheck tc{caseName, 0, false};
+  bool same = true;
   for (const Row& a : rows) {
     for (const Row& b : rows) {
       if (a.caseName == caseName && b.caseName == caseName && a.variation == Variation::None &&
           b.variation == Variation::Threads && a.knobs.voxelMm == b.knobs.voxelMm) {
-        tc.identical = tc.identical && a.stateHash == b.stateHash && (!values || a.value == b.value);
+        ++tc.pairs;
+        same = same && a.stateHash == b.stateHash && (!values || a.value == b.value);
       }
     }
   }
+  tc.identical = tc.pairs > 0 && same;
   return tc;
 }
 

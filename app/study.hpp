@@ -79,7 +79,8 @@ struct Scaling {
 
 struct ThreadCheck {
   std::string caseName;
-  bool identical = true;  // the state hash did not depend on the thread count
+  int pairs = 0;           // (1 thread, more threads) row pairs compared
+  bool identical = false;  // pairs > 0 and none differed: nothing compared is no pass
 };
 
 struct StudyOptions {

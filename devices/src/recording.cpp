@@ -14,6 +14,14 @@
 namespace ablate::devices {
 namespace {
 
+// nlohmann's message without its "[json.exception.type_error.302] " tag: one line for users.
+std::string jsonProblem(const nlohmann::json::exception& e) {
+  const std::string m = e.what();
+  const auto close = m.find("] ");
+  return m.rfind("[json.exception.", 0) == 0 && close != std::string::npos ? m.substr(close + 2) : m;
+}
+
+
 constexpr const char* kFormat = "ablate-tool-recording";
 
 std::string toHex(const std::vector<std::uint8_t>& bytes) {
@@ -78,7 +86,7 @@ DeviceSample fromJson(const nlohmann::json& j, const std::string& where) {
     }
     return s;
   } catch (const nlohmann::json::exception& e) {
-    throw InputError(where, std::string("bad sample: ") + e.what());
+    throw InputError(where, "bad sample: " + jsonProblem(e));
   }
 }
 
@@ -92,7 +100,7 @@ TissueEdit tissueEditFromJson(const nlohmann::json& j, const std::string& where)
     out.thresholdJPerMl = e.at("thresholdJPerMl").get<double>();
     return out;
   } catch (const nlohmann::json::exception& e) {
-    throw InputError(where, std::string("bad tissue edit: ") + e.what());
+    throw InputError(where, "bad tissue edit: " + jsonProblem(e));
   }
 }
 
@@ -220,7 +228,7 @@ Recording readRecording(const std::filesystem::path& file) {
     try {
       j = nlohmann::json::parse(line);
     } catch (const nlohmann::json::parse_error& e) {
-      throw InputError(where, std::string("not JSON: ") + e.what());
+      throw InputError(where, "not JSON: " + jsonProblem(e));
     }
     if (lineNo == 1) {
       rec.deviceName = checkHeader(j, where);

@@ -89,11 +89,17 @@ std::vector<Keyframe> parseKeyframes(const nlohmann::json& keyframes, const std:
       if (d[0] == 0.0 && d[1] == 0.0 && d[2] == 0.0) {
         throw InputError(at + ".direction", "must not be zero");
       }
+      if (!std::isfinite(glm::length(glm::dvec3(d[0], d[1], d[2])))) {
+        throw InputError(at + ".direction", "its length overflows a double: scale it down");
+      }
       f.orientation = orientationFromDirection({d[0], d[1], d[2]});
     } else {
       const auto q = numberArray(k["orientation"], 4, at + ".orientation");
       const glm::dquat quat(q[0], q[1], q[2], q[3]);
       const double len = glm::length(quat);
+      if (!std::isfinite(len)) {
+        throw InputError(at + ".orientation", "its length overflows a double: scale it down");
+      }
       if (!(len > 0.0)) {
         throw InputError(at + ".orientation", "quaternion [w,x,y,z] must not be zero");
       }

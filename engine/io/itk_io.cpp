@@ -244,7 +244,7 @@ itk::ImageIOBase::Pointer readHeader(const fs::path& path, Format f, unsigned ma
     io->ReadImageInformation();
   } catch (const itk::ExceptionObject& e) {
     throw InputError(path.string(),
-                     std::string("cannot read ") + formatName(f) + " header: " + firstLine(e));
+                     std::string("cannot read ") + formatName(f) + " header: " + firstLine(e), e.what());
   }
   const std::uint64_t need = checkedImageBytes(*io, path);
   if (meta) {
@@ -273,7 +273,7 @@ typename ImageT::Pointer readImage(const fs::path& path, Format f, itk::ImageIOB
     reader->Update();
   } catch (const itk::ExceptionObject& e) {
     throw InputError(path.string(), std::string("cannot read ") + formatName(f) +
-                                        " voxels (truncated or corrupted?): " + firstLine(e));
+                                        " voxels (truncated or corrupted?): " + firstLine(e), e.what());
   }
   typename ImageT::Pointer image = reader->GetOutput();
   image->DisconnectPipeline();
@@ -525,7 +525,7 @@ HuVolume readDicomFolder(const fs::path& dir, const CtReadOptions& opt) {
   } catch (const itk::ExceptionObject& e) {
     throw InputError(where, std::string("cannot read DICOM pixel data (truncated, corrupted or an "
                                         "unsupported transfer syntax?): ") +
-                                firstLine(e));
+                                firstLine(e), e.what());
   }
   FloatImage::Pointer image = reader->GetOutput();
   Grid g = gridOf(*image);
@@ -676,7 +676,7 @@ void writeTyped(const fs::path& path, const Volume<T>& volume) {
   } catch (const itk::ExceptionObject& e) {
     std::error_code ec;
     fs::remove(tmp, ec);
-    throw InputError(where, std::string("cannot write: ") + firstLine(e));
+    throw InputError(where, std::string("cannot write: ") + firstLine(e), e.what());
   }
   std::error_code ec;
   fs::rename(tmp, path, ec);

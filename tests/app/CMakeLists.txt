@@ -1,6 +1,7 @@
 ablate_add_test(ablate_app_tests
   SOURCES scenario_test.cpp run_test.cpp calibration_test.cpp strict_input_test.cpp
           report_html_test.cpp output_set_test.cpp run_outputs_test.cpp bioheat_run_test.cpp
+          bounds_test.cpp record_file_test.cpp
   LIBS ablate_app
   LABELS app)
 add_dependencies(ablate_app_tests ablate)

@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include "cli_support.hpp"
+
 #include "scenario.hpp"
 #include "session.hpp"
 #include "shared_data.hpp"
@@ -155,23 +157,8 @@ TEST(Run, RecordedScriptReplaysToTheSameStateHash) {
   EXPECT_EQ(live.report.at("energy"), again.report.at("energy"));
 }
 
-namespace {
-struct Exit {
-  int code = -1;
-  std::string err;
-};
-Exit runCli(const std::string& args) {
-  const std::string errFile =
-      (fs::temp_directory_path() / ("ablate_cli_" + std::to_string(::getpid()) + ".err")).string();
-  const std::string cmd = std::string(ABLATE_EXE) + " " + args + " > /dev/null 2> " + errFile;
-  const int st = std::system(cmd.c_str());
-  Exit e;
-  e.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  std::ifstream in(errFile);
-  e.err.assign(std::istreambuf_iterator<char>(in), {});
-  return e;
-}
-}  // namespace
+using ablate::test::CliExit;
+using ablate::test::runCli;
 
 TEST(Cli, BadScenarioExitsWithTwoNamingFileAndField) {
   const fs::path dir = tempDir("cli");
@@ -182,21 +169,21 @@ TEST(Cli, BadScenarioExitsWithTwoNamingFileAndField) {
     "simulation": {"durationS": 2}})";
   for (const char* cmd : {"run", "validate"}) {
     const std::string out = std::string(cmd) == "run" ? " --out " + (dir / "out").string() : "";
-    const Exit e = runCli(std::string(cmd) + " " + bad.string() + out);
+    const CliExit e = runCli(std::string(cmd) + " " + bad.string() + out);
     EXPECT_EQ(e.code, 2) << cmd << ": " << e.err;
     EXPECT_NE(e.err.find("bad.json: beam.profile: unknown value \"gausian\""), std::string::npos)
         << e.err;
     EXPECT_EQ(std::count(e.err.begin(), e.err.end(), '\n'), 1) << "one clear error: " << e.err;
   }
-  const Exit usage = runCli("run " + bad.string() + " --no-such-flag");
+  const CliExit usage = runCli("run " + bad.string() + " --no-such-flag");
   EXPECT_EQ(usage.code, 2) << usage.err;
-  const Exit missing = runCli("run " + (dir / "nope.json").string());
+  const CliExit missing = runCli("run " + (dir / "nope.json").string());
   EXPECT_EQ(missing.code, 2);
   EXPECT_NE(missing.err.find("nope.json: cannot open the file"), std::string::npos) << missing.err;
 }
 
 TEST(Cli, ValidateAcceptsAGoodScenario) {
   const fs::path dir = tempDir("cli-ok");
-  const Exit e = runCli("validate " + smallLiverScenario(dir, kScript).string());
+  const CliExit e = runCli("validate " + smallLiverScenario(dir, kScript).string());
   EXPECT_EQ(e.code, 0) << e.err;
 }

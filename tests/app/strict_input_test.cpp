@@ -18,6 +18,7 @@
 
 #include "ablate/error.hpp"
 #include "ablate/io.hpp"
+#include "cli_support.hpp"
 #include "json_reader.hpp"
 
 namespace fs = std::filesystem;
@@ -53,21 +54,8 @@ std::string jsonError(const fs::path& p) {
   return "(no error)";
 }
 
-struct Exit {
-  int code = -1;
-  std::string err;
-};
-Exit runCli(const std::string& args) {
-  const fs::path errFile = dir() / "cli.err";
-  const std::string cmd =
-      std::string(ABLATE_EXE) + " " + args + " > /dev/null 2> " + errFile.string();
-  const int st = std::system(cmd.c_str());
-  Exit e;
-  e.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  std::ifstream in(errFile);
-  e.err.assign(std::istreambuf_iterator<char>(in), {});
-  return e;
-}
+using Exit = ablate::test::CliExit;
+using ablate::test::runCli;
 
 // A scenario that validates (a phantom, a short scripted run), with `simulation` replaced.
 std::string scenarioWith(const std::string& simulation) {

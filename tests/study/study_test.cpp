@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "exact_cases.hpp"
+#include "study_internal.hpp"
 
 using namespace ablate;
 namespace fs = std::filesystem;
@@ -79,6 +80,43 @@ TEST(Study, MarkFrontKeepsOnlyUndominatedRowsAndOneKnee) {
   EXPECT_TRUE(rows[1].knee);
   EXPECT_FALSE(rows[0].knee || rows[2].knee);
   EXPECT_TRUE(rows[5].pareto && rows[5].knee);
+}
+
+// A case with nothing to compare across thread counts fails its check (it once started true).
+TEST(Study, ThreadCheckPassesOnlyWhenMatchingRowsExistAndAgree) {
+  auto row = [](const char* c, study::Variation v, double h, std::uint64_t hash) {
+    study::Row r;
+    r.caseName = c;
+    r.variation = v;
+    r.knobs.voxelMm = h;
+    r.stateHash = hash;
+    r.value = double(hash);
+    return r;
+  };
+  using study::Variation;
+  using study::detail::threadCheck;
+  const std::vector<study::Row> rows = {
+      row("a", Variation::None, 1.0, 7), row("a", Variation::Threads, 1.0, 7),
+      row("a", Variation::None, 0.5, 9), row("a", Variation::Threads, 0.5, 9),
+      row("b", Variation::None, 1.0, 3), row("b", Variation::Threads, 1.0, 4),  // differs
+      row("c", Variation::None, 1.0, 5), row("c", Variation::Threads, 0.5, 5),  // no pair
+      row("d", Variation::None, 1.0, 5),                                         // no 2-thread row
+  };
+  const study::ThreadCheck a = threadCheck(rows, "a", true);
+  EXPECT_EQ(a.pairs, 2);
+  EXPECT_TRUE(a.identical);
+  const study::ThreadCheck b = threadCheck(rows, "b", true);
+  EXPECT_EQ(b.pairs, 1);
+  EXPECT_FALSE(b.identical);
+  for (const char* c : {"c", "d", "absent"}) {
+    const study::ThreadCheck t = threadCheck(rows, c, true);
+    EXPECT_EQ(t.pairs, 0) << c;
+    EXPECT_FALSE(t.identical) << c;
+  }
+  study::StudyResult r;
+  EXPECT_TRUE(r.threadIndependent());  // vacuous; `ablate bench` refuses an empty list itself
+  r.threadChecks = {a, threadCheck(rows, "c", true)};
+  EXPECT_FALSE(r.threadIndependent());
 }
 
 TEST(Study, WritesCsvMarkdownAndPng) {

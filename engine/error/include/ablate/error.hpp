@@ -1,7 +1,9 @@
 #pragma once
 // Two tiers of errors (STYLE.md habit 5):
 //  - InputError: bad user input (a file, a scenario field, a parameter). `where()` names the
-//    file, JSON path or parameter; `what()` is the full one-line message shown to the user.
+//    file, JSON path or parameter; `what()` is the full one-line message shown to the user;
+//    `detail()` holds a library's own text (ITK's several lines), shown only on request
+//    (`ablate --verbose`).
 //  - ABLATE_CHECK*: a broken internal invariant; throws InternalError printing both operands.
 // The engine never calls exit(); callers decide what an error means.
 #include <sstream>
@@ -16,12 +18,18 @@ class InputError : public std::runtime_error {
       : std::runtime_error(where.empty() ? problem : where + ": " + problem),
         where_(std::move(where)),
         problem_(problem) {}
+  InputError(std::string where, const std::string& problem, std::string detail)
+      : InputError(std::move(where), problem) {
+    detail_ = std::move(detail);
+  }
   [[nodiscard]] const std::string& where() const noexcept { return where_; }
   [[nodiscard]] const std::string& problem() const noexcept { return problem_; }
+  [[nodiscard]] const std::string& detail() const noexcept { return detail_; }
 
  private:
   std::string where_;
   std::string problem_;
+  std::string detail_;
 };
 
 class InternalError : public std::logic_error {
