@@ -679,6 +679,9 @@ void writeTyped(const fs::path& path, const Volume<T>& volume) {
     throw InputError(where, std::string("cannot write: ") + firstLine(e), e.what());
   }
   std::error_code ec;
+  if (!fs::exists(tmp, ec)) {  // ITK's NIfTI writer reports a failed open on stderr only
+    throw InputError(where, "cannot write: no file could be created in " + dir.string());
+  }
   fs::rename(tmp, path, ec);
   if (ec) {
     fs::remove(tmp, ec);

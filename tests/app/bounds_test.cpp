@@ -167,19 +167,28 @@ TEST(Bounds, CommandLineOptionsAreCheckedByName) {
 
 // A library's multi-line text (ITK's, with object addresses) only with --verbose.
 TEST(Bounds, LibraryTextOnlyWithVerbose) {
-  const fs::path mha = dir() / "short.mha";
-  // A header promising 4×4×4 shorts of compressed data followed by bytes that are not zlib.
-  std::ofstream(mha, std::ios::binary)
-      << "ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\nElementType = MET_SHORT\n"
-         "CompressedData = True\nCompressedDataSize = 16\nElementDataFile = LOCAL\n"
-      << std::string(16, 'x');
-  const std::string args = "convert " + mha.string() + " " + (dir() / "o.nrrd").string();
+  const fs::path ct = dir() / "small.nrrd";
+  ASSERT_EQ(runCli("phantom slab --size 8 --out " + ct.string()).code, 0);
+  // /proc takes no new files: ITK's NRRD writer fails with several lines of its own.
+  const std::string out = "/proc/ablate_o.nrrd";
+  const std::string args = "convert " + ct.string() + " " + out;
   const CliExit plain = runCli(args);
   const CliExit verbose = runCli("--verbose " + args);
+  const CliExit after = runCli(args + " --verbose");  // the flag may follow the subcommand
   EXPECT_EQ(plain.code, 2) << plain.err;
   EXPECT_EQ(verbose.code, 2) << verbose.err;
-  EXPECT_THAT(plain.err, HasSubstr(mha.string() + ": "));
+  EXPECT_EQ(after.code, 2) << after.err;
+  EXPECT_THAT(plain.err, HasSubstr("ablate: " + out + ": cannot write: "));
   EXPECT_EQ(std::count(plain.err.begin(), plain.err.end(), '\n'), 1) << plain.err;
-  // The first line is the same; --verbose may add the library's text below it.
-  EXPECT_EQ(verbose.err.substr(0, plain.err.size()), plain.err);
+  EXPECT_THAT(plain.err, Not(HasSubstr("0x")));
+  for (const CliExit* v : {&verbose, &after}) {
+    EXPECT_EQ(v->err.rfind("ablate: " + out + ": cannot write: ", 0), 0U) << v->err;
+    EXPECT_THAT(v->err, HasSubstr("ITK ERROR: NrrdImageIO(0x"));
+    EXPECT_GT(std::count(v->err.begin(), v->err.end(), '\n'), 1) << v->err;
+  }
+  // The NIfTI writer fails without an exception: named as one error, not "Success".
+  const CliExit nii = runCli("convert " + ct.string() + " /proc/ablate_o.nii");
+  EXPECT_EQ(nii.code, 2);
+  EXPECT_THAT(nii.err, HasSubstr("ablate: /proc/ablate_o.nii: cannot write: no file could be "
+                                 "created in /proc"));
 }
