@@ -19,7 +19,7 @@ struct RunLimits {
   double maxRaysPerStep = double(1 << 20);     // rays cast each step (beam)
   std::int64_t maxVoxels = std::int64_t(1) << 28;  // CT voxels, phantom or file
   int maxPhantomSizeVoxels = 512;              // volume.sizeVoxels
-  std::int64_t maxFramePixels = 2048 * 2048;   // render.widthPx × heightPx (or --render-size²)
+  std::int64_t maxFramePixels = std::int64_t(2048) * 2048;  // render.widthPx × heightPx (or --render-size²)
   int maxSidePx = 4096;                        // render.widthPx, heightPx, slices.sizePx
   std::size_t maxFrames = 10'000;              // render.framesAtS entries
   double maxPowerW = 1e6;                      // device.keyframes[i].powerW
