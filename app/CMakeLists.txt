@@ -13,6 +13,7 @@ add_library(ablate_app STATIC
   thermal.cpp
   needle_session.cpp
   session.cpp
+  preflight.cpp
   report.cpp
   outputs.cpp
   run.cpp
