@@ -262,4 +262,43 @@ void VolumeRenderer::syncDerived(bool all, int threads, std::vector<ChangedBox>*
   }
 }
 
+void VolumeRenderer::updateBrickTumour(int tumourClass) {
+  if (tumourClass == brickTumourClass_) {
+    return;
+  }
+  brickTumourClass_ = tumourClass;
+  brickTumour_.assign(brickMax_.size(), 0);
+  if (tumourClass < 0) {
+    return;
+  }
+  // Brick b covers voxels [8b − 1, 8b + 9] on each axis (the halo of updateBrickMax), so
+  // voxel x marks bricks ceil((x − 9) / 8) .. floor((x + 1) / 8).
+  const glm::ivec3 nb = state_.brickCounts();
+  const auto range = [&](int x, int a) {
+    return std::pair{std::max(0, (x - 9 + kBrick - 1 + 8 * kBrick) / kBrick - 8),
+                     std::min(nb[a] - 1, (x + 1) / kBrick)};
+  };
+  const ClassVolume& cls = state_.tissueClass();
+  for (int k = 0; k < n_.z; ++k) {
+    for (int j = 0; j < n_.y; ++j) {
+      for (int i = 0; i < n_.x; ++i) {
+        if (cls[state_.grid().linear(i, j, k)] != tumourClass) {
+          continue;
+        }
+        const auto [x0, x1] = range(i, 0);
+        const auto [y0, y1] = range(j, 1);
+        const auto [z0, z1] = range(k, 2);
+        for (int bz = z0; bz <= z1; ++bz) {
+          for (int by = y0; by <= y1; ++by) {
+            for (int bx = x0; bx <= x1; ++bx) {
+              brickTumour_[std::size_t(bx) +
+                           std::size_t(nb.x) * (std::size_t(by) + std::size_t(nb.y) * std::size_t(bz))] = 1;
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
 }  // namespace ablate::render

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "ablate/cutaway.hpp"
 #include "ablate/ray_box.hpp"
 #include "ablate/render.hpp"
 #include "lanes.hpp"
@@ -34,6 +35,10 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
   vol.cls = state_.tissueClass().data();
   vol.brickMax = brickMax_.data();
   vol.brickAblated = brickAblated_.data();
+  if (o.cutaway.kind != CutawayKind::None) {
+    updateBrickTumour(o.tumourClass);
+    vol.brickTumour = brickTumour_.data();
+  }
   vol.px = p_.x;
   vol.pxy = std::ptrdiff_t(p_.x) * p_.y;
   vol.nx = n_.x;
@@ -69,6 +74,12 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
           ray.t0 = clip->tEnterMm;
           ray.t1 = clip->tExitMm;
           ray.lightDir = glm::vec3(-dw);  // headlight: towards the eye
+          if (s.jitter) {
+            ray.jitter = double(rayJitter(std::uint32_t(x), std::uint32_t(y), s.jitterSeed));
+          }
+          if (o.cutaway.kind != CutawayKind::None) {
+            ray.tCut = cutEndMm(o.cutaway, ray.origin, ray.dir, ow, dw);
+          }
           lastK = detail::marchRay(m, ray, r, samples);
         }
         raw_.pixels[pi] = glm::vec4(r.C + (1.0F - r.A) * s.background, r.A);

@@ -39,6 +39,7 @@ struct MarchVolume {
   const std::uint8_t* cls = nullptr;
   const std::uint8_t* brickMax = nullptr;
   const std::uint8_t* brickAblated = nullptr;
+  const std::uint8_t* brickTumour = nullptr;  // with a cut-away: the brick holds the tumour
   std::ptrdiff_t px = 0, pxy = 0;
   std::ptrdiff_t nx = 0, nxy = 0;
   glm::ivec3 n{0};
@@ -60,6 +61,8 @@ struct Ray {
   glm::dvec3 dir;  // index units per mm
   double t0 = 0.0, t1 = 0.0;
   glm::vec3 lightDir{0.0F};  // towards the eye
+  double tCut = -1.0;        // samples at t <= tCut are inside the cut-away (cutaway.hpp)
+  double jitter = 0.0;       // sample k lies at t = (k + jitter) · step
 };
 
 // The front-to-back compositing state of a ray.
@@ -86,16 +89,25 @@ struct Cell {
   int nearX = 0, nearY = 0, nearZ = 0;  // the voxel nearest to the position
 };
 
-// Sampling: trilinear density at pc (index space, inside the box).
-inline Cell sampleDensity(const MarchVolume& v, const glm::dvec3& pc) {
+// The sample's cell and the voxel nearest to it (all a focus sample in a cut-away reads).
+inline Cell locate(const glm::dvec3& pc) {
   Cell c;
   c.ix = int(pc.x);
   c.iy = int(pc.y);
   c.iz = int(pc.z);
-  const auto fx = float(pc.x - c.ix), fy = float(pc.y - c.iy), fz = float(pc.z - c.iz);
-  c.fx = fx;
-  c.fy = fy;
-  c.fz = fz;
+  c.fx = float(pc.x - c.ix);
+  c.fy = float(pc.y - c.iy);
+  c.fz = float(pc.z - c.iz);
+  c.nearX = c.ix + (c.fx >= 0.5F ? 1 : 0);
+  c.nearY = c.iy + (c.fy >= 0.5F ? 1 : 0);
+  c.nearZ = c.iz + (c.fz >= 0.5F ? 1 : 0);
+  return c;
+}
+
+// Sampling: trilinear density at pc (index space, inside the box).
+inline Cell sampleDensity(const MarchVolume& v, const glm::dvec3& pc) {
+  Cell c = locate(pc);
+  const float fx = c.fx, fy = c.fy, fz = c.fz;
   c.q = (c.ix + 1) + v.px * (c.iy + 1) + v.pxy * (c.iz + 1);
   const std::uint8_t* d0 = v.density + c.q;
   c.wYZ = F4{(1 - fy) * (1 - fz), fy * (1 - fz), (1 - fy) * fz, fy * fz};
@@ -104,9 +116,6 @@ inline Cell sampleDensity(const MarchVolume& v, const glm::dvec3& pc) {
   c.c1 = byteLane(c.core, 2);
   c.lineW = (1 - fx) * c.c0 + fx * c.c1;
   c.density = hsum(c.lineW * c.wYZ);
-  c.nearX = c.ix + (fx >= 0.5F ? 1 : 0);
-  c.nearY = c.iy + (fy >= 0.5F ? 1 : 0);
-  c.nearZ = c.iz + (fz >= 0.5F ? 1 : 0);
   return c;
 }
 
@@ -259,18 +268,58 @@ inline bool composite(const March& m, RayState& r, float alpha, const glm::vec3&
   return r.A >= m.s.earlyTerminationAlpha;
 }
 
-// One sample at t = k·dt (the same positions with or without skipping): sampling,
+// Focus and context (render.hpp's Cutaway): a sample inside the cut is classified by its
+// nearest voxel: the tumour class solid, an ablated voxel translucent and pale (denser where a
+// face neighbour is not ablated: the zone's shell), anything else removed. The shading
+// gradient is the central difference of the voxel set's indicator, which rises inwards like
+// the density. The derived fill bytes carry a zero ring, so a zone neighbour needs no clamp.
+inline bool focusSample(const March& m, const Ray& ray, const Cell& c, double tk, RayState& r) {
+  const MarchVolume& v = m.vol;
+  const Cutaway& cut = m.o.cutaway;
+  const int x = c.nearX, y = c.nearY, z = c.nearZ;
+  const auto tumourAt = [&](int i, int j, int k) {
+    i = std::clamp(i, 0, v.n.x - 1);
+    j = std::clamp(j, 0, v.n.y - 1);
+    k = std::clamp(k, 0, v.n.z - 1);
+    return v.cls[i + v.nx * j + v.nxy * k] == m.o.tumourClass ? 1.0F : 0.0F;
+  };
+  const auto zoneAt = [&](int i, int j, int k) {
+    return v.fill[(i + 1) + v.px * (j + 1) + v.pxy * (k + 1)] == 255 ? 1.0F : 0.0F;
+  };
+  const bool tumour = m.o.tumourClass >= 0 && tumourAt(x, y, z) > 0.0F;
+  if (!tumour && zoneAt(x, y, z) == 0.0F) {
+    return false;
+  }
+  const auto member = [&](int i, int j, int k) { return tumour ? tumourAt(i, j, k) : zoneAt(i, j, k); };
+  const std::array<float, 6> nb = {member(x - 1, y, z), member(x + 1, y, z), member(x, y - 1, z),
+                                   member(x, y + 1, z), member(x, y, z - 1), member(x, y, z + 1)};
+  const bool boundary = std::min({nb[0], nb[1], nb[2], nb[3], nb[4], nb[5]}) == 0.0F;
+  const float alpha = tumour ? cut.tumourAlpha : (boundary ? cut.zoneShellAlpha : cut.zoneAlpha);
+  glm::vec3 col = tumour ? cut.tumourColor : cut.zoneColor;
+  std::optional<glm::vec3> normal;
+  if (m.s.shading) {
+    const glm::vec3 gi(nb[1] - nb[0], nb[3] - nb[2], nb[5] - nb[4]);
+    normal = shadePhong(m, m.tab.gradToWorld * gi, ray.lightDir, col);
+  }
+  return composite(m, r, alpha, col, normal, tk);
+}
+
+// One sample at t = (k + jitter)·dt (the same positions with or without skipping): sampling,
 // classification, shading, compositing. True when the ray is opaque enough to stop.
 inline bool sampleAt(const March& m, const Ray& ray, std::int64_t k, RayState& r,
                      std::uint64_t& samples) {
-  const double tk = double(k) * m.tab.stepMm;
+  const double tk = (double(k) + ray.jitter) * m.tab.stepMm;
   const glm::dvec3 pc = glm::clamp(ray.origin + tk * ray.dir, glm::dvec3(0.0), m.vol.boxHi);
   ++samples;
-  const Cell c = sampleDensity(m.vol, pc);
+  const bool inCut = tk <= ray.tCut;
+  const Cell c = inCut ? locate(pc) : sampleDensity(m.vol, pc);
   const MarchVolume& v = m.vol;
   if (m.o.ablationOutline &&
       v.fill[(c.nearX + 1) + v.px * (c.nearY + 1) + v.pxy * (c.nearZ + 1)] == 255) {
     r.crossedAblated = true;
+  }
+  if (inCut) {
+    return focusSample(m, ray, c, tk, r);
   }
   const float alpha = classifyAlpha(m.tab, c);
   if (alpha <= 0.0F) {
@@ -303,8 +352,9 @@ inline bool sampleAt(const March& m, const Ray& ray, std::int64_t k, RayState& r
 // brick is still covered.
 inline std::int64_t marchRay(const March& m, const Ray& ray, RayState& r, std::uint64_t& samples) {
   const double dt = m.tab.stepMm;
-  auto k = std::int64_t(std::ceil(ray.t0 / dt));
-  const auto kEnd = std::int64_t(std::floor(ray.t1 / dt));
+  const double j = ray.jitter;
+  auto k = std::int64_t(std::ceil(ray.t0 / dt - j));
+  const auto kEnd = std::int64_t(std::floor(ray.t1 / dt - j));
   if (!m.s.emptySpaceSkipping) {
     for (; k <= kEnd; ++k) {
       if (sampleAt(m, ray, k, r, samples)) {
@@ -319,17 +369,22 @@ inline std::int64_t marchRay(const March& m, const Ray& ray, RayState& r, std::u
     if (!seg) {
       break;
     }
-    const bool visible = m.tab.opacity.brickVisible[m.vol.brickMax[seg->brick]] != 0 ||
-                         (m.o.ablationOutline && m.vol.brickAblated[seg->brick] != 0);
+    // Inside the cut only a brick's tumour or ablated voxels are drawn; a segment that
+    // starts inside it and ends outside is visible by either rule.
+    const bool inCut = (double(k) + j) * dt <= ray.tCut;
+    const bool visible =
+        m.tab.opacity.brickVisible[m.vol.brickMax[seg->brick]] != 0 ||
+        ((m.o.ablationOutline || inCut) && m.vol.brickAblated[seg->brick] != 0) ||
+        (inCut && m.vol.brickTumour[seg->brick] != 0);
     if (visible) {
-      for (; k <= kEnd && double(k) * dt < seg->tExit; ++k) {
+      for (; k <= kEnd && (double(k) + j) * dt < seg->tExit; ++k) {
         if (sampleAt(m, ray, k, r, samples)) {
           return k;
         }
       }
     } else {
-      while (k <= kEnd && double(k) * dt < seg->tExit) {
-        k = std::max(k + 1, std::int64_t(seg->tExit / dt));
+      while (k <= kEnd && (double(k) + j) * dt < seg->tExit) {
+        k = std::max(k + 1, std::int64_t(seg->tExit / dt - j));
       }
     }
   }

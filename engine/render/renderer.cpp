@@ -46,6 +46,7 @@ void VolumeRenderer::setTransferFunction(TransferFunction tf) {
 
 std::size_t VolumeRenderer::derivedBytes() const {
   return density_.size() + fill_.size() + brickMax_.size() + brickAblated_.size() +
+         brickTumour_.size() +
          baseLut_.size() + snapshotSlot_.size() * sizeof(std::uint32_t) +
          snapshotF_.size() * sizeof(float) + snapshotD_.size() * sizeof(double);
 }
@@ -69,6 +70,7 @@ const Image& VolumeRenderer::render(const Camera& camera, const RenderSettings& 
                                     const Overlays& overlays) {
   camera.validate("camera");
   settings.validate("render");
+  overlays.cutaway.validate("cutaway");
   if (settings.opacitySource != derivedSource_) {
     derivedSource_ = settings.opacitySource;
     derivedValid_ = false;
@@ -92,6 +94,7 @@ const Image& VolumeRenderer::render(const Camera& camera, const RenderSettings& 
   lastTumourClass_ = overlays.tumourClass;
   lastTint_ = overlays.tumourTint;
   lastTintStrength_ = overlays.tumourTintStrength;
+  lastCutaway_ = overlays.cutaway;
   composeOutput(camera, settings, overlays, nullptr);
   return out_;
 }
@@ -154,7 +157,8 @@ bool VolumeRenderer::markChangedPixels(const ChangedBox& box, const detail::View
       const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
       // A ray whose last sample (where it turned opaque, or its last in the volume) comes
       // before tMin read no changed voxel: its pixel stays. So do rays missing the volume.
-      if (dirty_[i] != 0 || lastSample_[i] < 0 || double(lastSample_[i]) * dt < tMin) {
+      // Sample k lies at most at (k + 1)·dt (its jitter is below one step).
+      if (dirty_[i] != 0 || lastSample_[i] < 0 || (double(lastSample_[i]) + 1.0) * dt < tMin) {
         continue;
       }
       dirty_[i] = 1;
@@ -172,7 +176,8 @@ const Image& VolumeRenderer::renderIncremental(const Camera& camera, const Rende
   const bool same = derivedValid_ && lastCamera_ && *lastCamera_ == camera && lastSettings_ &&
                     *lastSettings_ == settings && settings.opacitySource == derivedSource_ &&
                     lastTumourClass_ == overlays.tumourClass && lastTint_ == overlays.tumourTint &&
-                    lastTintStrength_ == overlays.tumourTintStrength;
+                    lastTintStrength_ == overlays.tumourTintStrength &&
+                    lastCutaway_ == overlays.cutaway;
   if (!same) {
     render(camera, settings, overlays);
     return out_;
@@ -322,6 +327,9 @@ void VolumeRenderer::composeOutput(const Camera& camera, const RenderSettings& s
       }
     };
     segment(tip - dir * o.shaftLengthMm, tip, o.toolColor);
+    if (o.activeTipMm > 0.0) {
+      segment(tip - dir * o.activeTipMm, tip, o.activeTipColor);
+    }
     segment(tip, tip + dir * o.beamLengthMm, o.beamColor);
   }
 }

@@ -185,3 +185,22 @@ void RenderSettings::validate(const std::string& where) const {
 }
 
 }  // namespace ablate::render
+
+namespace ablate::render {
+
+void Cutaway::validate(const std::string& where) const {
+  const auto unit = [](float a) { return a >= 0.0F && a <= 1.0F; };
+  if (!unit(tumourAlpha) || !unit(zoneAlpha) || !unit(zoneShellAlpha)) {
+    throw InputError(where, "the focus opacities must lie in [0, 1]");
+  }
+  if (kind == CutawayKind::Box &&
+      !(boxLo.x < boxHi.x && boxLo.y < boxHi.y && boxLo.z < boxHi.z)) {
+    throw InputError(where + ".box", "needs lo < hi on every axis");
+  }
+  if (kind == CutawayKind::Plane &&
+      (!(std::abs(glm::length(normal) - 1.0) < 1e-6) || !std::isfinite(glm::length(pointMm)))) {
+    throw InputError(where + ".plane", "needs a finite point and a unit normal");
+  }
+}
+
+}  // namespace ablate::render

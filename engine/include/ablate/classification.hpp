@@ -80,6 +80,19 @@ using SpecularTable = std::array<float, kSpecLut + 1>;
 using MixWeights = std::array<float, 256>;
 [[nodiscard]] MixWeights gradientMixWeights(const TissueTable& tissues, double lengthMm);
 
+// The fraction of a step in [0, 1) by which pixel (x, y)'s samples are shifted along its ray
+// (RenderSettings::jitter): an integer hash of the pixel and the seed, its top 24 bits as a
+// float, so the GPU viewer computes the same value in 32-bit arithmetic.
+[[nodiscard]] constexpr float rayJitter(std::uint32_t x, std::uint32_t y, std::uint32_t seed) {
+  std::uint32_t h = (x * 0x8DA6B343U) ^ (y * 0xD8163841U) ^ seed;
+  h ^= h >> 16;
+  h *= 0x7FEB352DU;
+  h ^= h >> 15;
+  h *= 0x846CA68BU;
+  h ^= h >> 16;
+  return float(h >> 8) * (1.0F / 16777216.0F);
+}
+
 // The table entries a sample reads.
 [[nodiscard]] inline int opacityIndex(float densityByte) {
   return int(densityByte * float(kOpacityScale));

@@ -118,7 +118,32 @@ struct Phong {
   friend bool operator==(const Phong&, const Phong&) = default;
 };
 
-// Overlays drawn inside the ray march (tumour tint) and after it (outline, tool, beam axis).
+// Focus and context for interior ablation: where a ray is inside the cut-away (ray parameter
+// t <= its cut end) the anatomy is removed and only the focus is drawn, classified per sample by
+// its nearest voxel: the tumour class as a solid object, ablated voxels as a translucent pale
+// zone (denser on its boundary, so it reads as a shell); both shaded by the gradient of their
+// voxel set. Behind the cut the anatomy is drawn as context, as without a cut-away.
+//   Box: the cut is every sample up to where the ray leaves the box (the box extruded
+//        towards the eye), so rays that miss the box are those of a frame without one.
+//   Plane: the half-space on the normal's side of the plane (the camera's side) is cut.
+enum class CutawayKind { None, Plane, Box };
+struct Cutaway {
+  CutawayKind kind = CutawayKind::None;
+  glm::dvec3 boxLo{0.0};  // Box: continuous voxel index coordinates, lo < hi on every axis
+  glm::dvec3 boxHi{0.0};
+  glm::dvec3 pointMm{0.0};           // Plane: a point on it, world mm
+  glm::dvec3 normal{0.0, 0.0, 1.0};  // Plane: unit world normal pointing into the removed half
+  glm::vec3 tumourColor{0.9F, 0.22F, 0.12F};  // linear RGB
+  float tumourAlpha = 0.9F;                   // per sample
+  glm::vec3 zoneColor{0.97F, 0.95F, 0.86F};  // coagulated tissue turns pale
+  float zoneAlpha = 0.05F;                    // per sample inside the zone
+  float zoneShellAlpha = 0.3F;                // per sample on its boundary voxels
+  void validate(const std::string& where = "cutaway") const;  // throws InputError
+  friend bool operator==(const Cutaway&, const Cutaway&) = default;
+};
+
+// Overlays drawn inside the ray march (tumour tint, cut-away) and after it (outline, tool,
+// beam axis).
 struct Overlays {
   int tumourClass = -1;  // tissue class tinted; -1: none
   glm::vec3 tumourTint{0.2F, 0.9F, 0.2F};
@@ -130,12 +155,20 @@ struct Overlays {
   double beamLengthMm = 120.0;    // drawn ahead of the tip
   glm::vec3 toolColor{0.8F, 0.8F, 0.9F};
   glm::vec3 beamColor{0.2F, 0.6F, 1.0F};
+  double activeTipMm = 0.0;  // > 0: the last part of the shaft (an RF needle's active tip)
+  glm::vec3 activeTipColor{1.0F, 0.55F, 0.1F};
+  Cutaway cutaway;
 };
 
 struct RenderSettings {
   int widthPx = 512;
   int heightPx = 512;
   double stepVoxels = 1.0;            // sample step, in units of the grid's smallest spacing
+  // Each pixel's samples start a fraction of a step along its ray, hashed from the pixel and
+  // the seed (classification.hpp's rayJitter): the step's aliasing (wood grain, bands) turns
+  // into fine noise. The same for any thread count or tiling; false: every ray at k · step.
+  bool jitter = true;
+  std::uint32_t jitterSeed = 0x2545F491U;
   bool shading = true;                // Phong with a headlight
   bool gradientMix = false;           // mix in V_O's gradient where absorption is low (paper §6)
   double gradientMixLengthMm = 10.0;  // weight of V_O's gradient: exp(−μ · this length)
@@ -219,6 +252,9 @@ class VolumeRenderer {
   ChangedBox updateBrickVoxels(glm::ivec3 lo, glm::ivec3 hi, const T* energy, T* snapshot,
                                bool onlyChanged, std::uint64_t& voxelsDerived);
   void updateBrickMax(int bx, int by, int bz);
+  // Marks, per brick (and its halo), whether it holds a voxel of the tumour class: inside a
+  // cut-away only bricks with tumour or ablated voxels are sampled. Kept while the class stays.
+  void updateBrickTumour(int tumourClass);
   // Pixels [x0, x1) × [y0, y1) of one screen tile to render; empty: none.
   struct PixelRect {
     int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
@@ -250,6 +286,8 @@ class VolumeRenderer {
   std::vector<std::uint8_t> fill_;      // padded: 0 air, 1 + fill·253, 255 ablated
   std::vector<std::uint8_t> brickMax_;  // max density over a brick and its +1 halo
   std::vector<std::uint8_t> brickAblated_;
+  std::vector<std::uint8_t> brickTumour_;  // see updateBrickTumour
+  int brickTumourClass_ = -2;              // the class brickTumour_ marks; -2: not made
   std::vector<std::uint8_t> baseLut_;  // HU + 32768 -> baseline byte
   OpacitySource derivedSource_ = OpacitySource::Energy;
   bool derivedValid_ = false;
@@ -273,7 +311,7 @@ class VolumeRenderer {
   std::vector<glm::vec3> normals_;
   std::vector<float> depth_;
   std::vector<std::uint8_t> ablatedMask_;  // per pixel: the ray crossed an ablated voxel
-  // Per pixel: the index k of the last sample (at k · step) the pixel depends on, where the ray
+  // Per pixel: the index k of the last sample (at (k + jitter) · step) the pixel depends on, where the ray
   // turned opaque or its last one in the volume; -1 where it missed the volume.
   std::vector<std::int32_t> lastSample_;
   std::vector<std::uint8_t> dirty_;  // per pixel, during an incremental frame: re-render
@@ -282,6 +320,7 @@ class VolumeRenderer {
   int lastTumourClass_ = -1;
   glm::vec3 lastTint_{0.0F};
   float lastTintStrength_ = 0.0F;
+  Cutaway lastCutaway_;
   // What out_ was composed with: an incremental compose needs the same outline overlay.
   bool composedValid_ = false;
   bool composedOutline_ = false;

@@ -1,0 +1,211 @@
+// Focus and context: the cut-away (render.hpp's Cutaway) removes the anatomy where rays are
+// inside it, draws the tumour solid and the ablated zone as a pale shell there, and leaves
+// every ray that misses it as in a frame without one.
+#include <cmath>
+#include <cstring>
+
+#include <glm/geometric.hpp>
+#include <gtest/gtest.h>
+
+#include "ablate/cutaway.hpp"
+#include "ablate/error.hpp"
+#include "ablate/render.hpp"
+#include "scenes.hpp"
+
+namespace ablate {
+namespace {
+
+using render::Camera;
+using render::Cutaway;
+using render::CutawayKind;
+using render::Image;
+using render::RenderSettings;
+using render::VolumeRenderer;
+using namespace testscenes;
+
+constexpr int kPx = 81;
+constexpr double kViewMm = 60.0;  // the orthographic side view's height: 60/81 mm a pixel
+
+// Looking along +y at the layered sphere (n = 49, centre index 24), x to the right, z up.
+Camera sideView() {
+  return Camera::orthographic({0.0, -200.0, 0.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, kViewMm);
+}
+
+RenderSettings settings(bool shading) {
+  RenderSettings s;
+  s.widthPx = kPx;
+  s.heightPx = kPx;
+  s.stepVoxels = 0.5;
+  s.shading = shading;
+  return s;
+}
+
+// The world x (or z) of a pixel column (row: negated) of the side view.
+double pixelMm(int i) { return ((double(i) + 0.5) / double(kPx) * 2.0 - 1.0) * 0.5 * kViewMm; }
+
+// A box of ±halfMm around the sphere's centre (1 mm voxels: index = world + 24), the core
+// (class 4, r < 5 mm) as the tumour, in a colour no layer has.
+render::Overlays focus(CutawayKind kind, double halfMm = 9.0) {
+  render::Overlays o;
+  o.tumourClass = 4;
+  o.cutaway.kind = kind;
+  o.cutaway.boxLo = glm::dvec3(24.0 - halfMm);
+  o.cutaway.boxHi = glm::dvec3(24.0 + halfMm);
+  o.cutaway.pointMm = glm::dvec3(0.0);
+  o.cutaway.normal = {0.0, -1.0, 0.0};  // towards the eye
+  o.cutaway.tumourColor = {0.1F, 0.8F, 0.8F};
+  return o;
+}
+
+// Ablates a ball around the centre with an RF needle whose tip sits in the core.
+void burnAroundCore(AblationState& st) {
+  BeamSpec beam;
+  beam.shape = NeedleBeam{6.0};
+  beam.rays = 512;
+  ToolState tool = toolAbove(3.0);
+  DepositionSettings ds;
+  for (int i = 0; i < 6; ++i) {
+    st.deposit(castRays(beam, tool, 4.0e4), ds);
+  }
+}
+
+bool sameBits(const glm::vec4& a, const glm::vec4& b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+TEST(RenderCutaway, RaysMissingTheBoxGiveTheFrameWithoutOne) {
+  Scene sc = layeredSphere();
+  burnAroundCore(*sc.state);
+  ASSERT_GT(sc.state->ablatedCount(), 100U);
+  VolumeRenderer plain(sc.ct, *sc.state, layerTf());
+  VolumeRenderer cut(sc.ct, *sc.state, layerTf());
+  const Image a = plain.render(sideView(), settings(true));
+  const Image b = cut.render(sideView(), settings(true), focus(CutawayKind::Box));
+  std::size_t outsideOnTissue = 0, insideDiffering = 0;
+  for (int y = 0; y < kPx; ++y) {
+    for (int x = 0; x < kPx; ++x) {
+      const double u = pixelMm(x), v = -pixelMm(y);
+      const bool outside = std::abs(u) > 9.0 + 1.0 || std::abs(v) > 9.0 + 1.0;
+      const bool inside = std::abs(u) < 9.0 - 1.0 && std::abs(v) < 9.0 - 1.0;
+      if (outside) {
+        ASSERT_TRUE(sameBits(a.at(x, y), b.at(x, y))) << "pixel " << x << "," << y;
+        outsideOnTissue += a.at(x, y).a > 0.5F ? 1 : 0;
+      } else if (inside) {
+        insideDiffering += sameBits(a.at(x, y), b.at(x, y)) ? 0 : 1;
+      }
+    }
+  }
+  EXPECT_GT(outsideOnTissue, std::size_t(kPx * kPx / 6));  // the anatomy around the cut
+  EXPECT_GT(insideDiffering, std::size_t(10 * 10));        // the cut changed what lies inside
+}
+
+TEST(RenderCutaway, TumourIsSolidAndTheZoneAPaleShellInsideTheCut) {
+  Scene sc = layeredSphere();
+  VolumeRenderer r(sc.ct, *sc.state, layerTf());
+  const render::Overlays o = focus(CutawayKind::Box);
+  const int c = kPx / 2;
+  // Before any ablation the centre shows the tumour in its own colour (unshaded: exactly it,
+  // times the opacity the solid gathers).
+  const glm::vec4 before = r.render(sideView(), settings(false), o).at(c, c);
+  ASSERT_GE(before.a, 0.98F);  // solid: the ray stops on it
+  EXPECT_NEAR(before.r / before.a, o.cutaway.tumourColor.r, 1e-3F);
+  EXPECT_NEAR(before.g / before.a, o.cutaway.tumourColor.g, 1e-3F);
+  // Without a tumour class nothing inside the cut is drawn: the ray sees the anatomy behind.
+  render::Overlays noTumour = o;
+  noTumour.tumourClass = -1;
+  const glm::vec4 behind = r.render(sideView(), settings(false), noTumour).at(c, c);
+  ASSERT_GT(behind.a, 0.5F);
+  EXPECT_GT(glm::length(glm::vec3(behind) / behind.a - o.cutaway.tumourColor), 0.25F);
+
+  burnAroundCore(*sc.state);
+  const Image& after = r.render(sideView(), settings(false), o);
+  // The zone's shell lies over the tumour: the centre turns paler (red rises towards the pale
+  // zone colour) but the tumour still shows through.
+  const glm::vec4 centre = after.at(c, c);
+  EXPECT_GT(centre.r, before.r + 0.1F);
+  EXPECT_GT(centre.g, 0.3F);
+  // Beside the tumour, still in the zone, the pixel is the pale zone: near-equal channels.
+  int paleSeen = 0;
+  for (int x = c + 8; x < c + 14; ++x) {
+    const glm::vec4 p = after.at(x, c);
+    const glm::vec3 z = o.cutaway.zoneColor;
+    if (p.a > 0.2F && std::abs(p.r / p.a - z.r) < 0.05F && std::abs(p.b / p.a - z.b) < 0.05F) {
+      ++paleSeen;
+    }
+  }
+  EXPECT_GE(paleSeen, 1);
+}
+
+TEST(RenderCutaway, PlaneCutShowsTheTumourAndTheSectionBehindIt) {
+  Scene sc = layeredSphere();
+  VolumeRenderer r(sc.ct, *sc.state, layerTf());
+  const int c = kPx / 2;
+  const Image plain = r.render(sideView(), settings(false));
+  const Image& cut = r.render(sideView(), settings(false), focus(CutawayKind::Plane));
+  const glm::vec4 centre = cut.at(c, c);
+  EXPECT_NEAR(centre.g / centre.a, 0.8F, 1e-3F);  // the tumour's colour
+  // At x = 12 mm the plane y = 0 cuts the green layer (r in [10, 15)); without the cut the
+  // ray stops on the red outer layer.
+  const int x12 = int(std::lround((12.0 / (0.5 * kViewMm) + 1.0) * 0.5 * kPx - 0.5));
+  EXPECT_GT(plain.at(x12, c).r, 0.5F);
+  EXPECT_GT(cut.at(x12, c).g, cut.at(x12, c).r);
+}
+
+TEST(RenderCutaway, ThreadsAndIncrementalFramesKeepTheBits) {
+  Scene sc = layeredSphere();
+  const render::Overlays o = focus(CutawayKind::Box);
+  VolumeRenderer inc(sc.ct, *sc.state, layerTf());
+  RenderSettings s = settings(true);
+  (void)inc.renderIncremental(sideView(), s, o);
+  burnAroundCore(*sc.state);
+  const Image a = inc.renderIncremental(sideView(), s, o);
+  EXPECT_TRUE(inc.lastStats().incremental);
+  VolumeRenderer full(sc.ct, *sc.state, layerTf());
+  s.threads = 3;
+  s.tilePx = 8;
+  const Image& b = full.render(sideView(), s, o);
+  ASSERT_EQ(a.pixels.size(), b.pixels.size());
+  EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(glm::vec4)), 0);
+  // Empty-space skipping changes no pixel inside the cut either.
+  s.emptySpaceSkipping = false;
+  VolumeRenderer noSkip(sc.ct, *sc.state, layerTf());
+  const Image& c = noSkip.render(sideView(), s, o);
+  EXPECT_EQ(std::memcmp(c.pixels.data(), b.pixels.data(), c.pixels.size() * sizeof(glm::vec4)), 0);
+}
+
+TEST(RenderCutaway, CutEndFollowsTheBoxAndThePlane) {
+  Cutaway box;
+  box.kind = CutawayKind::Box;
+  box.boxLo = glm::dvec3(10.0);
+  box.boxHi = glm::dvec3(20.0);
+  const glm::dvec3 o(15.0, 0.0, 15.0), d(0.0, 1.0, 0.0);
+  EXPECT_DOUBLE_EQ(render::cutEndMm(box, o, d, o, d), 20.0);  // leaves the box at y = 20
+  EXPECT_LT(render::cutEndMm(box, o + glm::dvec3(30.0, 0.0, 0.0), d, o, d), 0.0);  // misses
+  Cutaway plane;
+  plane.kind = CutawayKind::Plane;
+  plane.pointMm = {0.0, 5.0, 0.0};
+  plane.normal = {0.0, -1.0, 0.0};
+  EXPECT_DOUBLE_EQ(render::cutEndMm(plane, o, d, o, d), 5.0);  // crosses y = 5
+  EXPECT_LT(render::cutEndMm(plane, o, d, o + glm::dvec3(0.0, 6.0, 0.0), d), 0.0);  // behind
+  EXPECT_TRUE(std::isinf(render::cutEndMm(plane, o, d, o, -d)));  // never leaves the cut
+}
+
+TEST(RenderCutaway, BadCutawayNamesTheField) {
+  Cutaway c;
+  c.kind = CutawayKind::Box;
+  c.boxLo = glm::dvec3(5.0);
+  c.boxHi = glm::dvec3(5.0, 9.0, 9.0);
+  try {
+    c.validate("cutaway");
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.where(), "cutaway.box");
+  }
+  c.kind = CutawayKind::Plane;
+  c.normal = {0.0, 0.0, 2.0};
+  EXPECT_THROW(c.validate(), InputError);
+  c.normal = {0.0, 0.0, 1.0};
+  c.tumourAlpha = 1.5F;
+  EXPECT_THROW(c.validate(), InputError);
+}
+
+}  // namespace
+}  // namespace ablate
