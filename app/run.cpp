@@ -71,6 +71,7 @@ class FrameWriter {
       return;
     }
     overlays_.tool = pose != nullptr ? std::optional<ToolState>(*pose) : std::nullopt;
+    overlays_.cutaway = session_.cutaway(camera_, overlays_.tool);
     const auto r0 = Clock::now();
     const render::Image& img = renderer_.renderIncremental(camera_, settings_, overlays_);
     renderMs_ += msSince(r0);

@@ -355,7 +355,7 @@ void parseDevice(JsonObject o, Scenario& s) {
 
 void parseRender(JsonObject o, Scenario& s) {
   RenderSpec& r = s.render;
-  r.widthPx = o.integer("widthPx", 384, 8, 8192);
+  r.widthPx = o.integer("widthPx", 512, 8, 8192);
   r.heightPx = o.integer("heightPx", r.widthPx, 8, 8192);
   r.transfer = o.choice<TransferPreset>("transfer",
                                         {{"opaque", TransferPreset::Opaque},
@@ -385,6 +385,12 @@ void parseRender(JsonObject o, Scenario& s) {
   r.levelHu = o.number("levelHu", 40.0, -1e5, 1e5);
   r.gradientMix = o.boolean("gradientMix", true);
   r.charring = o.boolean("charring", true);
+  r.cutaway = o.choice<CutawayChoice>("cutaway",
+                                      {{"auto", CutawayChoice::Auto},
+                                       {"plane", CutawayChoice::Plane},
+                                       {"box", CutawayChoice::Box},
+                                       {"none", CutawayChoice::None}},
+                                      CutawayChoice::Auto);
   if (o.has("camera")) {
     JsonObject c = o.object("camera");
     CameraSpec& cam = r.camera;

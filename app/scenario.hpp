@@ -27,6 +27,7 @@ enum class DeviceType { Scripted, Recording, Hid };            // "scripted", "r
 enum class TransferPreset { Opaque, SemiTransparent };         // "opaque", "semi-transparent"
 enum class PhysicsModel { Energy, Bioheat };                   // "energy", "bioheat"
 enum class DamageModel { Arrhenius, Cem43 };                   // "arrhenius", "cem43"
+enum class CutawayChoice { Auto, Plane, Box, None };           // "auto", "plane", "box", "none"
 
 // physics: which model turns the tool's power into an ablation zone. "energy" (the default,
 // also for files without the key) is the paper's energy-threshold model; "bioheat" solves
@@ -101,8 +102,8 @@ struct CameraSpec {
 };
 
 struct RenderSpec {
-  int widthPx = 384;
-  int heightPx = 384;
+  int widthPx = 512;  // render.widthPx: every scenario's frame is at least 512² by default
+  int heightPx = 512;
   CameraSpec camera;
   TransferPreset transfer = TransferPreset::Opaque;
   std::vector<double> framesAtS;    // times at which frames are written (end always)
@@ -112,6 +113,7 @@ struct RenderSpec {
   double levelHu = 40.0;
   bool gradientMix = true;
   bool charring = true;
+  CutawayChoice cutaway = CutawayChoice::Auto;  // render.cutaway (session.hpp: the auto rule)
 };
 
 struct ScoreSpec {

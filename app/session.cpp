@@ -1,6 +1,8 @@
 #include "session.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <variant>
 
 #include <glm/glm.hpp>
 
@@ -133,7 +135,130 @@ render::RenderSettings Session::renderSettings(int widthPx, int heightPx) const 
 render::Overlays Session::overlays() const {
   render::Overlays o;
   o.tumourClass = c_.tumourClass;
+  if (const auto* needle = std::get_if<NeedleBeam>(&s_.beam.shape)) {
+    o.activeTipMm = needle->tipLengthMm;
+    o.beamLengthMm = 0.0;  // a needle heats around its tip: no beam ahead of it
+  }
   return o;
+}
+
+namespace {
+
+// How the cut-away is fitted to the scene.
+struct CutawayPolicy {
+  double boxPadMm = 2.0;           // beyond the margin around tumour and zone
+  double boxAroundTipMm = 15.0;    // half side of the box with no tumour and no zone
+  double minAxisOffViewSin = 0.3;  // below: the axis runs along the line of sight
+};
+
+// Grows the voxel box [lo, hi] to hold voxel (x, y, z).
+void grow(glm::ivec3& lo, glm::ivec3& hi, int x, int y, int z) {
+  lo = glm::min(lo, glm::ivec3(x, y, z));
+  hi = glm::max(hi, glm::ivec3(x, y, z));
+}
+
+// The voxel box of the ablated voxels (only bricks that deposition has touched can hold one).
+void growByZone(const AblationState& st, glm::ivec3& lo, glm::ivec3& hi) {
+  const glm::ivec3 n = st.grid().size;
+  const glm::ivec3 nb = st.brickCounts();
+  const int b = 1 << AblationState::kBrickLog2;
+  const std::vector<std::uint32_t>& version = st.brickVersion();
+  for (int bz = 0; bz < nb.z; ++bz) {
+    for (int by = 0; by < nb.y; ++by) {
+      for (int bx = 0; bx < nb.x; ++bx) {
+        if (version[std::size_t(bx + nb.x * (by + nb.y * bz))] == 0) {
+          continue;
+        }
+        for (int z = bz * b; z < std::min(n.z, (bz + 1) * b); ++z) {
+          for (int y = by * b; y < std::min(n.y, (by + 1) * b); ++y) {
+            for (int x = bx * b; x < std::min(n.x, (bx + 1) * b); ++x) {
+              if (st.ablated(st.grid().linear(x, y, z))) {
+                grow(lo, hi, x, y, z);
+              }
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+
+render::CutawayKind Session::cutawayKind() const {
+  switch (s_.render.cutaway) {
+    case CutawayChoice::Plane:
+      return render::CutawayKind::Plane;
+    case CutawayChoice::Box:
+      return render::CutawayKind::Box;
+    case CutawayChoice::None:
+      return render::CutawayKind::None;
+    case CutawayChoice::Auto:
+      break;
+  }
+  const bool interior = std::holds_alternative<NeedleBeam>(s_.beam.shape) ||
+                        std::holds_alternative<FocusedBeam>(s_.beam.shape);
+  return interior ? render::CutawayKind::Box : render::CutawayKind::None;
+}
+
+render::Cutaway Session::cutaway(const render::Camera& camera,
+                                 const std::optional<ToolState>& pose) const {
+  const CutawayPolicy policy;
+  render::Cutaway cut;
+  cut.kind = cutawayKind();
+  if (cut.kind == render::CutawayKind::None) {
+    return cut;
+  }
+  const Grid& g = c_.ct.grid();
+  if (!tumourBox_) {
+    glm::ivec3 lo(g.size), hi(-1);
+    if (c_.tumourLabel > 0) {
+      for (int z = 0; z < g.size.z; ++z) {
+        for (int y = 0; y < g.size.y; ++y) {
+          for (int x = 0; x < g.size.x; ++x) {
+            if (c_.labels[g.linear(x, y, z)] == c_.tumourLabel) {
+              grow(lo, hi, x, y, z);
+            }
+          }
+        }
+      }
+    }
+    tumourBox_.emplace(lo, hi);
+  }
+  glm::ivec3 lo = tumourBox_->first, hi = tumourBox_->second;
+  growByZone(state(), lo, hi);
+  double padMm = s_.score.marginMm + policy.boxPadMm;
+  if (lo.x > hi.x) {  // no tumour, nothing ablated: around the tip
+    if (!pose) {
+      cut.kind = render::CutawayKind::None;
+      return cut;
+    }
+    lo = hi = glm::ivec3(glm::round(g.worldToIndex(pose->tipMm)));
+    padMm = policy.boxAroundTipMm;
+  }
+  const glm::dvec3 pad = padMm / g.spacingMm;
+  cut.boxLo = glm::max(glm::dvec3(lo) - pad, glm::dvec3(-1.0));
+  cut.boxHi = glm::min(glm::dvec3(hi) + pad, glm::dvec3(g.size));
+  if (cut.kind == render::CutawayKind::Plane) {
+    cut.pointMm = g.indexToWorld(0.5 * (cut.boxLo + cut.boxHi));
+    faceCamera(cut, camera, pose);
+  }
+  return cut;
+}
+
+void faceCamera(render::Cutaway& cut, const render::Camera& camera,
+                const std::optional<ToolState>& pose) {
+  const CutawayPolicy policy;
+  glm::dvec3 n = -glm::normalize(camera.targetMm - camera.eyeMm);  // towards the camera
+  if (pose) {
+    cut.pointMm = pose->tipMm;
+    const glm::dvec3 a = glm::normalize(pose->direction());
+    const glm::dvec3 across = n - glm::dot(n, a) * a;
+    if (glm::length(across) >= policy.minAxisOffViewSin) {
+      n = glm::normalize(across);
+    }
+  }
+  cut.normal = n;
 }
 
 const std::vector<std::uint8_t>& Session::marginVoxels() const {

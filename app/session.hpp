@@ -35,6 +35,11 @@ namespace ablate::app {
 // The transfer function render.transfer names.
 [[nodiscard]] render::TransferFunction scenarioTransfer(const Scenario& s);
 
+// Turns a plane cut-away to face `camera`: through the tool's axis at `pose` (its tip) where
+// known and not along the line of sight, else through the plane's point facing the camera.
+void faceCamera(render::Cutaway& cut, const render::Camera& camera,
+                const std::optional<ToolState>& pose);
+
 struct SessionOptions {
   int threads = 1;                                // deposition threads (results do not depend on it)
   std::optional<double> durationS;                // overrides simulation.durationS
@@ -64,7 +69,18 @@ class Session {
 
   // The renderer as the scenario sets it up (render.*), at the given frame size.
   [[nodiscard]] render::RenderSettings renderSettings(int widthPx, int heightPx) const;
-  [[nodiscard]] render::Overlays overlays() const;  // the tumour tinted
+  // The tumour tinted, an RF needle's active tip marked.
+  [[nodiscard]] render::Overlays overlays() const;
+  // render.cutaway resolved for this scene. "auto": a box for interior tools (an RF needle, a
+  // focused beam's focus), whose zone lies inside the anatomy; none for the surface beams of
+  // the paper's own scenes (parallel, cone), whose ablation the paper's rendering shows.
+  [[nodiscard]] render::CutawayKind cutawayKind() const;
+  // The cut-away for the current state seen by `camera`, the tool at `pose` where known.
+  // Box: the voxels of the tumour and the ablated zone, grown by the margin and CutawayPolicy's
+  // pad. Plane: through the tool's axis, facing the camera (through the tumour's centre, facing
+  // the camera, where the pose is not known or the axis runs along the line of sight).
+  [[nodiscard]] render::Cutaway cutaway(const render::Camera& camera,
+                                        const std::optional<ToolState>& pose) const;
   // The three slice views through `tipMm` (axial, coronal, sagittal) on the current state,
   // with the tumour and its margin shell outlined. Not thread-safe (the margin is made once).
   [[nodiscard]] std::array<render::Image, 3> slices(const glm::dvec3& tipMm) const;
@@ -79,6 +95,8 @@ class Session {
   std::vector<std::string> events_;
   std::optional<SessionStepper> stepper_;
   mutable std::optional<std::vector<std::uint8_t>> margin_;  // tumour ∪ margin shell
+  // The tumour's voxel index box (lo, hi); lo > hi: no tumour voxels. Made on first use.
+  mutable std::optional<std::pair<glm::ivec3, glm::ivec3>> tumourBox_;
 };
 
 // `ablate run`: a Session stepped to its end, with frames, timeline and report written.

@@ -292,10 +292,38 @@ void GpuRaycaster::updateBrickDistance() {
   distValid_ = true;
 }
 
+namespace {
+
+// The cut-away's uniforms of raycast.frag.glsl (its box in voxel index coordinates, as the CPU
+// renderer's clip; its plane in world mm) and the focus colours.
+void setCutawayUniforms(GLuint program, const render::Camera& camera, const render::Cutaway& c) {
+  const auto loc = [&](const char* name) { return glGetUniformLocation(program, name); };
+  const auto vec3 = [&](const char* name, const glm::dvec3& v) {
+    glUniform3f(loc(name), float(v.x), float(v.y), float(v.z));
+  };
+  glUniform1i(loc("uCutKind"), c.kind == render::CutawayKind::Box     ? 2
+                               : c.kind == render::CutawayKind::Plane ? 1
+                                                                      : 0);
+  vec3("uCutLo", c.boxLo);
+  vec3("uCutHi", c.boxHi);
+  vec3("uPlaneN", c.normal);
+  glUniform1f(loc("uPlaneD"), float(-glm::dot(c.normal, c.pointMm)));
+  vec3("uEyeW", camera.eyeMm);
+  vec3("uFocusTumour", glm::dvec3(c.tumourColor));
+  vec3("uFocusAblatedTumour", glm::dvec3(c.ablatedTumourColor));
+  glUniform1f(loc("uFocusTumourA"), c.tumourAlpha);
+  vec3("uFocusZone", glm::dvec3(c.zoneColor));
+  glUniform1f(loc("uFocusZoneA"), c.zoneAlpha);
+  glUniform1f(loc("uFocusShellA"), c.zoneShellAlpha);
+}
+
+}  // namespace
+
 void GpuRaycaster::render(const render::Camera& camera, const render::RenderSettings& s,
                           const render::Overlays& o) {
   camera.validate("camera");
   s.validate("render");
+  o.cutaway.validate("cutaway");
   if (!lutsValid_ || lutStep_ != s.stepVoxels) {
     buildLuts(s.stepVoxels);
   }
@@ -367,6 +395,8 @@ void GpuRaycaster::render(const render::Camera& camera, const render::RenderSett
   const glm::dvec3 boxHi = glm::dvec3(n_ - 1) - 1e-4;
   glUniform3f(loc("uBoxHi"), float(boxHi.x), float(boxHi.y), float(boxHi.z));
   glUniform1f(loc("uDt"), float(s.stepVoxels * grid_.minSpacingMm()));
+  glUniform1i(loc("uJitter"), s.jitter ? 1 : 0);
+  glUniform1ui(loc("uJitterSeed"), s.jitterSeed);
   glUniform1i(loc("uShading"), s.shading ? 1 : 0);
   glUniform1i(loc("uGradientMix"), s.gradientMix ? 1 : 0);
   glUniform1i(loc("uCharring"), s.charring ? 1 : 0);
@@ -380,6 +410,7 @@ void GpuRaycaster::render(const render::Camera& camera, const render::RenderSett
   glUniform1i(loc("uTumour"), o.tumourClass);
   glUniform3f(loc("uTint"), o.tumourTint.x, o.tumourTint.y, o.tumourTint.z);
   glUniform1f(loc("uTintStrength"), o.tumourTintStrength);
+  setCutawayUniforms(program_, camera, o.cutaway);
   glUniform1i(loc("uCount"), countSamples_ ? 1 : 0);
   if (countSamples_) {
     if (counterBuf_ == 0) {

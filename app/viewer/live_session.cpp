@@ -245,6 +245,9 @@ void LiveSession::publishStatus(const app::SessionStepper::Step* step, bool with
   s.deviceName = stepper_.deviceName();
   s.tissues = stepper_.state().tissues().tissues;
   s.tissueEditsApplied = editsApplied_;
+  s.cutaway = session_.cutaway(app::scenarioCamera(s_, c_.ct.grid()),
+                               step != nullptr ? std::optional<ToolState>(step->sample.state)
+                                               : std::nullopt);
   if (withScore) {
     s.score = app::scoreJson(s_, app::scoreState(s_, c_, stepper_.state()));
     s.scoreAtS = s.timeS;

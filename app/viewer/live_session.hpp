@@ -62,6 +62,8 @@ struct LiveStatus {
   std::vector<Tissue> tissues;
   // setTissueResponse edits applied so far (replayed ones are not counted).
   std::uint64_t tissueEditsApplied = 0;
+  // The session's cut-away for this state (a plane faces the scenario's camera).
+  render::Cutaway cutaway;
 };
 
 struct LiveOptions {

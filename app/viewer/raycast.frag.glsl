@@ -1,5 +1,5 @@
 // The viewer's ray march (GpuRaycaster), sample for sample the CPU renderer's
-// (engine/render/ray_march.hpp): same sample positions (k·dt along the ray clipped to the
+// (engine/render/ray_march.hpp): same sample positions ((k + jitter)·dt along the ray clipped to the
 // voxel-centre box), trilinear density over the padded bytes, the opacity, colour and
 // specular tables of ablate/classification.hpp (uploaded as computed there), the
 // post-classified colour of the interpolated HU, tint, charring, gradient and Phong.
@@ -23,6 +23,8 @@ uniform mat3 uGradToWorld;
 uniform ivec3 uN;
 uniform vec3 uBoxHi;
 uniform float uDt;
+uniform int uJitter;
+uniform uint uJitterSeed;
 uniform int uShading;
 uniform int uGradientMix;
 uniform int uCharring;
@@ -38,6 +40,20 @@ uniform vec3 uTint;
 uniform float uTintStrength;
 uniform int uCount;
 uniform ivec3 uNb;
+// The cut-away (render.hpp's Cutaway): 0 none, 1 plane, 2 box; box in voxel index
+// coordinates, plane as dot(uPlaneN, p) + uPlaneD > 0 on its removed side (world mm).
+uniform int uCutKind;
+uniform vec3 uCutLo;
+uniform vec3 uCutHi;
+uniform vec3 uPlaneN;
+uniform float uPlaneD;
+uniform vec3 uEyeW;
+uniform vec3 uFocusTumour;
+uniform vec3 uFocusAblatedTumour;
+uniform float uFocusTumourA;
+uniform vec3 uFocusZone;
+uniform float uFocusZoneA;
+uniform float uFocusShellA;
 // Per 8³ brick: the Chebyshev distance, in bricks, to the nearest brick whose maximum density
 // (over the brick and a one-voxel halo) has opacity; 0 for such a brick itself.
 layout(std430, binding = 1) readonly buffer BrickDistance { uint uBrickDist[]; };
@@ -81,18 +97,65 @@ bool clipRayToBox(vec3 o, vec3 d, vec3 lo, vec3 hi, float parallelEps, out float
   return t1 > t0;
 }
 
+// rayJitter of ablate/classification.hpp: the same 32-bit hash, the same 24-bit fraction.
+float rayJitter(uint x, uint y, uint seed) {
+  uint h = (x * 0x8DA6B343u) ^ (y * 0xD8163841u) ^ seed;
+  h ^= h >> 16;
+  h *= 0x7FEB352Du;
+  h ^= h >> 15;
+  h *= 0x846CA68Bu;
+  h ^= h >> 16;
+  return float(h >> 8) * (1.0 / 16777216.0);
+}
+
+// cutEndMm of ablate/cutaway.hpp: samples at t <= the result lie inside the cut; negative: none.
+float cutEnd(vec3 oi, vec3 di, vec3 ow, vec3 dw) {
+  if (uCutKind == 2) {
+    float a, b;
+    return clipRayToBox(oi, di, uCutLo, uCutHi, 0.0, a, b) ? b : -1.0;
+  }
+  if (uCutKind == 1) {
+    float s0 = dot(uPlaneN, ow) + uPlaneD;
+    float s1 = dot(uPlaneN, dw);
+    if (!(s0 > 0.0)) return -1.0;
+    return s1 < 0.0 ? s0 / -s1 : 3.0e38;
+  }
+  return -1.0;
+}
+// The focus voxel sets of ray_march.hpp's focusSample (viable tumour solid; ablated tumour and
+// zone translucent, denser on their set's boundary): the tumour class (clamped to the grid)
+// and the ablated voxels (the padded fill bytes' zero ring needs no clamp).
+float tumourAt(ivec3 p) {
+  return int(texelFetch(uClass, clamp(p, ivec3(0), uN - 1), 0).r) == uTumour ? 1.0 : 0.0;
+}
+float zoneAt(ivec3 p) { return texelFetch(uFill, p + 1, 0).r == 255u ? 1.0 : 0.0; }
+float focusMember(bool tumour, ivec3 p) { return tumour ? tumourAt(p) : zoneAt(p); }
+
+// shadePhong of ray_march.hpp: Phong with a headlight on the world gradient gw (|n·l|), the
+// colour unchanged where the gradient vanishes.
+vec3 phong(vec3 col, vec3 gw, vec3 lightDir) {
+  float glen = length(gw);
+  if (!(glen > 1e-3)) return col;
+  float ndl = min(abs(dot(gw, lightDir)) / glen, 1.0);
+  float sp = uSpec[min(int(ndl * float(kSpecLut)), kSpecLut)];
+  return col * (uAmbient + uDiffuse * ndl) + vec3(sp);
+}
+
 void main() {
   float x = gl_FragCoord.x - 0.5;
   float yTop = uSize.y - gl_FragCoord.y - 0.5;  // the CPU image's row (row 0 at the top)
   float u = ((x + 0.5) / uSize.x * 2.0 - 1.0) * uHalfW;
   float v = (1.0 - (yTop + 0.5) / uSize.y * 2.0) * uHalfH;
   vec3 oi;
+  vec3 ow;
   vec3 dw;
   if (uOrtho != 0) {
     oi = uEyeIdx + uW2I * (u * uRight + v * uUp);
+    ow = uEyeW + u * uRight + v * uUp;
     dw = uForward;
   } else {
     oi = uEyeIdx;
+    ow = uEyeW;
     dw = normalize(uForward + u * uRight + v * uUp);
   }
   vec3 di = uW2I * dw;
@@ -104,8 +167,10 @@ void main() {
   // The box of voxel centres [0, n−1]; |d| < 1e-12 counts as parallel, as in the CPU renderer.
   if (clipRayToBox(oi, di, vec3(0.0), uBoxHi, 1e-12, t0, t1)) {
     vec3 lightDir = -dw;
-    int k = int(ceil(t0 / uDt));
-    int kEnd = int(floor(t1 / uDt));
+    float tCut = cutEnd(oi, di, ow, dw);
+    float j = uJitter != 0 ? rayJitter(uint(x), uint(yTop), uJitterSeed) : 0.0;
+    int k = int(ceil(t0 / uDt - j));
+    int kEnd = int(floor(t1 / uDt - j));
     // Two loops: the inner one only finds the next sample with opacity (skipping empty
     // bricks), the outer one shades it. A software rasteriser runs every branch of a loop
     // body for all lanes (masked), so shading inside the search loop would cost every sample.
@@ -113,10 +178,26 @@ void main() {
       vec3 pc;
       ivec3 ii;
       float alpha = 0.0;
+      bool focus = false;
+      bool focusTumour = false;
+      bool focusZone = false;
       while (k <= kEnd) {
-        float tk = float(k) * uDt;
+        float tk = (float(k) + j) * uDt;
         pc = clamp(oi + tk * di, vec3(0.0), uBoxHi);
         ii = ivec3(pc);
+        if (tk <= tCut) {
+          // Inside the cut: only the focus (tumour, ablated zone) is drawn.
+          ++nSamples;
+          ivec3 nF = ii + ivec3(greaterThanEqual(pc - vec3(ii), vec3(0.5)));
+          focusTumour = uTumour >= 0 && tumourAt(nF) > 0.0;
+          focusZone = zoneAt(nF) > 0.0;
+          if (focusTumour || focusZone) {
+            focus = true;
+            break;
+          }
+          ++k;
+          continue;
+        }
         if (uSkip != 0) {
           // Every brick of the cube [b − (d−1), b + (d−1)] lacks opacity: jump to where the
           // ray leaves the cube. Skipped samples would all have had alpha 0.
@@ -132,7 +213,7 @@ void main() {
               if (di[a] > 1e-12) tExit = min(tExit, tHi[a]);
               else if (di[a] < -1e-12) tExit = min(tExit, tLo[a]);
             }
-            k = max(k + 1, int(ceil(tExit / uDt)));
+            k = max(k + 1, int(ceil(tExit / uDt - j)));
             ++nSkips;
             continue;
           }
@@ -146,6 +227,26 @@ void main() {
       vec3 f = pc - vec3(ii);
       ++nShaded;
       ivec3 nI = ii + ivec3(greaterThanEqual(f, vec3(0.5)));
+      if (focus) {
+        float m0 = focusMember(focusTumour, nI - ivec3(1, 0, 0));
+        float m1 = focusMember(focusTumour, nI + ivec3(1, 0, 0));
+        float m2 = focusMember(focusTumour, nI - ivec3(0, 1, 0));
+        float m3 = focusMember(focusTumour, nI + ivec3(0, 1, 0));
+        float m4 = focusMember(focusTumour, nI - ivec3(0, 0, 1));
+        float m5 = focusMember(focusTumour, nI + ivec3(0, 0, 1));
+        bool boundary = min(min(min(m0, m1), min(m2, m3)), min(m4, m5)) == 0.0;
+        float fa = focusTumour && !focusZone ? uFocusTumourA
+                                             : (boundary ? uFocusShellA : uFocusZoneA);
+        vec3 fcol = !focusTumour ? uFocusZone : (focusZone ? uFocusAblatedTumour : uFocusTumour);
+        if (uShading != 0) {
+          fcol = phong(fcol, uGradToWorld * vec3(m1 - m0, m3 - m2, m5 - m4), lightDir);
+        }
+        C += (1.0 - A) * fa * fcol;
+        A += (1.0 - A) * fa;
+        if (A >= uEarly) break;
+        ++k;
+        continue;
+      }
       float huS = huLin(pc);
       int ci = clamp(int(floor(huS + 0.5)) - kColorLo, 0, kColorLut - 1);
       vec3 col = uColor[ci].rgb;
@@ -185,14 +286,7 @@ void main() {
             gi = (1.0 - wo) * gi + wo * (gh * (255.0 / 1000.0));
           }
         }
-        vec3 gw = uGradToWorld * gi;
-        float glen = length(gw);
-        if (glen > 1e-3) {
-          vec3 nrm = -gw / glen;
-          float ndl = abs(dot(nrm, lightDir));
-          float sp = uSpec[min(int(ndl * float(kSpecLut)), kSpecLut)];
-          col = col * (uAmbient + uDiffuse * ndl) + vec3(sp);
-        }
+        col = phong(col, uGradToWorld * gi, lightDir);
       }
       C += (1.0 - A) * alpha * col;
       A += (1.0 - A) * alpha;

@@ -315,6 +315,15 @@ void Viewer::onCursor(double x, double y) {
   camera_.eyeMm = camera_.targetMm + v;
 }
 
+void Viewer::updateCutaway() {
+  const LiveStatus st = session_->status();
+  overlays_.cutaway = st.cutaway;
+  if (overlays_.cutaway.kind == render::CutawayKind::Plane) {
+    app::faceCamera(overlays_.cutaway, camera_,
+                    st.steps > 0 ? std::optional<ToolState>(st.tool) : std::nullopt);
+  }
+}
+
 void Viewer::drawTool() {
   const LiveStatus st = session_->status();
   const ToolState& tool = st.tool;
@@ -371,6 +380,7 @@ bool Viewer::frame() {
     return false;
   }
   gpu_->uploadBricks(session_->takeBricks());
+  updateCutaway();
   gpu_->render(camera_, settings_, overlays_);
   int fbW = 0, fbH = 0;
   glfwGetFramebufferSize(window_, &fbW, &fbH);

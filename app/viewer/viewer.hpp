@@ -94,6 +94,7 @@ class Viewer {
   void drawBeamPanel();
   void drawKeysPanel();
   void drawSliceViews();
+  void updateCutaway();  // the session's latest cut-away, a plane turned to this camera
   void drawTool();
   void applyTransfer(const render::TransferFunction& tf);
 

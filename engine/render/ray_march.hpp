@@ -269,10 +269,11 @@ inline bool composite(const March& m, RayState& r, float alpha, const glm::vec3&
 }
 
 // Focus and context (render.hpp's Cutaway): a sample inside the cut is classified by its
-// nearest voxel: the tumour class solid, an ablated voxel translucent and pale (denser where a
-// face neighbour is not ablated: the zone's shell), anything else removed. The shading
-// gradient is the central difference of the voxel set's indicator, which rises inwards like
-// the density. The derived fill bytes carry a zero ring, so a zone neighbour needs no clamp.
+// nearest voxel: viable tumour solid, ablated tumour and the ablated zone translucent (denser
+// where a face neighbour leaves the voxel's set: the tumour's surface, the zone's shell),
+// anything else removed. The shading gradient is the central difference of the set's
+// indicator, which rises inwards like the density. The derived fill bytes carry a zero ring,
+// so a zone neighbour needs no clamp.
 inline bool focusSample(const March& m, const Ray& ray, const Cell& c, double tk, RayState& r) {
   const MarchVolume& v = m.vol;
   const Cutaway& cut = m.o.cutaway;
@@ -287,15 +288,17 @@ inline bool focusSample(const March& m, const Ray& ray, const Cell& c, double tk
     return v.fill[(i + 1) + v.px * (j + 1) + v.pxy * (k + 1)] == 255 ? 1.0F : 0.0F;
   };
   const bool tumour = m.o.tumourClass >= 0 && tumourAt(x, y, z) > 0.0F;
-  if (!tumour && zoneAt(x, y, z) == 0.0F) {
+  const bool zone = zoneAt(x, y, z) > 0.0F;
+  if (!tumour && !zone) {
     return false;
   }
   const auto member = [&](int i, int j, int k) { return tumour ? tumourAt(i, j, k) : zoneAt(i, j, k); };
   const std::array<float, 6> nb = {member(x - 1, y, z), member(x + 1, y, z), member(x, y - 1, z),
                                    member(x, y + 1, z), member(x, y, z - 1), member(x, y, z + 1)};
   const bool boundary = std::min({nb[0], nb[1], nb[2], nb[3], nb[4], nb[5]}) == 0.0F;
-  const float alpha = tumour ? cut.tumourAlpha : (boundary ? cut.zoneShellAlpha : cut.zoneAlpha);
-  glm::vec3 col = tumour ? cut.tumourColor : cut.zoneColor;
+  const float alpha = tumour && !zone ? cut.tumourAlpha
+                                      : (boundary ? cut.zoneShellAlpha : cut.zoneAlpha);
+  glm::vec3 col = !tumour ? cut.zoneColor : (zone ? cut.ablatedTumourColor : cut.tumourColor);
   std::optional<glm::vec3> normal;
   if (m.s.shading) {
     const glm::vec3 gi(nb[1] - nb[0], nb[3] - nb[2], nb[5] - nb[4]);

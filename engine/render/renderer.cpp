@@ -298,8 +298,9 @@ void VolumeRenderer::composeOutput(const Camera& camera, const RenderSettings& s
     const detail::View view(camera, w, h);
     const glm::dvec3 tip = o.tool->tipMm;
     const glm::dvec3 dir = glm::normalize(o.tool->direction());
-    // Walks a world segment in half-pixel steps; hidden parts are drawn faint.
-    const auto segment = [&](const glm::dvec3& a, const glm::dvec3& b, const glm::vec3& color) {
+    // Walks a world segment in half-pixel steps; hidden parts are drawn faint unless `always`.
+    const auto segment = [&](const glm::dvec3& a, const glm::dvec3& b, const glm::vec3& color,
+                             bool always) {
       double ax = 0, ay = 0, ad = 0, bx = 0, by = 0, bd = 0;
       const bool va = view.project(a, ax, ay, ad);
       const bool vb = view.project(b, bx, by, bd);
@@ -320,17 +321,19 @@ void VolumeRenderer::composeOutput(const Camera& camera, const RenderSettings& s
         }
         const std::size_t pi = std::size_t(iy) * std::size_t(w) + std::size_t(ix);
         toolPixels_.push_back(std::uint32_t(pi));
-        const bool hidden = depth_[pi] >= 0.0F && double(depth_[pi]) < dist;
+        const bool hidden = !always && depth_[pi] >= 0.0F && double(depth_[pi]) < dist;
         glm::vec4& px = out_.pixels[pi];
         const float k = hidden ? 0.35F : 1.0F;
         px = glm::vec4(glm::vec3(px) * (1.0F - k) + color * k, 1.0F);
       }
     };
-    segment(tip - dir * o.shaftLengthMm, tip, o.toolColor);
-    if (o.activeTipMm > 0.0) {
-      segment(tip - dir * o.activeTipMm, tip, o.activeTipColor);
+    segment(tip - dir * o.shaftLengthMm, tip, o.toolColor, false);
+    if (o.activeTipMm > 0.0) {  // the focus of the picture: drawn over what lies in front
+      segment(tip - dir * o.activeTipMm, tip, o.activeTipColor, true);
     }
-    segment(tip, tip + dir * o.beamLengthMm, o.beamColor);
+    if (o.beamLengthMm > 0.0) {
+      segment(tip, tip + dir * o.beamLengthMm, o.beamColor, false);
+    }
   }
 }
 

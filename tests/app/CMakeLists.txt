@@ -34,6 +34,12 @@ ablate_add_test(ablate_app_outcome_tests
   LIBS ablate_app
   LABELS app)
 
+# Focus and context in `ablate run`'s frames (its own binary: it runs the default scenario).
+ablate_add_test(ablate_app_cutaway_tests
+  SOURCES cutaway_run_test.cpp
+  LIBS ablate_app ablate::images
+  LABELS app)
+
 # A session whose device is `hid`, fed the shared Wacom capture (label shared-data).
 ablate_add_test(ablate_app_hid_session_tests
   SOURCES hid_session_test.cpp

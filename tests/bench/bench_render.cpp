@@ -19,15 +19,16 @@ BenchScene& headLike() {
   return s;
 }
 
-void renderLoop(benchmark::State& st, BenchScene& sc, const render::TransferFunction& tf) {
+void renderLoop(benchmark::State& st, BenchScene& sc, const render::TransferFunction& tf,
+                const render::Overlays& o = {}) {
   render::VolumeRenderer r(sc.ct, *sc.state, tf);
   const render::Camera cam = benchCamera(sc.ct.grid());
   const render::RenderSettings s = benchSettings(int(st.range(0)));
-  r.render(cam, s);  // derive the volumes once, outside the timing
+  r.render(cam, s, o);  // derive the volumes once, outside the timing
   std::uint64_t samples = 0;
   for (auto _ : st)  // NOLINT(clang-analyzer-deadcode.DeadStores): benchmark idiom
   {
-    benchmark::DoNotOptimize(r.render(cam, s).pixels.data());
+    benchmark::DoNotOptimize(r.render(cam, s, o).pixels.data());
     samples += r.lastStats().samples;
   }
   st.counters["frames_per_s"] =
@@ -49,6 +50,44 @@ void BM_HeadSynthetic_Opaque(benchmark::State& st) {
 }
 void BM_HeadSynthetic_SemiTransparent(benchmark::State& st) {
   renderLoop(st, headLike(), render::TransferFunction::semiTransparent());
+}
+
+// Focus and context: an RF zone burnt in the body's centre, seen through a cut-away box
+// around it (the zone grown by 7 mm, as `ablate run` fits it with a 5 mm margin), the anatomy
+// opaque around the cut. The zone is made once, outside the timing.
+BenchScene& ct256WithZone() {
+  static BenchScene s = [] {
+    BenchScene sc(ctLike({256, 256, 256}, {1.0, 1.0, 1.0}));
+    BeamSpec beam;
+    beam.shape = NeedleBeam{20.0};
+    beam.rays = 512;
+    ToolState tool;
+    tool.tipMm = {0.0, 0.0, -10.0};
+    tool.orientation = orientationFromDirection({0.0, 0.0, -1.0});
+    for (int i = 0; i < 10; ++i) {
+      sc.state->deposit(castRays(beam, tool, 3000.0), DepositionSettings{});
+    }
+    return sc;
+  }();
+  return s;
+}
+void BM_Ct256_Cutaway(benchmark::State& st) {
+  BenchScene& sc = ct256WithZone();
+  const Grid& g = sc.ct.grid();
+  glm::ivec3 lo(g.size), hi(-1);
+  for (int k = 0; k < g.size.z; ++k)
+    for (int j = 0; j < g.size.y; ++j)
+      for (int i = 0; i < g.size.x; ++i)
+        if (sc.state->ablated(g.linear(i, j, k))) {
+          lo = glm::min(lo, glm::ivec3(i, j, k));
+          hi = glm::max(hi, glm::ivec3(i, j, k));
+        }
+  render::Overlays o;
+  o.cutaway.kind = render::CutawayKind::Box;
+  o.cutaway.boxLo = glm::dvec3(lo) - 7.0;
+  o.cutaway.boxHi = glm::dvec3(hi) + 7.0;
+  st.counters["zone_ml"] = double(sc.state->ablatedCount()) * g.voxelVolumeMl();
+  renderLoop(st, sc, render::TransferFunction::opaqueSurface(), o);
 }
 
 // One local ablation step (an RF needle at the body's front, 1 s at 60 W) per frame, then a
@@ -104,6 +143,7 @@ void BM_Ct256_IncrementalAfterLocalStep(benchmark::State& st) {
 }  // namespace
 
 BENCHMARK(BM_Ct256_Opaque)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Ct256_Cutaway)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Ct256_SemiTransparent)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Ct256_NoEarlyTermination)
     ->Arg(1)

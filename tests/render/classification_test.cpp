@@ -1,5 +1,7 @@
 // Classification (ablate/classification.hpp) and the one piecewise-linear evaluator: the
 // tables the CPU renderer reads and the GPU viewer uploads, against their definitions.
+#include <array>
+#include <cstdint>
 #include <cmath>
 #include <vector>
 
@@ -74,6 +76,29 @@ TEST(Classification, BaselineByteIndexesHuPlus32768) {
     EXPECT_EQ(render::baselineByte(lut.data(), std::int16_t(hu)), lut[std::size_t(hu + 32768)])
         << hu;
   }
+}
+
+// The ray-start jitter is a fraction of a step, spread evenly over [0, 1) (a 16-bin histogram
+// over 256² pixels within 5 % of flat), different for neighbours and for another seed.
+TEST(Classification, RayJitterIsAnEvenFractionPerPixel) {
+  std::array<int, 16> bins{};
+  int sameAsRight = 0, sameOtherSeed = 0;
+  for (std::uint32_t y = 0; y < 256; ++y) {
+    for (std::uint32_t x = 0; x < 256; ++x) {
+      const float j = render::rayJitter(x, y, 7U);
+      ASSERT_GE(j, 0.0F);
+      ASSERT_LT(j, 1.0F);
+      ++bins[std::size_t(j * 16.0F)];
+      sameAsRight += j == render::rayJitter(x + 1, y, 7U) ? 1 : 0;
+      sameOtherSeed += j == render::rayJitter(x, y, 8U) ? 1 : 0;
+    }
+  }
+  for (const int b : bins) {
+    EXPECT_NEAR(double(b), 65536.0 / 16.0, 0.05 * 65536.0 / 16.0);
+  }
+  EXPECT_LT(sameAsRight, 10);
+  EXPECT_LT(sameOtherSeed, 10);
+  static_assert(render::rayJitter(3, 5, 11) == render::rayJitter(3, 5, 11));
 }
 
 }  // namespace

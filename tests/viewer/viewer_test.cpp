@@ -71,6 +71,7 @@ render::Image cpuImage(viewer::Viewer& v) {
   s.threads = 2;
   render::Overlays o;
   o.tumourClass = v.overlays().tumourClass;
+  o.cutaway = v.overlays().cutaway;
   return cpu.render(v.camera(), s, o);
 }
 
@@ -86,8 +87,11 @@ void expectClose(const render::Image& gpu, const render::Image& cpu) {
 
 }  // namespace
 
-TEST(Viewer, GpuFrameMatchesCpuRendererAfterScriptedFrames) {
-  const app::Scenario s = scenario("liver-rf.json");  // semi-transparent: long rays, tumour tint
+// liver-rf's needle gets the automatic cut-away box; `cutaway` overrides it.
+void expectGpuMatchesCpuAfterScriptedFrames(app::CutawayChoice cutaway,
+                                            render::CutawayKind expected) {
+  app::Scenario s = scenario("liver-rf.json");  // semi-transparent: long rays, tumour tint
+  s.render.cutaway = cutaway;
   viewer::ViewerOptions o;
   o.viewPx = 256;
   o.speed = 0.0;  // as fast as the simulation goes
@@ -108,10 +112,30 @@ TEST(Viewer, GpuFrameMatchesCpuRendererAfterScriptedFrames) {
   EXPECT_GT(v.bricksUploaded(), bricks);
   EXPECT_LT(v.bricksUploaded(), bricks * (kFrames + 1) / 4);
 
+  ASSERT_EQ(v.overlays().cutaway.kind, expected);
   const render::Image gpu = v.readVolumeView();
   const render::Image cpu = cpuImage(v);
   ASSERT_GT(covered(cpu), std::size_t(256 * 256 / 10));
   expectClose(gpu, cpu);
+  if (expected != render::CutawayKind::None) {  // and the cut changed the picture
+    render::VolumeRenderer plain(v.scenarioCase().ct, v.session().state(), v.transferFunction());
+    render::Overlays o;
+    o.tumourClass = v.overlays().tumourClass;
+    EXPECT_GT(compare(cpu, plain.render(v.camera(), v.renderSettings(), o), 0.1).fractionOver,
+              0.005);
+  }
+}
+
+TEST(Viewer, GpuFrameMatchesCpuRendererAfterScriptedFrames) {
+  expectGpuMatchesCpuAfterScriptedFrames(app::CutawayChoice::None, render::CutawayKind::None);
+}
+
+TEST(Viewer, GpuCutawayBoxMatchesCpu) {
+  expectGpuMatchesCpuAfterScriptedFrames(app::CutawayChoice::Auto, render::CutawayKind::Box);
+}
+
+TEST(Viewer, GpuCutawayPlaneMatchesCpu) {
+  expectGpuMatchesCpuAfterScriptedFrames(app::CutawayChoice::Plane, render::CutawayKind::Plane);
 }
 
 TEST(Viewer, OpaqueFrameWithShadingAndGradientMixMatchesCpu) {

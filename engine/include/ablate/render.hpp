@@ -120,9 +120,10 @@ struct Phong {
 
 // Focus and context for interior ablation: where a ray is inside the cut-away (ray parameter
 // t <= its cut end) the anatomy is removed and only the focus is drawn, classified per sample by
-// its nearest voxel: the tumour class as a solid object, ablated voxels as a translucent pale
-// zone (denser on its boundary, so it reads as a shell); both shaded by the gradient of their
-// voxel set. Behind the cut the anatomy is drawn as context, as without a cut-away.
+// its nearest voxel: viable tumour (tumour class, not ablated) as a solid object, ablated voxels
+// as a translucent pale zone (denser on its boundary, so it reads as a shell), ablated tumour
+// in its own translucent colour (so the tumour's outline stays inside the zone); each shaded
+// by the gradient of its voxel set. Behind the cut the anatomy is drawn as context.
 //   Box: the cut is every sample up to where the ray leaves the box (the box extruded
 //        towards the eye), so rays that miss the box are those of a frame without one.
 //   Plane: the half-space on the normal's side of the plane (the camera's side) is cut.
@@ -138,6 +139,8 @@ struct Cutaway {
   glm::vec3 zoneColor{0.97F, 0.95F, 0.86F};  // coagulated tissue turns pale
   float zoneAlpha = 0.05F;                    // per sample inside the zone
   float zoneShellAlpha = 0.3F;                // per sample on its boundary voxels
+  // Ablated tumour, lavender; its opacities are the zone's, its shell the tumour's surface.
+  glm::vec3 ablatedTumourColor{0.72F, 0.52F, 0.9F};
   void validate(const std::string& where = "cutaway") const;  // throws InputError
   friend bool operator==(const Cutaway&, const Cutaway&) = default;
 };
