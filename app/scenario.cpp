@@ -384,7 +384,7 @@ std::vector<double> increasingTimes(JsonObject& o, const std::string& key) {
 
 void parseRender(JsonObject o, Scenario& s) {
   RenderSpec& r = s.render;
-  r.widthPx = o.integer("widthPx", 384, 8, kRunLimits.maxSidePx);
+  r.widthPx = o.integer("widthPx", 512, 8, kRunLimits.maxSidePx);
   r.heightPx = o.integer("heightPx", r.widthPx, 8, kRunLimits.maxSidePx);
   r.transfer = o.choice<TransferPreset>("transfer",
                                         {{"opaque", TransferPreset::Opaque},
@@ -408,6 +408,12 @@ void parseRender(JsonObject o, Scenario& s) {
   r.charring = o.boolean("charring", true);
   r.guidance = o.choice<Guidance>("guidance", {{"live", Guidance::Live}, {"ct", Guidance::Ct}},
                                   Guidance::Live);
+  r.cutaway = o.choice<CutawayChoice>("cutaway",
+                                      {{"auto", CutawayChoice::Auto},
+                                       {"plane", CutawayChoice::Plane},
+                                       {"box", CutawayChoice::Box},
+                                       {"none", CutawayChoice::None}},
+                                      CutawayChoice::Auto);
   if (o.has("camera")) {
     JsonObject c = o.object("camera");
     CameraSpec& cam = r.camera;

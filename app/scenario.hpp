@@ -30,6 +30,7 @@ enum class TransferPreset { Opaque, SemiTransparent };         // "opaque", "sem
 enum class PhysicsModel { Energy, Bioheat };                   // "energy", "bioheat"
 enum class DamageModel { Arrhenius, Cem43 };                   // "arrhenius", "cem43"
 enum class Guidance { Live, Ct };                              // "live", "ct"
+enum class CutawayChoice { Auto, Plane, Box, None };           // "auto", "plane", "box", "none"
 
 // physics: which model turns the tool's power into an ablation zone. "energy" (the default,
 // also for files without the key) is the paper's energy-threshold model; "bioheat" solves
@@ -108,8 +109,8 @@ struct CameraSpec {
 };
 
 struct RenderSpec {
-  int widthPx = 384;
-  int heightPx = 384;
+  int widthPx = 512;  // render.widthPx: every scenario's frame is at least 512² by default
+  int heightPx = 512;
   CameraSpec camera;
   TransferPreset transfer = TransferPreset::Opaque;
   std::vector<double> framesAtS;    // times at which frames are written (end always)
@@ -122,6 +123,7 @@ struct RenderSpec {
   // The viewer's slices: "live" follow the tip; "ct" (needs a `needle` key) show only the slab
   // of the last control scan, and the 3D view is off.
   Guidance guidance = Guidance::Live;
+  CutawayChoice cutaway = CutawayChoice::Auto;  // render.cutaway (session.hpp: the auto rule)
 };
 
 struct ScoreSpec {

@@ -72,6 +72,8 @@ struct LiveStatus {
   std::optional<NeedleReport> needle;
   std::optional<CriticalAhead> criticalAhead;
   bool ctGuided = false;  // render.guidance "ct": the slices are the last control scan's
+  // The session's cut-away for this state (a plane faces the scenario's camera).
+  render::Cutaway cutaway;
 };
 
 struct LiveOptions {

@@ -319,6 +319,15 @@ void Viewer::onCursor(double x, double y) {
   camera_.eyeMm = camera_.targetMm + v;
 }
 
+void Viewer::updateCutaway() {
+  const LiveStatus st = session_->status();
+  overlays_.cutaway = st.cutaway;
+  if (overlays_.cutaway.kind == render::CutawayKind::Plane) {
+    app::faceCamera(overlays_.cutaway, camera_,
+                    st.steps > 0 ? std::optional<ToolState>(st.tool) : std::nullopt);
+  }
+}
+
 void Viewer::drawTool() {
   const LiveStatus st = session_->status();
   const ToolState& tool = st.tool;
@@ -378,6 +387,7 @@ bool Viewer::frame() {
   // CT-guided: the trainee sees the control scans' slices only; the 3D view is off.
   const bool view3d = scenario_.render.guidance != app::Guidance::Ct;
   if (view3d) {
+    updateCutaway();
     gpu_->render(camera_, settings_, overlays_);
   }
   int fbW = 0, fbH = 0;

@@ -46,6 +46,7 @@ void VolumeRenderer::setTransferFunction(TransferFunction tf) {
 
 std::size_t VolumeRenderer::derivedBytes() const {
   return density_.size() + fill_.size() + brickMax_.size() + brickAblated_.size() +
+         brickTumour_.size() +
          baseLut_.size() + snapshotSlot_.size() * sizeof(std::uint32_t) +
          snapshotF_.size() * sizeof(float) + snapshotD_.size() * sizeof(double);
 }
@@ -69,6 +70,7 @@ const Image& VolumeRenderer::render(const Camera& camera, const RenderSettings& 
                                     const Overlays& overlays) {
   camera.validate("camera");
   settings.validate("render");
+  overlays.cutaway.validate("cutaway");
   if (settings.opacitySource != derivedSource_) {
     derivedSource_ = settings.opacitySource;
     derivedValid_ = false;
@@ -92,6 +94,7 @@ const Image& VolumeRenderer::render(const Camera& camera, const RenderSettings& 
   lastTumourClass_ = overlays.tumourClass;
   lastTint_ = overlays.tumourTint;
   lastTintStrength_ = overlays.tumourTintStrength;
+  lastCutaway_ = overlays.cutaway;
   composeOutput(camera, settings, overlays, nullptr);
   return out_;
 }
@@ -154,7 +157,8 @@ bool VolumeRenderer::markChangedPixels(const ChangedBox& box, const detail::View
       const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
       // A ray whose last sample (where it turned opaque, or its last in the volume) comes
       // before tMin read no changed voxel: its pixel stays. So do rays missing the volume.
-      if (dirty_[i] != 0 || lastSample_[i] < 0 || double(lastSample_[i]) * dt < tMin) {
+      // Sample k lies at most at (k + 1)·dt (its jitter is below one step).
+      if (dirty_[i] != 0 || lastSample_[i] < 0 || (double(lastSample_[i]) + 1.0) * dt < tMin) {
         continue;
       }
       dirty_[i] = 1;
@@ -172,7 +176,8 @@ const Image& VolumeRenderer::renderIncremental(const Camera& camera, const Rende
   const bool same = derivedValid_ && lastCamera_ && *lastCamera_ == camera && lastSettings_ &&
                     *lastSettings_ == settings && settings.opacitySource == derivedSource_ &&
                     lastTumourClass_ == overlays.tumourClass && lastTint_ == overlays.tumourTint &&
-                    lastTintStrength_ == overlays.tumourTintStrength;
+                    lastTintStrength_ == overlays.tumourTintStrength &&
+                    lastCutaway_ == overlays.cutaway;
   if (!same) {
     render(camera, settings, overlays);
     return out_;
@@ -293,8 +298,9 @@ void VolumeRenderer::composeOutput(const Camera& camera, const RenderSettings& s
     const detail::View view(camera, w, h);
     const glm::dvec3 tip = o.tool->tipMm;
     const glm::dvec3 dir = glm::normalize(o.tool->direction());
-    // Walks a world segment in half-pixel steps; hidden parts are drawn faint.
-    const auto segment = [&](const glm::dvec3& a, const glm::dvec3& b, const glm::vec3& color) {
+    // Walks a world segment in half-pixel steps; hidden parts are drawn faint unless `always`.
+    const auto segment = [&](const glm::dvec3& a, const glm::dvec3& b, const glm::vec3& color,
+                             bool always) {
       double ax = 0, ay = 0, ad = 0, bx = 0, by = 0, bd = 0;
       const bool va = view.project(a, ax, ay, ad);
       const bool vb = view.project(b, bx, by, bd);
@@ -315,14 +321,19 @@ void VolumeRenderer::composeOutput(const Camera& camera, const RenderSettings& s
         }
         const std::size_t pi = std::size_t(iy) * std::size_t(w) + std::size_t(ix);
         toolPixels_.push_back(std::uint32_t(pi));
-        const bool hidden = depth_[pi] >= 0.0F && double(depth_[pi]) < dist;
+        const bool hidden = !always && depth_[pi] >= 0.0F && double(depth_[pi]) < dist;
         glm::vec4& px = out_.pixels[pi];
         const float k = hidden ? 0.35F : 1.0F;
         px = glm::vec4(glm::vec3(px) * (1.0F - k) + color * k, 1.0F);
       }
     };
-    segment(tip - dir * o.shaftLengthMm, tip, o.toolColor);
-    segment(tip, tip + dir * o.beamLengthMm, o.beamColor);
+    segment(tip - dir * o.shaftLengthMm, tip, o.toolColor, false);
+    if (o.activeTipMm > 0.0) {  // the focus of the picture: drawn over what lies in front
+      segment(tip - dir * o.activeTipMm, tip, o.activeTipColor, true);
+    }
+    if (o.beamLengthMm > 0.0) {
+      segment(tip, tip + dir * o.beamLengthMm, o.beamColor, false);
+    }
   }
 }
 
