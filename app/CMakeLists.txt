@@ -14,6 +14,7 @@ add_library(ablate_app STATIC
   needle_session.cpp
   session.cpp
   preflight.cpp
+  scenario_bounds.cpp
   report.cpp
   outputs.cpp
   run.cpp

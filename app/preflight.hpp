@@ -42,6 +42,12 @@ struct RunOverrides {
 // and coordinates. parseScenario runs them, so every command sees them.
 void checkScenarioBounds(const Scenario& s);
 
+// Whole numbers below 1e15 in full (caps read "1048576"), others as a stream writes them; and
+// the error for a value over its cap, naming the field and the cap.
+[[nodiscard]] std::string capNumber(double v);
+[[noreturn]] void overCap(const Scenario& s, const std::string& path, const std::string& what,
+                          double cap, const std::string& unit);
+
 // Everything else a run checks before its first step: the CT's voxel count, the ray count per
 // step, beam.stepMm against the grid, the camera, and the overrides.
 void preflightRun(const Scenario& s, const Case& c, const RunOverrides& o);

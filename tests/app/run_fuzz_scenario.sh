@@ -13,7 +13,7 @@ for d in app engine/include engine/error/include engine/tool_state/include devic
 done
 clang++ -std=c++20 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
   -DABLATE_PRESETS_DIR="\"$src/scenarios/presets\"" "${inc[@]}" \
-  "$src/app/fuzz/fuzz_scenario.cpp" "$src/app/scenario.cpp" "$src/app/json_reader.cpp" \
+  "$src/app/fuzz/fuzz_scenario.cpp" "$src/app/scenario.cpp" "$src/app/json_reader.cpp" "$src/app/scenario_bounds.cpp" \
   "$bin/app/libablate_app.a" "$bin/devices/libablate_devices.a" "$bin/engine/libablate_engine.a" \
   -o "$out/fuzz_scenario"
 for s in "$src"/scenarios/*.json; do
