@@ -352,8 +352,12 @@ void Viewer::drawTool() {
     return true;
   };
   const glm::dvec3 dir = glm::normalize(tool.direction());
+  // With a needle track the shaft is drawn from its skin entry to the tip: the track in 3D.
+  const double shaftMm = st.needle && st.needle->entryMm
+                             ? glm::length(tool.tipMm - *st.needle->entryMm)
+                             : overlays_.shaftLengthMm;
   std::array<glm::vec2, 4> pts{};
-  const bool ok = ndc(tool.tipMm - dir * overlays_.shaftLengthMm, pts[0]) && ndc(tool.tipMm, pts[1]) &&
+  const bool ok = ndc(tool.tipMm - dir * shaftMm, pts[0]) && ndc(tool.tipMm, pts[1]) &&
                   ndc(tool.tipMm, pts[2]) && ndc(tool.tipMm + dir * overlays_.beamLengthMm, pts[3]);
   if (!ok) {
     return;
