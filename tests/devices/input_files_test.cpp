@@ -10,14 +10,15 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "error_of.hpp"
 #include "ablate/devices/hid_files.hpp"
 #include "ablate/devices/recording.hpp"
 #include "ablate/error.hpp"
 
 namespace fs = std::filesystem;
-using ablate::InputError;
 using namespace ablate::devices;
 using ::testing::HasSubstr;
+using ablate::testing::errorOf;
 
 namespace {
 
@@ -29,16 +30,6 @@ fs::path dir() {
     return p;
   }();
   return d;
-}
-
-template <class F>
-std::string errorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
 }
 
 std::string recordingError(const fs::path& p) {
