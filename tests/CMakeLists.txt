@@ -32,6 +32,18 @@ function(ablate_add_test name)
   endif()
 endfunction()
 
+# umockdev (the hidapi path without hardware), found once for the devices and app tests that run
+# under umockdev-wrapper: ABLATE_HAVE_UMOCKDEV says whether they register.
+set(ABLATE_HAVE_UMOCKDEV OFF)
+find_package(PkgConfig)
+if(ABLATE_HAVE_HIDAPI AND PKG_CONFIG_FOUND)
+  pkg_check_modules(UMOCKDEV IMPORTED_TARGET umockdev-1.0)
+  find_program(ABLATE_UMOCKDEV_WRAPPER umockdev-wrapper)
+  if(UMOCKDEV_FOUND AND ABLATE_UMOCKDEV_WRAPPER)
+    set(ABLATE_HAVE_UMOCKDEV ON)
+  endif()
+endif()
+
 foreach(part engine io scoring render devices app stability study viewer)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})

@@ -60,22 +60,17 @@ ablate_add_test(ablate_app_hid_session_tests
 # `ablate run` and `ablate record` with a live `hid` device: hidapi against a umockdev testbed
 # that this binary plays (label umockdev, counted by .ci/check-labels). Registered with add_test
 # because the binary runs under umockdev-wrapper; a filter matching nothing fails.
-find_package(PkgConfig)
-if(ABLATE_HAVE_HIDAPI AND PKG_CONFIG_FOUND)
-  pkg_check_modules(UMOCKDEV IMPORTED_TARGET umockdev-1.0)
-  find_program(ABLATE_UMOCKDEV_WRAPPER umockdev-wrapper)
-  if(UMOCKDEV_FOUND AND ABLATE_UMOCKDEV_WRAPPER)
-    add_executable(app_umockdev_test hid_umockdev_test.cpp)
-    target_include_directories(app_umockdev_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
-    target_link_libraries(app_umockdev_test PRIVATE ablate_app PkgConfig::UMOCKDEV ablate_defaults
-                                                    GTest::gtest GTest::gtest_main)
-    target_compile_definitions(app_umockdev_test PRIVATE ABLATE_SHARED_DIR="${ABLATE_SHARED_DIR}"
-                                                         ABLATE_EXE="$<TARGET_FILE:ablate>")
-    add_dependencies(app_umockdev_test ablate)
-    add_test(NAME app_umockdev_live_device
-             COMMAND ${ABLATE_UMOCKDEV_WRAPPER} $<TARGET_FILE:app_umockdev_test> --gtest_filter=AppUnderUmockdev.*)
-    set_tests_properties(app_umockdev_live_device PROPERTIES LABELS "app;devices;shared-data;umockdev"
-                         TIMEOUT 300 ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0"
-                         FAIL_REGULAR_EXPRESSION "Running 0 tests")
-  endif()
+if(ABLATE_HAVE_UMOCKDEV)
+  add_executable(app_umockdev_test hid_umockdev_test.cpp)
+  target_include_directories(app_umockdev_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+  target_link_libraries(app_umockdev_test PRIVATE ablate_app PkgConfig::UMOCKDEV ablate_defaults
+                                                  GTest::gtest GTest::gtest_main)
+  target_compile_definitions(app_umockdev_test PRIVATE ABLATE_SHARED_DIR="${ABLATE_SHARED_DIR}"
+                                                       ABLATE_EXE="$<TARGET_FILE:ablate>")
+  add_dependencies(app_umockdev_test ablate)
+  add_test(NAME app_umockdev_live_device
+           COMMAND ${ABLATE_UMOCKDEV_WRAPPER} $<TARGET_FILE:app_umockdev_test> --gtest_filter=AppUnderUmockdev.*)
+  set_tests_properties(app_umockdev_live_device PROPERTIES LABELS "app;devices;shared-data;umockdev"
+                       TIMEOUT 300 ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0"
+                       FAIL_REGULAR_EXPRESSION "Running 0 tests")
 endif()

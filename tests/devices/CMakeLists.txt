@@ -32,31 +32,26 @@ endif()
 
 # hidapi itself against a umockdev testbed; the binary runs under umockdev-wrapper (its
 # LD_PRELOAD fakes /sys and /dev), so it is registered with add_test rather than discovery.
-find_package(PkgConfig)
-if(ABLATE_HAVE_HIDAPI AND PKG_CONFIG_FOUND)
-  pkg_check_modules(UMOCKDEV IMPORTED_TARGET umockdev-1.0)
-  find_program(ABLATE_UMOCKDEV_WRAPPER umockdev-wrapper)
-  if(UMOCKDEV_FOUND AND ABLATE_UMOCKDEV_WRAPPER)
-    add_executable(devices_umockdev_test umockdev_test.cpp)
-    target_include_directories(devices_umockdev_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
-    target_link_libraries(devices_umockdev_test PRIVATE ablate::devices PkgConfig::UMOCKDEV ablate_defaults
-                                                        GTest::gtest GTest::gtest_main)
-    target_compile_definitions(devices_umockdev_test PRIVATE ABLATE_SHARED_DIR="${ABLATE_SHARED_DIR}")
-    # One ctest test per family (labels `umockdev`, `hotplug`), so .ci/run can count them
-    # (tests/expected-labels.txt). A filter matching nothing would pass: "Running 0 tests" fails it.
-    function(ablate_umockdev_test tname filter family)
-      add_test(NAME ${tname} COMMAND ${ABLATE_UMOCKDEV_WRAPPER} $<TARGET_FILE:devices_umockdev_test>
-                                     --gtest_filter=${filter})
-      # The preload library comes before the sanitizer runtime; ASan must be told that is fine.
-      set_tests_properties(${tname} PROPERTIES LABELS "devices;shared-data;${family}" TIMEOUT 120
-                           ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0"
-                           FAIL_REGULAR_EXPRESSION "Running 0 tests")
-    endfunction()
-    ablate_umockdev_test(devices_umockdev_hidapi "HidapiUnderUmockdev.*" umockdev)
-    if(ABLATE_HAVE_LIBUSB)
-      ablate_umockdev_test(devices_umockdev_hotplug "LibusbUnderUmockdev.*" hotplug)
-    endif()
-  else()
-    message(STATUS "umockdev not found: the hidapi end-to-end test is not built")
+if(ABLATE_HAVE_UMOCKDEV)
+  add_executable(devices_umockdev_test umockdev_test.cpp)
+  target_include_directories(devices_umockdev_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+  target_link_libraries(devices_umockdev_test PRIVATE ablate::devices PkgConfig::UMOCKDEV ablate_defaults
+                                                      GTest::gtest GTest::gtest_main)
+  target_compile_definitions(devices_umockdev_test PRIVATE ABLATE_SHARED_DIR="${ABLATE_SHARED_DIR}")
+  # One ctest test per family (labels `umockdev`, `hotplug`), so .ci/run can count them
+  # (tests/expected-labels.txt). A filter matching nothing would pass: "Running 0 tests" fails it.
+  function(ablate_umockdev_test tname filter family)
+    add_test(NAME ${tname} COMMAND ${ABLATE_UMOCKDEV_WRAPPER} $<TARGET_FILE:devices_umockdev_test>
+                                   --gtest_filter=${filter})
+    # The preload library comes before the sanitizer runtime; ASan must be told that is fine.
+    set_tests_properties(${tname} PROPERTIES LABELS "devices;shared-data;${family}" TIMEOUT 120
+                         ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0"
+                         FAIL_REGULAR_EXPRESSION "Running 0 tests")
+  endfunction()
+  ablate_umockdev_test(devices_umockdev_hidapi "HidapiUnderUmockdev.*" umockdev)
+  if(ABLATE_HAVE_LIBUSB)
+    ablate_umockdev_test(devices_umockdev_hotplug "LibusbUnderUmockdev.*" hotplug)
   endif()
+else()
+  message(STATUS "umockdev not found: the hidapi end-to-end test is not built")
 endif()
