@@ -339,8 +339,14 @@ std::vector<double> niceTicks(double lo, double hi, int target) {
       break;
     }
   }
+  // Tick n is (first + n)·step: computed from an integer count, so no error accumulates.
   std::vector<double> t;
-  for (double v = std::floor(lo / step) * step; v <= hi + 1e-9 * step; v += step) {
+  const double first = std::floor(lo / step);
+  for (int n = 0;; ++n) {
+    const double v = (first + double(n)) * step;
+    if (!(v <= hi + 1e-9 * step)) {
+      break;
+    }
     t.push_back(std::abs(v) < 1e-12 * step ? 0.0 : v);
   }
   if (t.back() < hi) {

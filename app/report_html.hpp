@@ -36,6 +36,9 @@ struct HtmlImage {
   bool wide = false;      // shown at its own size, not in the grid (the margin map's two views)
 };
 
+// The implicit noexcept move reaches nlohmann::json's own noexcept move, whose invariant
+// check clang-tidy cannot prove free of throws; nothing here throws.
+// NOLINTNEXTLINE(bugprone-exception-escape)
 struct HtmlReportInputs {
   nlohmann::json report;     // what report.json holds
   std::string scenarioText;  // the scenario file as the user wrote it (its "description" is
