@@ -1,5 +1,9 @@
 // The margin map: each surface voxel's margin against a brute-force φ_A, and the map's
 // colours at sample surface points against the brute-force class.
+#include <algorithm>
+#include <cmath>
+
+#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
 
 #include "ablate/margin_map.hpp"
@@ -70,6 +74,56 @@ TEST(MarginMap, ColoursAtSurfacePointsFollowTheBruteForceMargin) {
     }
   }
   EXPECT_GT(checked, 4);
+}
+
+// The surface is drawn smooth, not as the voxels' steps or one disc a voxel: inside the
+// silhouette, neighbouring pixels of one class differ little in brightness, and the outline of
+// a sphere is round.
+TEST(MarginMap, ASphereIsDrawnSmoothAndRound) {
+  const Case c;
+  const Score s = scoreAblation(c.tumour, Mask(c.g, 0));  // one class: everything residual
+  render::MarginMapSettings ms;
+  const render::MarginMap map = render::renderMarginMap(c.g, s.surfaceMargins, ms);
+  const render::Image& im = map.image;
+  const glm::vec3 bg = ms.backgroundColor;
+  const auto inside = [&](int x, int y) {
+    const glm::vec4 p = im.at(x, y);
+    return glm::length(glm::vec3(p) - bg) > 1e-3F;
+  };
+  const auto lum = [&](int x, int y) { return glm::length(glm::vec3(im.at(x, y))); };
+  const glm::dvec2 centre = map.pixelOf(0, c.g.indexToWorld(glm::dvec3(16.0)));
+  const double radiusPx = 6.5 * map.scalePxPerMm;  // the sphere's boundary lies near 6.5 mm
+  float worst = 0.0F;
+  int pixels = 0;
+  for (int y = 1; y < ms.heightPx - 1; ++y) {
+    for (int x = 1; x < ms.widthPx / 2 - 1; ++x) {
+      // Inside 0.8 of the radius: nearer the rim, the facing falls steeply from pixel to pixel.
+      if (glm::length(glm::dvec2(x, y) - centre) > 0.8 * radiusPx || !inside(x, y) ||
+          !inside(x + 1, y) || !inside(x, y + 1)) {
+        continue;
+      }
+      ++pixels;
+      worst = std::max({worst, std::abs(lum(x + 1, y) - lum(x, y)),
+                        std::abs(lum(x, y + 1) - lum(x, y))});
+    }
+  }
+  EXPECT_GT(pixels, 10000);
+  // (one disc a voxel: 0.25; this surface: 0.03)
+  EXPECT_LT(worst, 0.06F) << "a step in brightness between neighbouring pixels";
+  // Round: the silhouette's radius from the view's centre, along 16 directions.
+  double rMin = 1e9, rMax = 0.0;
+  for (int d = 0; d < 16; ++d) {
+    const double a = 2.0 * 3.14159265358979 * d / 16.0;
+    double r = 0.0;
+    while (inside(int(std::lround(centre.x + (r + 0.5) * std::cos(a))),
+                  int(std::lround(centre.y + (r + 0.5) * std::sin(a))))) {
+      r += 0.5;
+    }
+    rMin = std::min(rMin, r);
+    rMax = std::max(rMax, r);
+  }
+  EXPECT_GT(rMin, 50.0);
+  EXPECT_LE((rMax - rMin) / map.scalePxPerMm, 0.5);  // discs: 0.67 mm; this surface: 0.38 mm
 }
 
 TEST(MarginMap, WithoutAZoneEverythingIsResidual) {

@@ -3,9 +3,11 @@
 // margin m(t) (SCORE.md): red where m < 0 (tumour left outside the zone), amber where
 // 0 ≤ m < marginMm (covered, margin insufficient), green where m ≥ marginMm. Two orthographic
 // views, from the camera's side and from the opposite side, so every part of the surface is
-// seen; each surface voxel is splatted as a shaded disc with a depth test, and a colour bar
-// names the three classes with their share of the surface. Texts are labels for the image
-// layer, as in slice_view.hpp.
+// seen. The surface is drawn smooth: the solid tumour its surface voxels enclose, blurred by
+// a Gaussian of under a voxel on each axis, is ray-cast at its half level, each point
+// coloured by the margin of its nearest surface voxel and shaded by the surface's normal. A
+// colour bar names the three classes with their share of the surface. Texts are labels for
+// the image layer, as in slice_view.hpp.
 #include <vector>
 
 #include <glm/vec2.hpp>
