@@ -41,6 +41,8 @@ void drawSliceLabels(ImDrawList* dl, const std::vector<render::SliceLabel>& labe
   // Shrunk below legible, the legend's lines would overlap: only the orientation letters stay.
   const bool lettersOnly = kTextPx * scale < kLeastPx;
   dl->PushClipRect(ImVec2(float(box.x), float(box.y)), ImVec2(float(box.x + box.w), float(box.y + box.h)), true);
+  // A label's backdrop (images::drawLabels darkens the text's row in PNGs) is left out: the
+  // outline below keeps the text legible, and the box keeps the slice image's own pixels.
   for (const render::SliceLabel& l : labels) {
     if (lettersOnly && l.text.size() > 1) {
       continue;

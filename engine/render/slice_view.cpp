@@ -283,13 +283,16 @@ void placeLegend(SliceView& view, const std::vector<std::pair<std::string, glm::
     if (!place.take(box)) {
       continue;  // taken or outside: try the next slot
     }
+    // The swatch's part of the row is darkened here; the text's part by the image layer,
+    // which measures the text (the slot's width is only an upper estimate).
+    const int textX = x + lay.swatchPx + 6;
     for (int py = box.y0; py < box.y1; ++py) {
-      for (int px = box.x0; px < box.x1; ++px) {
+      for (int px = box.x0; px < textX; ++px) {
         img.at(px, py) = glm::vec4(glm::vec3(img.at(px, py)) * lay.backdrop, 1.0F);
       }
     }
     fillRect(img, x, y + 2, x + lay.swatchPx, y + 2 + lay.swatchPx, color);
-    view.labels.push_back({name, x + lay.swatchPx + 6, y, color});
+    view.labels.push_back({name, textX, y, color, lay.backdrop});
     ++next;
   }
 }

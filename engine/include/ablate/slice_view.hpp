@@ -49,6 +49,9 @@ struct SliceLabel {
   int xPx = 0;
   int yPx = 0;
   glm::vec3 color{1.0F};
+  // Below 1: the image under the text's row (its measured width, one text height) is darkened
+  // to this share before the text is drawn, so it reads over bright anatomy.
+  float backdrop = 1.0F;
 };
 
 struct SliceView {

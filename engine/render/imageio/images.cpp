@@ -1,6 +1,7 @@
 #include "ablate/images.hpp"
 
 #include <unistd.h>
+#include <algorithm>
 #include <atomic>
 #include <string>
 #include <system_error>
@@ -96,6 +97,20 @@ bool drawLabels(render::Image& image, const std::vector<render::SliceLabel>& lab
     if (!box.defined() || l.xPx + box.xbegin - 1 < 0 || baseline + box.ybegin - 1 < 0 ||
         l.xPx + box.xend + 1 > image.width || baseline + box.yend + 1 > image.height) {
       continue;
+    }
+    if (l.backdrop < 1.0F) {  // the text's row, as wide as the text and its outline
+      const int x1 = std::min(image.width, l.xPx + box.xend + 2);
+      const int y1 = std::min(image.height, l.yPx + textPx);
+      for (int y = std::max(0, l.yPx); y < y1; ++y) {
+        for (int x = std::max(0, l.xPx); x < x1; ++x) {
+          float px[4];
+          buf.getpixel(x, y, px, 4);
+          for (int ch = 0; ch < 3; ++ch) {
+            px[ch] *= l.backdrop;
+          }
+          buf.setpixel(x, y, px, 4);
+        }
+      }
     }
     for (int d = 0; d < 4; ++d) {  // outline: the text offset by one pixel each way, dark
       const int dx = d == 0 ? -1 : (d == 1 ? 1 : 0);
