@@ -90,6 +90,35 @@ TEST(Images, LabelsOutsideTheImageAreSkipped) {
   EXPECT_NE(text.pixels, big.pixels);
 }
 
+// A label's backdrop darkens its text's row as wide as the text, not a slot's estimate: on a
+// white image, the row is dark from the label's x to just past the last glyph and white after.
+TEST(Images, ABackdropHugsItsText) {
+  const render::Image white(200, 24, glm::vec4(1.0F));
+  render::Image drawn = white;
+  render::SliceLabel label{"ablation zone", 4, 4, glm::vec3(1.0F, 0.85F, 0.0F)};
+  label.backdrop = 0.45F;
+  ASSERT_TRUE(images::drawLabels(drawn, {label})) << "no DejaVu font (cmake/setup-debian.sh)";
+  // The text's right end: the last column the label changed in its row.
+  int last = -1;
+  for (int x = 0; x < drawn.width; ++x) {
+    for (int y = 4; y < 4 + 14; ++y) {
+      if (drawn.at(x, y) != white.at(x, y)) {
+        last = x;
+      }
+    }
+  }
+  ASSERT_GT(last, 60);   // 13 glyphs at 14 px
+  EXPECT_LT(last, 110);  // the slot estimate (0.62 em a glyph) would reach 118
+  // Darkened at the row's start (no glyph at its left edge), untouched two pixels past it.
+  EXPECT_LE(drawn.at(4, 5).r, 0.46F);
+  EXPECT_EQ(drawn.at(last + 2, 10), white.at(last + 2, 10));
+  // Without a backdrop the space between glyphs stays white.
+  render::Image plain = white;
+  label.backdrop = 1.0F;
+  ASSERT_TRUE(images::drawLabels(plain, {label}));
+  EXPECT_EQ(plain.at(4, 5), white.at(4, 5));
+}
+
 TEST(Images, ErrorsNameTheFile) {
   const fs::path d = scratchDir("errors");
   try {
