@@ -5,8 +5,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <limits>
 #include <optional>
 #include <thread>
+
+#include <glm/geometric.hpp>
+#include <glm/trigonometric.hpp>
 
 #include "ablate/images.hpp"
 #include "output_set.hpp"
@@ -63,6 +67,49 @@ class FrameWriter {
       ++next_;
     }
   }
+  // With a cut-away box, the end once more from closer: the box's bounding sphere grown by
+  // kFocusContext fills the view, along the scenario camera's direction, so the tumour, the
+  // zone and the needle fill the frame with the anatomy around them (`focus_frame.png`).
+  // Returns its name, or nothing without a box.
+  std::optional<std::string> writeFocus(const ToolState& pose) {
+    if (!write_) {
+      return std::nullopt;
+    }
+    overlays_.tool = pose;
+    const render::Cutaway box = session_.cutaway(camera_, overlays_.tool);
+    if (box.kind != render::CutawayKind::Box) {
+      return std::nullopt;
+    }
+    const Grid& g = session_.scenarioCase().ct.grid();
+    glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
+    for (int c = 0; c < 8; ++c) {
+      const glm::dvec3 p = g.indexToWorld({(c & 1) != 0 ? box.boxHi.x : box.boxLo.x,
+                                           (c & 2) != 0 ? box.boxHi.y : box.boxLo.y,
+                                           (c & 4) != 0 ? box.boxHi.z : box.boxLo.z});
+      lo = glm::min(lo, p);
+      hi = glm::max(hi, p);
+    }
+    const glm::dvec3 centre = 0.5 * (lo + hi);
+    const double radiusMm = kFocusContext * 0.5 * glm::length(hi - lo);
+    const glm::dvec3 dir = glm::normalize(camera_.targetMm - camera_.eyeMm);
+    render::Camera focus = camera_;
+    focus.targetMm = centre;
+    if (camera_.projection == render::Projection::Perspective) {
+      const double halfFov = 0.5 * glm::radians(camera_.fovDeg);
+      focus.eyeMm = centre - dir * (radiusMm / std::sin(halfFov));
+    } else {
+      focus.eyeMm = centre - dir * (glm::length(camera_.targetMm - camera_.eyeMm));
+      focus.heightMm = 2.0 * radiusMm;
+    }
+    overlays_.cutaway = session_.cutaway(focus, overlays_.tool);
+    const auto r0 = Clock::now();
+    const render::Image& img = renderer_.render(focus, settings_, overlays_);
+    renderMs_ += msSince(r0);
+    ++frames_;
+    const std::string name = "focus_frame.png";
+    images::writePng(out_ / name, img);
+    return name;
+  }
   [[nodiscard]] const std::vector<std::string>& written() const { return written_; }
   [[nodiscard]] double msPerFrame() const { return frames_ > 0 ? renderMs_ / frames_ : 0.0; }
 
@@ -83,6 +130,8 @@ class FrameWriter {
       written_.push_back(name);
     }
   }
+
+  static constexpr double kFocusContext = 1.6;  // the focus frame's view over the box's sphere
 
   const Session& session_;
   fs::path out_;
@@ -198,8 +247,12 @@ RunResult runStaged(const Scenario& s, RunOptions opt, OutputSet* outputs,
                  {depositMs / double(steps), frames.msPerFrame(), opt.threads,
                   std::chrono::duration<double>(Clock::now() - t0).count()});
   std::vector<std::string> written = frames.written();
+  const std::optional<std::string> focusFrame = frames.writeFocus(lastPose);
+  if (focusFrame) {
+    written.push_back(*focusFrame);
+  }
   if (opt.writeOutputs) {
-    const std::string finalFrame = written.empty() ? std::string() : written.back();
+    const std::string finalFrame = frames.written().empty() ? std::string() : frames.written().back();
     for (const auto& files :
          {writeVolumes(dir, session.state()),
           writeSegmentation(dir, s, session.scenarioCase(), session.state()), timeline.write(dir)}) {
@@ -232,6 +285,10 @@ RunResult runStaged(const Scenario& s, RunOptions opt, OutputSet* outputs,
     if (!finalFrame.empty()) {
       shown.push_back(
           {"final frame, with the ablation zone outlined", finalFrame, "3D view at the end", true});
+    }
+    if (focusFrame) {
+      shown.push_back({"the same, closer: the cut-away around the tumour and the zone", *focusFrame,
+                       "3D view at the end", true});
     }
     written.push_back("report.html");
     report["outputs"] = written;

@@ -234,5 +234,25 @@ TEST(CutawayRun, LiverRfFinalFrameShowsTumourAndZone) {
   EXPECT_GT(zonePx, 100U);
   EXPECT_GT(tumour0, 100U);  // the tumour is there from the start ...
   EXPECT_LT(zone0, 10U);     // ... the zone is not, and the anatomy does not pass for it
+  // The focus frame shows the same end from closer: both colours, each on several times the
+  // pixels, and report.html shows it.
+  std::size_t tumourFocus = 0, zoneFocus = 0;
+  count(images::readImage(out / "focus_frame.png"), tumourFocus, zoneFocus);
+  std::cout << "focus frame: tumour-coloured " << tumourFocus << ", zone-coloured " << zoneFocus
+            << "\n";
+  EXPECT_GT(tumourFocus, 3 * tumourPx);
+  EXPECT_GT(zoneFocus, 3 * zonePx);
+  std::ifstream html(out / "report.html");
+  const std::string page((std::istreambuf_iterator<char>(html)), {});
+  EXPECT_NE(page.find("the cut-away around the tumour and the zone"), std::string::npos);
+  fs::remove_all(out);
+}
+
+// Without a cut-away box (the paper's scenes) there is no focus frame.
+TEST(CutawayRun, NoFocusFrameWithoutABox) {
+  const Scenario s = parseScenario(scenarioFile("layered-sphere.json"));
+  const fs::path out = run(s);
+  EXPECT_TRUE(fs::exists(out / "report.json"));
+  EXPECT_FALSE(fs::exists(out / "focus_frame.png"));
   fs::remove_all(out);
 }
