@@ -5,12 +5,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <limits>
 #include <optional>
 #include <thread>
-
-#include <glm/geometric.hpp>
-#include <glm/trigonometric.hpp>
 
 #include "ablate/images.hpp"
 #include "output_set.hpp"
@@ -67,10 +63,9 @@ class FrameWriter {
       ++next_;
     }
   }
-  // With a cut-away box, the end once more from closer: the box's bounding sphere grown by
-  // kFocusContext fills the view, along the scenario camera's direction, so the tumour, the
-  // zone and the needle fill the frame with the anatomy around them (`focus_frame.png`).
-  // Returns its name, or nothing without a box.
+  // With a cut-away box, the end once more from closer (focusCamera): the tumour, the zone
+  // and the needle fill the frame with the anatomy around them (`focus_frame.png`). Returns
+  // its name, or nothing without a box.
   std::optional<std::string> writeFocus(const ToolState& pose) {
     if (!write_) {
       return std::nullopt;
@@ -80,27 +75,8 @@ class FrameWriter {
     if (box.kind != render::CutawayKind::Box) {
       return std::nullopt;
     }
-    const Grid& g = session_.scenarioCase().ct.grid();
-    glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
-    for (int c = 0; c < 8; ++c) {
-      const glm::dvec3 p = g.indexToWorld({(c & 1) != 0 ? box.boxHi.x : box.boxLo.x,
-                                           (c & 2) != 0 ? box.boxHi.y : box.boxLo.y,
-                                           (c & 4) != 0 ? box.boxHi.z : box.boxLo.z});
-      lo = glm::min(lo, p);
-      hi = glm::max(hi, p);
-    }
-    const glm::dvec3 centre = 0.5 * (lo + hi);
-    const double radiusMm = kFocusContext * 0.5 * glm::length(hi - lo);
-    const glm::dvec3 dir = glm::normalize(camera_.targetMm - camera_.eyeMm);
-    render::Camera focus = camera_;
-    focus.targetMm = centre;
-    if (camera_.projection == render::Projection::Perspective) {
-      const double halfFov = 0.5 * glm::radians(camera_.fovDeg);
-      focus.eyeMm = centre - dir * (radiusMm / std::sin(halfFov));
-    } else {
-      focus.eyeMm = centre - dir * (glm::length(camera_.targetMm - camera_.eyeMm));
-      focus.heightMm = 2.0 * radiusMm;
-    }
+    const render::Camera focus =
+        focusCamera(camera_, box, session_.scenarioCase().ct.grid());
     overlays_.cutaway = session_.cutaway(focus, overlays_.tool);
     const auto r0 = Clock::now();
     const render::Image& img = renderer_.render(focus, settings_, overlays_);
@@ -130,8 +106,6 @@ class FrameWriter {
       written_.push_back(name);
     }
   }
-
-  static constexpr double kFocusContext = 1.6;  // the focus frame's view over the box's sphere
 
   const Session& session_;
   fs::path out_;

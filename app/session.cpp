@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <variant>
 
 #include <glm/glm.hpp>
@@ -50,6 +51,30 @@ render::Camera scenarioCamera(const Scenario& s, const Grid& g) {
   }
   return render::Camera::lookAt(s.toWorld(c.eyeMm), s.toWorld(c.targetMm), s.toWorld(c.up),
                                 c.fovDeg);
+}
+
+render::Camera focusCamera(const render::Camera& camera, const render::Cutaway& box,
+                           const Grid& g) {
+  glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
+  for (int c = 0; c < 8; ++c) {
+    const glm::dvec3 p = g.indexToWorld({(c & 1) != 0 ? box.boxHi.x : box.boxLo.x,
+                                         (c & 2) != 0 ? box.boxHi.y : box.boxLo.y,
+                                         (c & 4) != 0 ? box.boxHi.z : box.boxLo.z});
+    lo = glm::min(lo, p);
+    hi = glm::max(hi, p);
+  }
+  const glm::dvec3 centre = 0.5 * (lo + hi);
+  const double radiusMm = kFocusContext * 0.5 * glm::length(hi - lo);
+  const glm::dvec3 dir = glm::normalize(camera.targetMm - camera.eyeMm);
+  render::Camera focus = camera;
+  focus.targetMm = centre;
+  if (camera.projection == render::Projection::Perspective) {
+    focus.eyeMm = centre - dir * (radiusMm / std::sin(0.5 * glm::radians(camera.fovDeg)));
+  } else {
+    focus.eyeMm = centre - dir * glm::length(camera.targetMm - camera.eyeMm);
+    focus.heightMm = 2.0 * radiusMm;
+  }
+  return focus;
 }
 
 render::TransferFunction scenarioTransfer(const Scenario& s) {
@@ -198,7 +223,10 @@ void growByZone(const AblationState& st, glm::ivec3& lo, glm::ivec3& hi) {
   for (int bz = 0; bz < nb.z; ++bz) {
     for (int by = 0; by < nb.y; ++by) {
       for (int bx = 0; bx < nb.x; ++bx) {
-        if (version[std::size_t(bx + nb.x * (by + nb.y * bz))] == 0) {
+        const std::size_t brick =
+            std::size_t(bx) +
+            std::size_t(nb.x) * (std::size_t(by) + std::size_t(nb.y) * std::size_t(bz));
+        if (version[brick] == 0) {
           continue;
         }
         for (int z = bz * b; z < std::min(n.z, (bz + 1) * b); ++z) {

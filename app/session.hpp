@@ -34,6 +34,12 @@ class ScanRequestDevice;
 
 // The scenario's render camera on grid `g`.
 [[nodiscard]] render::Camera scenarioCamera(const Scenario& s, const Grid& g);
+// `camera` moved in along its own direction onto a cut-away box (index space of `g`): the
+// box's bounding sphere grown by kFocusContext fills the view, so the tumour, the zone and the
+// tool fill it with some anatomy around them (focus_frame.png, the viewer's F key).
+inline constexpr double kFocusContext = 1.6;
+[[nodiscard]] render::Camera focusCamera(const render::Camera& camera, const render::Cutaway& box,
+                                         const Grid& g);
 // The transfer function render.transfer names.
 [[nodiscard]] render::TransferFunction scenarioTransfer(const Scenario& s);
 

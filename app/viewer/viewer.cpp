@@ -196,6 +196,7 @@ Viewer::Viewer(const app::Scenario& scenario, ViewerOptions options)
     sliceMm_ = {glm::dvec2(extentMm.x, extentMm.y), glm::dvec2(extentMm.x, extentMm.z),
                 glm::dvec2(extentMm.y, extentMm.z)};  // axial, coronal, sagittal
     camera_ = app::scenarioCamera(scenario_, g);
+    homeCamera_ = camera_;
     settings_ = setup_->renderSettings(opt_.viewPx, opt_.viewPx);
     overlays_ = setup_->overlays();
     const render::TransferFunction tf = app::scenarioTransfer(scenario_);
@@ -298,6 +299,14 @@ void Viewer::onKey(int key, int action, int mods) {
     glfwSetWindowShouldClose(window_, GLFW_TRUE);
     return;
   }
+  if (action == GLFW_PRESS && key == GLFW_KEY_F) {
+    focusView();
+    return;
+  }
+  if (action == GLFW_PRESS && key == GLFW_KEY_R) {
+    camera_ = homeCamera_;  // the scenario's view again
+    return;
+  }
   if (!keyboard_) {
     return;
   }
@@ -334,8 +343,33 @@ void Viewer::onKey(int key, int action, int mods) {
   }
 }
 
+void Viewer::focusView() {
+  const render::Cutaway box = session_->status().cutaway;
+  if (box.kind != render::CutawayKind::Box) {
+    return;  // nothing to close in on (the paper's scenes, or a plane cut)
+  }
+  camera_ = app::focusCamera(camera_, box, setup_->scenarioCase().ct.grid());
+}
+
+void Viewer::zoom(double factor) {
+  // Towards the target (perspective) or a smaller view (orthographic); never through it.
+  if (camera_.projection == render::Projection::Orthographic) {
+    camera_.heightMm = std::max(1.0, camera_.heightMm * factor);
+    return;
+  }
+  const glm::dvec3 v = camera_.eyeMm - camera_.targetMm;
+  const double d = std::max(1.0, glm::length(v) * factor);
+  camera_.eyeMm = camera_.targetMm + glm::normalize(v) * d;
+}
+
 void Viewer::onScroll(double /*dx*/, double dy) {
   if (opt_.ui && ImGui::GetCurrentContext() != nullptr && ImGui::GetIO().WantCaptureMouse) {
+    return;
+  }
+  // With Ctrl the wheel zooms the 3D view, 1.2× a notch.
+  if (glfwGetKey(window_, GLFW_KEY_LEFT_CONTROL) == GLFW_PRESS ||
+      glfwGetKey(window_, GLFW_KEY_RIGHT_CONTROL) == GLFW_PRESS) {
+    zoom(std::pow(1.2, -dy));
     return;
   }
   // The wheel scales the opacity curve: tissue turns more or less transparent.

@@ -100,6 +100,10 @@ class Viewer {
   void onScroll(double dx, double dy);
   void onMouseButton(int button, int action, int mods);
   void onCursor(double x, double y);
+  // The 3D camera: in onto the session's cut-away box (F; focusCamera), or its distance (the
+  // orthographic view's height) scaled by `factor` (Ctrl + wheel: 1.2 a notch).
+  void focusView();
+  void zoom(double factor);
 
   struct KeyboardTool;  // the pose mouse and keyboard set (viewer.cpp)
 
@@ -132,6 +136,7 @@ class Viewer {
   std::shared_ptr<KeyboardTool> keyboard_;
   std::unique_ptr<Ui> ui_;
   render::Camera camera_;
+  render::Camera homeCamera_;  // the scenario's camera (R returns to it)
   render::RenderSettings settings_;
   render::Overlays overlays_;
   FrameTimes times_;

@@ -365,7 +365,8 @@ void Viewer::drawNeedlePanel(const LiveStatus& st) {
 void Viewer::drawKeysPanel() {
   if (ImGui::CollapsingHeader("Keys")) {
     ImGui::TextWrapped(
-        "[ / ]: opacity ramp down / up the density. Wheel: opacity x1.25 per notch. Left drag in the 3D view: "
+        "[ / ]: opacity ramp down / up the density. Wheel: opacity x1.25 per notch; Ctrl+wheel: zoom. "
+        "F: close in on the cut-away; R: the scenario's view. Left drag in the 3D view: "
         "orbit; on a bar between regions: resize them. "
         "P: pause. C: control scan (needle). Esc: close. With --keyboard: A/D, W/S, Q/E move the tip 1 mm (Shift: 5 mm) along "
         "x, y, z; arrows tilt 5 deg; Space held: energy; +/-: power 5 W.");
@@ -398,7 +399,7 @@ void Viewer::drawLayoutChrome() {
     dl->PopClipRect();
   };
   title(layout_.view3d, ct ? "3D view: off under CT guidance (C: control scan)"
-                           : "3D view   left drag: orbit   wheel: opacity   [ ]: ramp");
+                           : "3D view   drag: orbit   Ctrl+wheel: zoom   F: focus   R: reset");
   const char* names[3] = {"axial", "coronal", "sagittal"};
   for (std::size_t a = 0; a < 3; ++a) {
     const std::string t = std::string(names[a]) +

@@ -262,6 +262,42 @@ TEST(Viewer, MarginMapShownWithTheScoreIsAblateRunsMarginMap) {
 
 // As ablate run's (RunOutputSet.FocusedBeamSlicesGoThroughTheFocus): a focused beam's slices
 // go through its focus, not through the transducer outside the body (mostly air there).
+// F closes in on the cut-away box (the camera of focus_frame.png: the box's centre as target,
+// its grown bounding sphere filling the view along the same direction), Ctrl + wheel's zoom
+// scales the distance to the target, R returns to the scenario's camera; through the key
+// callback GLFW calls.
+TEST(Viewer, FocusKeyClosesInOnTheCutawayAndResetReturns) {
+  const app::Scenario s = scenario("liver-rf.json");
+  viewer::Viewer v(s, flatOut(128, 8.0));
+  runToEnd(v);
+  ASSERT_TRUE(v.frame());
+  const render::Camera home = v.camera();
+  const render::Cutaway box = v.session().status().cutaway;
+  ASSERT_EQ(box.kind, render::CutawayKind::Box);
+  GLFWwindow* w = v.window();
+  const GLFWkeyfun key = glfwSetKeyCallback(w, nullptr);
+  glfwSetKeyCallback(w, key);
+  key(w, GLFW_KEY_F, glfwGetKeyScancode(GLFW_KEY_F), GLFW_PRESS, 0);
+  const render::Camera focus = v.camera();
+  const Grid g = app::loadCase(s).ct.grid();
+  const glm::dvec3 centre = g.indexToWorld(0.5 * (box.boxLo + box.boxHi));
+  EXPECT_LT(glm::length(focus.targetMm - centre), 1e-6);
+  const double dHome = glm::length(home.eyeMm - home.targetMm);
+  const double dFocus = glm::length(focus.eyeMm - focus.targetMm);
+  EXPECT_LT(dFocus, 0.5 * dHome);
+  EXPECT_LT(glm::length(glm::normalize(focus.targetMm - focus.eyeMm) -
+                        glm::normalize(home.targetMm - home.eyeMm)),
+            1e-9);  // the same direction
+  const render::Camera expected = app::focusCamera(home, box, g);
+  EXPECT_LT(glm::length(focus.eyeMm - expected.eyeMm), 1e-9);
+  ASSERT_TRUE(v.frame());  // draws from there
+  v.zoom(0.5);
+  EXPECT_NEAR(glm::length(v.camera().eyeMm - v.camera().targetMm), 0.5 * dFocus, 1e-9);
+  key(w, GLFW_KEY_R, glfwGetKeyScancode(GLFW_KEY_R), GLFW_PRESS, 0);
+  EXPECT_EQ(v.camera().eyeMm, home.eyeMm);
+  EXPECT_EQ(v.camera().targetMm, home.targetMm);
+}
+
 TEST(Viewer, FocusedBeamSlicesGoThroughTheFocus) {
   const app::Scenario s = scenario("hifu-liver.json");
   viewer::Viewer v(s, flatOut(128, 2.0));
