@@ -64,26 +64,17 @@ class FrameWriter {
     }
   }
   // With a cut-away box, the end once more from closer (focusCamera): the tumour, the zone
-  // and the needle fill the frame with the anatomy around them (`focus_frame.png`). Returns
-  // its name, or nothing without a box.
-  std::optional<std::string> writeFocus(const ToolState& pose) {
-    if (!write_) {
-      return std::nullopt;
-    }
-    overlays_.tool = pose;
-    const render::Cutaway box = session_.cutaway(camera_, overlays_.tool);
-    if (box.kind != render::CutawayKind::Box) {
+  // and the needle fill the frame with the anatomy around them (`focus_frame.png`). Called
+  // after the final frame, whose tool and cut-away it keeps: a box does not depend on the
+  // camera. Returns its name, or nothing without a box.
+  std::optional<std::string> writeFocus() {
+    if (!write_ || overlays_.cutaway.kind != render::CutawayKind::Box) {
       return std::nullopt;
     }
     const render::Camera focus =
-        focusCamera(camera_, box, session_.scenarioCase().ct.grid());
-    overlays_.cutaway = session_.cutaway(focus, overlays_.tool);
-    const auto r0 = Clock::now();
-    const render::Image& img = renderer_.render(focus, settings_, overlays_);
-    renderMs_ += msSince(r0);
-    ++frames_;
+        focusCamera(camera_, overlays_.cutaway, session_.scenarioCase().ct.grid());
     const std::string name = "focus_frame.png";
-    images::writePng(out_ / name, img);
+    images::writePng(out_ / name, renderer_.render(focus, settings_, overlays_));
     return name;
   }
   [[nodiscard]] const std::vector<std::string>& written() const { return written_; }
@@ -221,12 +212,12 @@ RunResult runStaged(const Scenario& s, RunOptions opt, OutputSet* outputs,
                  {depositMs / double(steps), frames.msPerFrame(), opt.threads,
                   std::chrono::duration<double>(Clock::now() - t0).count()});
   std::vector<std::string> written = frames.written();
-  const std::optional<std::string> focusFrame = frames.writeFocus(lastPose);
+  const std::string finalFrame = written.empty() ? std::string() : written.back();
+  const std::optional<std::string> focusFrame = frames.writeFocus();
   if (focusFrame) {
     written.push_back(*focusFrame);
   }
   if (opt.writeOutputs) {
-    const std::string finalFrame = frames.written().empty() ? std::string() : frames.written().back();
     for (const auto& files :
          {writeVolumes(dir, session.state()),
           writeSegmentation(dir, s, session.scenarioCase(), session.state()), timeline.write(dir)}) {

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <variant>
 
 #include <glm/glm.hpp>
@@ -55,14 +54,7 @@ render::Camera scenarioCamera(const Scenario& s, const Grid& g) {
 
 render::Camera focusCamera(const render::Camera& camera, const render::Cutaway& box,
                            const Grid& g) {
-  glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
-  for (int c = 0; c < 8; ++c) {
-    const glm::dvec3 p = g.indexToWorld({(c & 1) != 0 ? box.boxHi.x : box.boxLo.x,
-                                         (c & 2) != 0 ? box.boxHi.y : box.boxLo.y,
-                                         (c & 4) != 0 ? box.boxHi.z : box.boxLo.z});
-    lo = glm::min(lo, p);
-    hi = glm::max(hi, p);
-  }
+  const auto [lo, hi] = g.worldBounds(box.boxLo, box.boxHi);
   const glm::dvec3 centre = 0.5 * (lo + hi);
   const double radiusMm = kFocusContext * 0.5 * glm::length(hi - lo);
   const glm::dvec3 dir = glm::normalize(camera.targetMm - camera.eyeMm);

@@ -125,8 +125,7 @@ class TumourField {
         for (int dj = -r; dj <= r; ++dj) {
           for (int di = -r; di <= r; ++di) {
             const glm::ivec3 w = v + glm::ivec3(di, dj, dk);
-            if (glm::any(glm::lessThan(w, glm::ivec3(0))) ||
-                glm::any(glm::greaterThanEqual(w, n_))) {
+            if (!inBox(w)) {
               continue;
             }
             const glm::dvec3 dm = glm::dvec3(di, dj, dk) * grid.spacingMm;
@@ -177,7 +176,7 @@ class TumourField {
     double bestD2 = std::numeric_limits<double>::infinity();
     for (int c = 0; c < 8; ++c) {
       const glm::ivec3 w = b + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
-      if (glm::any(glm::lessThan(w, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(w, n_))) {
+      if (!inBox(w)) {
         continue;
       }
       const int o = owner_[index(w)];
@@ -198,6 +197,9 @@ class TumourField {
   [[nodiscard]] glm::dvec3 hi() const { return glm::dvec3(lo_ + n_ - 1); }
 
  private:
+  [[nodiscard]] bool inBox(const glm::ivec3& v) const {  // v relative to lo_
+    return !glm::any(glm::lessThan(v, glm::ivec3(0))) && !glm::any(glm::greaterThanEqual(v, n_));
+  }
   [[nodiscard]] std::size_t index(const glm::ivec3& v) const {
     return std::size_t(v.x) +
            std::size_t(n_.x) * (std::size_t(v.y) + std::size_t(n_.y) * std::size_t(v.z));

@@ -62,11 +62,16 @@ glm::dvec3 Grid::worldToIndexDirection(const glm::dvec3& worldDir) const {
 }
 
 std::array<glm::dvec3, 2> Grid::worldBounds() const {
+  return worldBounds(glm::dvec3(-0.5), glm::dvec3(size) - 0.5);
+}
+
+std::array<glm::dvec3, 2> Grid::worldBounds(const glm::dvec3& indexLo,
+                                            const glm::dvec3& indexHi) const {
   glm::dvec3 lo(INFINITY);
   glm::dvec3 hi(-INFINITY);
   for (int c = 0; c < 8; ++c) {
-    const glm::dvec3 idx((c & 1) ? size.x - 0.5 : -0.5, (c & 2) ? size.y - 0.5 : -0.5,
-                         (c & 4) ? size.z - 0.5 : -0.5);
+    const glm::dvec3 idx((c & 1) ? indexHi.x : indexLo.x, (c & 2) ? indexHi.y : indexLo.y,
+                         (c & 4) ? indexHi.z : indexLo.z);
     const glm::dvec3 w = indexToWorld(idx);
     lo = glm::min(lo, w);
     hi = glm::max(hi, w);

@@ -47,6 +47,9 @@ struct Grid {
 
   // World-space bounding box of the grid's physical extent (voxel faces, not centres).
   [[nodiscard]] std::array<glm::dvec3, 2> worldBounds() const;
+  // World-space bounding box of the index-space box [indexLo, indexHi] (its eight corners).
+  [[nodiscard]] std::array<glm::dvec3, 2> worldBounds(const glm::dvec3& indexLo,
+                                                      const glm::dvec3& indexHi) const;
   [[nodiscard]] glm::dvec3 centerMm() const;
 
   friend bool operator==(const Grid&, const Grid&) = default;

@@ -98,19 +98,11 @@ bool drawLabels(render::Image& image, const std::vector<render::SliceLabel>& lab
         l.xPx + box.xend + 1 > image.width || baseline + box.yend + 1 > image.height) {
       continue;
     }
-    if (l.backdrop < 1.0F) {  // the text's row, as wide as the text and its outline
-      const int x1 = std::min(image.width, l.xPx + box.xend + 2);
-      const int y1 = std::min(image.height, l.yPx + textPx);
-      for (int y = std::max(0, l.yPx); y < y1; ++y) {
-        for (int x = std::max(0, l.xPx); x < x1; ++x) {
-          float px[4];
-          buf.getpixel(x, y, px, 4);
-          for (int ch = 0; ch < 3; ++ch) {
-            px[ch] *= l.backdrop;
-          }
-          buf.setpixel(x, y, px, 4);
-        }
-      }
+    if (l.backdrop < 1.0F) {  // the text's row, as wide as the text and its outline (RGB)
+      const OIIO::ROI row(std::max(0, l.xPx), std::min(image.width, l.xPx + box.xend + 2),
+                          std::max(0, l.yPx), std::min(image.height, l.yPx + textPx), 0, 1, 0, 3);
+      const float k[3] = {l.backdrop, l.backdrop, l.backdrop};
+      (void)OIIO::ImageBufAlgo::mul(buf, buf, {k, 3}, row);
     }
     for (int d = 0; d < 4; ++d) {  // outline: the text offset by one pixel each way, dark
       const int dx = d == 0 ? -1 : (d == 1 ? 1 : 0);
