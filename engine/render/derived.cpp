@@ -43,26 +43,6 @@ bool sameBits(const T* a, const T* b, int n) {
   return diff == 0;
 }
 
-// A brick's octants are its 4³ cells; a sample position in octant c (per axis, 0 or 1) has
-// its nearest voxel in [4c, 4c + 4] relative to the brick's first voxel. The octants, as bits
-// 1 and 2, whose positions can round to relative voxel r.
-constexpr unsigned octantAxisBits(int r) {
-  constexpr int kHalf = kBrick / 2;
-  return r < 0 || r > kBrick ? 0U : (r < kHalf ? 1U : (r == kHalf ? 3U : 2U));
-}
-// The octant bits (bit x + 2y + 4z) of the brick at `base` whose positions can round to voxel v.
-std::uint8_t octantBits(const glm::ivec3& v, const glm::ivec3& base) {
-  const glm::ivec3 r = v - base;
-  const unsigned ax = octantAxisBits(r.x), ay = octantAxisBits(r.y), az = octantAxisBits(r.z);
-  unsigned bits = 0;
-  for (unsigned o = 0; o < 8; ++o) {
-    if (((ax >> (o & 1U)) & (ay >> ((o >> 1U) & 1U)) & (az >> ((o >> 2U) & 1U)) & 1U) != 0) {
-      bits |= 1U << o;
-    }
-  }
-  return std::uint8_t(bits);
-}
-
 // Adds to `list` (once, by `mark`) the bricks whose maximum covers a voxel of [lo, hi]: brick
 // b's range [8b − 1, 8b + 9] holds voxel i when (i − 2) / 8 < b + 1 and b <= (i + 1) / 8
 // (arithmetic shifts round towards −∞).
@@ -193,32 +173,6 @@ void VolumeRenderer::updateBrickMax(int bx, int by, int bz) {
       std::size_t(bx) + std::size_t(nb.x) * (std::size_t(by) + std::size_t(nb.y) * std::size_t(bz));
   brickMax_[b] = mx;
   brickAblated_[b] = abl;
-  octStale_[b] = 1;  // a cut-away frame recomputes its octants (updateBrickOctants)
-}
-
-void VolumeRenderer::updateBrickOctants(int bx, int by, int bz) {
-  const std::size_t px = std::size_t(p_.x);
-  const std::size_t pxy = px * std::size_t(p_.y);
-  const glm::ivec3 nb = state_.brickCounts();
-  const std::size_t b =
-      std::size_t(bx) + std::size_t(nb.x) * (std::size_t(by) + std::size_t(nb.y) * std::size_t(bz));
-  const std::uint8_t abl = brickAblated_[b];
-  // The octants whose positions round to an ablated voxel (a cut-away samples only those).
-  std::uint8_t oct = 0;
-  const glm::ivec3 base = glm::ivec3(bx, by, bz) * kBrick;
-  const glm::ivec3 last = glm::min(n_ - 1, base + kBrick);
-  for (int k = base.z; abl != 0 && k <= last.z; ++k) {
-    for (int j = base.y; j <= last.y; ++j) {
-      const std::uint8_t* f = fill_.data() + (std::size_t(base.x + 1) + px * std::size_t(j + 1) +
-                                              pxy * std::size_t(k + 1));
-      for (int i = 0; i <= last.x - base.x; ++i) {
-        if (f[i] == 255) {
-          oct |= octantBits({base.x + i, j, k}, base);
-        }
-      }
-    }
-  }
-  octAblated_[b] = oct;
 }
 
 void VolumeRenderer::syncDerived(bool all, int threads, std::vector<ChangedBox>* changedBoxes) {
@@ -318,7 +272,6 @@ void VolumeRenderer::updateBrickTumour(int tumourClass) {
   brickTumourClass_ = tumourClass;
   focusStale_ = true;
   brickTumour_.assign(brickMax_.size(), 0);
-  octTumour_.assign(brickMax_.size(), 0);
   if (tumourClass < 0) {
     return;
   }
@@ -346,7 +299,6 @@ void VolumeRenderer::updateBrickTumour(int tumourClass) {
                   std::size_t(bx) +
                   std::size_t(nb.x) * (std::size_t(by) + std::size_t(nb.y) * std::size_t(bz));
               brickTumour_[b] = 1;
-              octTumour_[b] |= octantBits({i, j, k}, glm::ivec3(bx, by, bz) * kBrick);
             }
           }
         }

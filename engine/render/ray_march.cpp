@@ -16,9 +16,10 @@ namespace ablate::render {
 
 namespace {
 
-// Voxels the focus box grows beyond its bricks: rounding of a ray's entry into it, and of
-// sample positions, stays far below this.
-constexpr double kFocusMarginVoxels = 2.0;
+// Voxels the focus box grows beyond the box of the tumour and ablated voxels: a position
+// whose nearest voxel is one lies within half a voxel of it, and rounding of a ray's entry
+// into the box, and of sample positions, stays far below the rest.
+constexpr double kFocusMarginVoxels = 1.0;
 
 // A pixel rectangle [x0, x1) × [y0, y1).
 struct ScreenRect {
@@ -64,12 +65,6 @@ detail::MarchVolume VolumeRenderer::marchVolume(const Overlays& o) {
   vol.cls = state_.tissueClass().data();
   vol.brickMax = brickMax_.data();
   vol.brickAblated = brickAblated_.data();
-  vol.octAblated = octAblated_.data();
-  if (o.cutaway.kind != CutawayKind::None) {
-    updateBrickTumour(o.tumourClass);
-    vol.brickTumour = brickTumour_.data();
-    vol.octTumour = octTumour_.data();
-  }
   vol.px = p_.x;
   vol.pxy = std::ptrdiff_t(p_.x) * p_.y;
   vol.nx = n_.x;
@@ -77,7 +72,11 @@ detail::MarchVolume VolumeRenderer::marchVolume(const Overlays& o) {
   vol.n = n_;
   vol.bricks = state_.brickCounts();
   vol.boxHi = glm::dvec3(n_ - 1) - 1e-4;  // keeps the +1 trilinear corner inside
-  if (o.cutaway.kind != CutawayKind::None && focusStale_) {
+  if (o.cutaway.kind == CutawayKind::None) {
+    return vol;
+  }
+  updateBrickTumour(o.tumourClass);
+  if (focusStale_) {
     // The bricks marked as holding tumour or ablated voxels hold every such voxel; a
     // position whose nearest voxel is one lies within half a voxel of its brick.
     const glm::ivec3 nb = vol.bricks;
@@ -87,11 +86,7 @@ detail::MarchVolume VolumeRenderer::marchVolume(const Overlays& o) {
         for (int bx = 0; bx < nb.x; ++bx) {
           const std::size_t b = std::size_t(bx) + std::size_t(nb.x) *
                                                       (std::size_t(by) + std::size_t(nb.y) * std::size_t(bz));
-          if (octStale_[b] != 0) {  // the octants of bricks re-derived since the last cut
-            updateBrickOctants(bx, by, bz);
-            octStale_[b] = 0;
-          }
-          if (vol.brickAblated[b] != 0 || vol.brickTumour[b] != 0) {
+          if (brickAblated_[b] != 0 || brickTumour_[b] != 0) {
             lo = glm::min(lo, glm::ivec3(bx, by, bz));
             hi = glm::max(hi, glm::ivec3(bx, by, bz));
           }
@@ -100,16 +95,60 @@ detail::MarchVolume VolumeRenderer::marchVolume(const Overlays& o) {
     }
     focusBrickLo_ = lo;
     focusBrickHi_ = hi;
+    updateFocusCodes(vol, o.tumourClass);
     focusStale_ = false;
   }
   // Frames whose bricks did not change since (the camera moved, or nothing was deposited)
   // reuse the scan's result.
-  if (o.cutaway.kind != CutawayKind::None && focusBrickLo_.x <= focusBrickHi_.x) {
-    const double brick = double(detail::BrickWalker::kBrick);
-    vol.focusLo = glm::dvec3(focusBrickLo_) * brick - kFocusMarginVoxels;
-    vol.focusHi = glm::dvec3(focusBrickHi_ + 1) * brick + kFocusMarginVoxels;
+  if (focusVoxelLo_.x <= focusVoxelHi_.x) {
+    vol.focusLo = glm::dvec3(focusVoxelLo_) - kFocusMarginVoxels;
+    vol.focusHi = glm::dvec3(focusVoxelHi_) + kFocusMarginVoxels;
+    vol.focusCode = focusCode_.data();
+    vol.codeLo = focusCodeLo_;
+    vol.codeDim = focusCodeDim_;
+    vol.codeSentinel = std::int32_t(focusCode_.size() - 1);
   }
   return vol;
+}
+
+void VolumeRenderer::updateFocusCodes(const detail::MarchVolume& vol, int tumourClass) {
+  focusCode_.clear();
+  focusVoxelLo_ = glm::ivec3(1 << 30);
+  focusVoxelHi_ = glm::ivec3(-1);
+  if (focusBrickLo_.x > focusBrickHi_.x) {
+    return;
+  }
+  // The bricks' box grown by the focus box's margin and two voxels more, within the grid,
+  // holds the nearest voxels of the focus box's positions in the grid, with a border of
+  // voxels that are neither tumour nor zone on every side away from the grid's faces.
+  const int grow = int(std::ceil(kFocusMarginVoxels)) + 2;
+  const int brick = detail::BrickWalker::kBrick;
+  focusCodeLo_ = glm::max(glm::ivec3(0), focusBrickLo_ * brick - grow);
+  const glm::ivec3 hi = glm::min(n_ - 1, (focusBrickHi_ + 1) * brick + grow);
+  focusCodeDim_ = hi - focusCodeLo_ + 1;
+  const std::size_t voxels = std::size_t(focusCodeDim_.x) * std::size_t(focusCodeDim_.y) *
+                             std::size_t(focusCodeDim_.z);
+  focusCode_.assign(voxels + 1, 0);
+  focusCode_[voxels] = detail::kFocusSentinel;
+  const std::ptrdiff_t px = p_.x, pxy = std::ptrdiff_t(p_.x) * p_.y;
+  const std::uint8_t* cls = state_.tissueClass().data();
+  std::size_t q = 0;
+  for (int k = focusCodeLo_.z; k <= hi.z; ++k) {
+    for (int j = focusCodeLo_.y; j <= hi.y; ++j) {
+      const std::uint8_t* f = fill_.data() + ((focusCodeLo_.x + 1) + px * (j + 1) + pxy * (k + 1));
+      const std::uint8_t* c =
+          cls + (focusCodeLo_.x + std::ptrdiff_t(n_.x) * (j + std::ptrdiff_t(n_.y) * k));
+      for (int i = 0; i < focusCodeDim_.x; ++i, ++q) {
+        if (f[i] != 255 && (tumourClass < 0 || c[i] != tumourClass)) {
+          continue;
+        }
+        const glm::ivec3 at(focusCodeLo_.x + i, j, k);
+        focusCode_[q] = detail::encodeFocus(detail::focusVoxel(vol, tumourClass, at.x, j, k));
+        focusVoxelLo_ = glm::min(focusVoxelLo_, at);
+        focusVoxelHi_ = glm::max(focusVoxelHi_, at);
+      }
+    }
+  }
 }
 
 void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, const Overlays& o,
@@ -132,7 +171,10 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
   const ScreenRect cutPixels = s.emptySpaceSkipping
                                    ? cutawayPixels(o.cutaway, state_.grid(), view)
                                    : ScreenRect{0, 0, s.widthPx, s.heightPx};
-  const detail::March m{vol, pr, s, o};
+  const std::array<detail::FocusLook, 256> looks =
+      o.cutaway.kind != CutawayKind::None ? detail::focusLooks(o.cutaway, pr)
+                                          : std::array<detail::FocusLook, 256>{};
+  const detail::March m{vol, pr, s, o, looks.data()};
   // Rays are clipped to the box of voxel centres [0, n−1]; an axis with |d| < 1e-12 counts as
   // parallel, as in the brick walker.
   const double parallelEps = std::nextafter(1e-12, 0.0);

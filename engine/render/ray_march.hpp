@@ -4,8 +4,10 @@
 // (ray_march.cpp) is compiled into one body for the portable and the AVX2+FMA code.
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <optional>
 
 #include <glm/geometric.hpp>
@@ -40,11 +42,6 @@ struct MarchVolume {
   const std::uint8_t* cls = nullptr;
   const std::uint8_t* brickMax = nullptr;
   const std::uint8_t* brickAblated = nullptr;
-  const std::uint8_t* brickTumour = nullptr;  // with a cut-away: the brick holds the tumour
-  // Per brick, bit x + 2y + 4z: positions in that 4³ octant can round to an ablated voxel
-  // (octAblated) or a tumour voxel (octTumour, with a cut-away).
-  const std::uint8_t* octAblated = nullptr;
-  const std::uint8_t* octTumour = nullptr;
   std::ptrdiff_t px = 0, pxy = 0;
   std::ptrdiff_t nx = 0, nxy = 0;
   glm::ivec3 n{0};
@@ -54,14 +51,24 @@ struct MarchVolume {
   // ablated (a focus sample draws nothing outside it); empty (lo > hi): there is none.
   glm::dvec3 focusLo{1.0};
   glm::dvec3 focusHi{0.0};
+  // With a cut-away and a focus box: per voxel of the index box [codeLo, codeLo + codeDim)
+  // (x fastest, within the grid), its FocusVoxel as encodeFocus writes it; the box holds the
+  // nearest voxels of the focus box's positions in the grid and a border of voxels that are
+  // neither tumour nor zone.
+  const std::uint8_t* focusCode = nullptr;
+  glm::ivec3 codeLo{0};
+  glm::ivec3 codeDim{0};
+  std::int32_t codeSentinel = 0;  // the entry after the box's voxels: kFocusSentinel
 };
 
 // What a ray march reads: the volumes, the tables, the settings and the in-march overlays.
+struct FocusLook;
 struct March {
   const MarchVolume& vol;
   const MarchTables& tab;
   const RenderSettings& s;
   const Overlays& o;
+  const FocusLook* focus = nullptr;  // with a cut-away: what each focus code draws (256)
 };
 
 // A ray in index space with its clip [t0, t1] (mm of travel) and its headlight.
@@ -247,6 +254,14 @@ inline glm::vec3 huGradient(const MarchVolume& v, const Cell& c, const HuCell& h
   return glm::vec3(hg[0], hg[1], hg[2]) * (255.0F / 1000.0F);
 }
 
+// Phong with a headlight on the world-space gradient gw of inverse length inv.
+inline void phongLit(const March& m, const glm::vec3& gw, float inv, const glm::vec3& lightDir,
+                     glm::vec3& col) {
+  const float ndl = std::min(std::abs(glm::dot(gw, lightDir)) * inv, 1.0F);
+  const float spec = m.tab.spec[std::size_t(specularIndex(ndl))];
+  col = col * (m.s.phong.ambient + m.s.phong.diffuse * ndl) + glm::vec3(spec);
+}
+
 // Shading: Phong with a headlight on the world-space gradient gw (the normal's sign does not
 // matter: |n·l|). Returns the outward unit normal, or nothing where the gradient vanishes.
 inline std::optional<glm::vec3> shadePhong(const March& m, const glm::vec3& gw,
@@ -256,9 +271,7 @@ inline std::optional<glm::vec3> shadePhong(const March& m, const glm::vec3& gw,
     return std::nullopt;
   }
   const float inv = 1.0F / glen;
-  const float ndl = std::min(std::abs(glm::dot(gw, lightDir)) * inv, 1.0F);
-  const float spec = m.tab.spec[std::size_t(specularIndex(ndl))];
-  col = col * (m.s.phong.ambient + m.s.phong.diffuse * ndl) + glm::vec3(spec);
+  phongLit(m, gw, inv, lightDir, col);
   return -gw * inv;  // density rises inwards: the normal points out
 }
 
@@ -281,41 +294,117 @@ inline bool composite(const March& m, RayState& r, float alpha, const glm::vec3&
 // nearest voxel: viable tumour solid, ablated tumour and the ablated zone translucent (denser
 // where a face neighbour leaves the voxel's set: the tumour's surface, the zone's shell),
 // anything else removed. The shading gradient is the central difference of the set's
-// indicator, which rises inwards like the density. The derived fill bytes carry a zero ring,
-// so a zone neighbour needs no clamp.
-inline bool focusSample(const March& m, const Ray& ray, const Cell& c, double tk, RayState& r) {
-  const MarchVolume& v = m.vol;
-  const Cutaway& cut = m.o.cutaway;
-  const int x = c.nearX, y = c.nearY, z = c.nearZ;
+// indicator, which rises inwards like the density.
+struct FocusVoxel {
+  bool tumour = false;
+  bool zone = false;
+  bool boundary = false;  // a face neighbour lies outside the voxel's set (tumour, else zone)
+  glm::vec3 gi{0.0F};     // the set indicator's central difference, each axis −1, 0 or 1
+};
+
+// The focus class of voxel (x, y, z). The derived fill bytes carry a zero ring, so a zone
+// neighbour needs no clamp; tumour neighbours are clamped to the grid.
+inline FocusVoxel focusVoxel(const MarchVolume& v, int tumourClass, int x, int y, int z) {
   const auto tumourAt = [&](int i, int j, int k) {
     i = std::clamp(i, 0, v.n.x - 1);
     j = std::clamp(j, 0, v.n.y - 1);
     k = std::clamp(k, 0, v.n.z - 1);
-    return v.cls[i + v.nx * j + v.nxy * k] == m.o.tumourClass ? 1.0F : 0.0F;
+    return v.cls[i + v.nx * j + v.nxy * k] == tumourClass ? 1.0F : 0.0F;
   };
   const std::uint8_t* f = v.fill + ((x + 1) + v.px * (y + 1) + v.pxy * (z + 1));
   const auto zoneAt = [&](std::ptrdiff_t d) { return f[d] == 255 ? 1.0F : 0.0F; };
-  const bool tumour = m.o.tumourClass >= 0 && tumourAt(x, y, z) > 0.0F;
-  const bool zone = zoneAt(0) > 0.0F;
-  if (!tumour && !zone) {
-    return false;
+  FocusVoxel fv;
+  fv.tumour = tumourClass >= 0 && tumourAt(x, y, z) > 0.0F;
+  fv.zone = zoneAt(0) > 0.0F;
+  if (!fv.tumour && !fv.zone) {
+    return fv;
   }
   const std::array<float, 6> nb =
-      tumour ? std::array<float, 6>{tumourAt(x - 1, y, z), tumourAt(x + 1, y, z),
-                                    tumourAt(x, y - 1, z), tumourAt(x, y + 1, z),
-                                    tumourAt(x, y, z - 1), tumourAt(x, y, z + 1)}
-             : std::array<float, 6>{zoneAt(-1),     zoneAt(1),     zoneAt(-v.px),
-                                    zoneAt(v.px),   zoneAt(-v.pxy), zoneAt(v.pxy)};
-  const bool boundary = std::min({nb[0], nb[1], nb[2], nb[3], nb[4], nb[5]}) == 0.0F;
-  const float alpha = tumour && !zone ? cut.tumourAlpha
-                                      : (boundary ? cut.zoneShellAlpha : cut.zoneAlpha);
-  glm::vec3 col = !tumour ? cut.zoneColor : (zone ? cut.ablatedTumourColor : cut.tumourColor);
-  std::optional<glm::vec3> normal;
-  if (m.s.shading) {
-    const glm::vec3 gi(nb[1] - nb[0], nb[3] - nb[2], nb[5] - nb[4]);
-    normal = shadePhong(m, m.tab.gradToWorld * gi, ray.lightDir, col);
+      fv.tumour ? std::array<float, 6>{tumourAt(x - 1, y, z), tumourAt(x + 1, y, z),
+                                       tumourAt(x, y - 1, z), tumourAt(x, y + 1, z),
+                                       tumourAt(x, y, z - 1), tumourAt(x, y, z + 1)}
+                : std::array<float, 6>{zoneAt(-1),     zoneAt(1),     zoneAt(-v.px),
+                                       zoneAt(v.px),   zoneAt(-v.pxy), zoneAt(v.pxy)};
+  fv.boundary = std::min({nb[0], nb[1], nb[2], nb[3], nb[4], nb[5]}) == 0.0F;
+  fv.gi = glm::vec3(nb[1] - nb[0], nb[3] - nb[2], nb[5] - nb[4]);
+  return fv;
+}
+
+// A FocusVoxel in one byte (VolumeRenderer's focus codes): bit 0 tumour, bit 1 zone, bit 2
+// boundary, bits 3..7 the gradient as (gx + 1) + 3 (gy + 1) + 9 (gz + 1). 0: neither tumour
+// nor zone, nothing to draw.
+// A code no voxel has (encodeFocus writes at most 7 + 8 · 26): "classify exactly".
+constexpr std::uint8_t kFocusSentinel = 255;
+inline std::uint8_t encodeFocus(const FocusVoxel& f) {
+  if (!f.tumour && !f.zone) {
+    return 0;
   }
-  return composite(m, r, alpha, col, normal, tk);
+  const int g = int(f.gi.x + 1.0F) + 3 * int(f.gi.y + 1.0F) + 9 * int(f.gi.z + 1.0F);
+  return std::uint8_t((f.tumour ? 1 : 0) | (f.zone ? 2 : 0) | (f.boundary ? 4 : 0) | (g << 3));
+}
+inline FocusVoxel decodeFocus(std::uint8_t code) {
+  FocusVoxel f;
+  f.tumour = (code & 1U) != 0;
+  f.zone = (code & 2U) != 0;
+  f.boundary = (code & 4U) != 0;
+  const int g = code >> 3U;
+  const int gx = g % 3 - 1, gy = (g / 3) % 3 - 1, gz = g / 9 - 1;
+  f.gi = glm::vec3(float(gx), float(gy), float(gz));
+  return f;
+}
+
+// What a focus code draws, made once a frame (focusLooks): opacity, colour and the shading
+// gradient with its inverse length, so every ray and both compilations of the march shade a
+// focus voxel from the same numbers.
+struct FocusLook {
+  float alpha = 0.0F;
+  glm::vec3 color{0.0F};
+  bool shaded = false;  // the gradient does not vanish
+  glm::vec3 gw{0.0F};   // world-space gradient
+  float inv = 0.0F;     // 1 / |gw|
+};
+
+// The looks of all 256 codes for a frame's cut-away and tables.
+inline std::array<FocusLook, 256> focusLooks(const Cutaway& cut, const MarchTables& tab) {
+  std::array<FocusLook, 256> looks{};
+  for (int code = 1; code < 256; ++code) {
+    const FocusVoxel f = decodeFocus(std::uint8_t(code));
+    if (!f.tumour && !f.zone) {
+      continue;
+    }
+    FocusLook& l = looks[std::size_t(code)];
+    l.alpha = f.tumour && !f.zone ? cut.tumourAlpha
+                                  : (f.boundary ? cut.zoneShellAlpha : cut.zoneAlpha);
+    l.color = !f.tumour ? cut.zoneColor : (f.zone ? cut.ablatedTumourColor : cut.tumourColor);
+    l.gw = tab.gradToWorld * f.gi;
+    const float glen = glm::length(l.gw);
+    l.shaded = glen > 1e-3F;
+    l.inv = l.shaded ? 1.0F / glen : 0.0F;
+  }
+  return looks;
+}
+
+// Draws a focus sample of code `code` (tumour or zone) at ray mm tk, as shadePhong shades.
+inline bool drawFocus(const March& m, const Ray& ray, std::uint8_t code, double tk,
+                      RayState& r) {
+  const FocusLook& l = m.focus[code];
+  glm::vec3 col = l.color;
+  std::optional<glm::vec3> normal;
+  if (m.s.shading && l.shaded) {
+    phongLit(m, l.gw, l.inv, ray.lightDir, col);
+    normal = -l.gw * l.inv;
+  }
+  return composite(m, r, l.alpha, col, normal, tk);
+}
+
+// A focus sample classified from the volumes (the every-sample march).
+inline bool focusSample(const March& m, const Ray& ray, const Cell& c, double tk, RayState& r) {
+  const std::uint8_t code =
+      encodeFocus(focusVoxel(m.vol, m.o.tumourClass, c.nearX, c.nearY, c.nearZ));
+  if (code == 0) {
+    return false;
+  }
+  return drawFocus(m, ray, code, tk, r);
 }
 
 // One sample at t = (k + jitter)·dt (the same positions with or without skipping): sampling,
@@ -387,133 +476,181 @@ inline bool marchSegment(const March& m, const Ray& ray, const BrickSegment& seg
   return false;
 }
 
-// Whether position pc (inside the box) can round to a tumour or ablated voxel, by the octant
-// of the brick that holds it.
-inline bool mayBeFocus(const MarchVolume& v, const glm::dvec3& pc) {
-  constexpr int kLog2 = AblationState::kBrickLog2;
-  const int ix = int(pc.x), iy = int(pc.y), iz = int(pc.z);
-  const std::size_t b =
-      std::size_t(ix >> kLog2) +
-      std::size_t(v.bricks.x) *
-          (std::size_t(iy >> kLog2) + std::size_t(v.bricks.y) * std::size_t(iz >> kLog2));
-  const unsigned o = unsigned((ix >> (kLog2 - 1)) & 1) | (unsigned((iy >> (kLog2 - 1)) & 1) << 1U) |
-                     (unsigned((iz >> (kLog2 - 1)) & 1) << 2U);
-  return ((unsigned(v.octAblated[b] | v.octTumour[b]) >> o) & 1U) != 0;
+// Eight int32 lanes (two SSE2 registers, or one AVX2 register), for the focus classification.
+using I8 = std::int32_t __attribute__((vector_size(32)));
+
+// The focus code of voxel (x, y, z), a voxel outside the code box counting as its nearest
+// border voxel (the box's border holds no focus voxel but at the grid's faces, where the
+// sample positions are clamped as the box is).
+inline std::uint8_t focusCodeAt(const MarchVolume& v, int x, int y, int z) {
+  const int rx = std::clamp(x - v.codeLo.x, 0, v.codeDim.x - 1);
+  const int ry = std::clamp(y - v.codeLo.y, 0, v.codeDim.y - 1);
+  const int rz = std::clamp(z - v.codeLo.z, 0, v.codeDim.z - 1);
+  return v.focusCode[std::size_t(rx) +
+                     std::size_t(v.codeDim.x) * (std::size_t(ry) + std::size_t(v.codeDim.y) *
+                                                                       std::size_t(rz))];
 }
 
-// The first sample after k that can lie outside the octant (of the brick at lo) holding pc,
-// sample k's position, or at or behind tCap. Computed positions move monotonically along
-// the ray, so a sample between k and the octant's exit face lies in the octant; the face is
-// moved 1e-6 voxel towards pc, far beyond the rounding of a sample's position.
-inline std::int64_t octantExitSample(const Ray& ray, double dt, const glm::dvec3& pc,
-                                     const glm::ivec3& lo, double tCap, std::int64_t k) {
-  constexpr int kHalf = BrickWalker::kBrick / 2;
-  constexpr double kFaceMargin = 1e-6;
-  double tExit = tCap;
-  for (int a = 0; a < 3; ++a) {
-    const double d = ray.dir[a];
-    if (d == 0.0) {
-      continue;
-    }
-    const int o0 = lo[a] + ((int(pc[a]) - lo[a]) >= kHalf ? kHalf : 0);  // the octant's low face
-    const double face = d > 0.0 ? double(o0 + kHalf) - kFaceMargin : double(o0) + kFaceMargin;
-    tExit = std::min(tExit, (face - ray.origin[a]) / d);
+// Sample k inside the cut, classified by the focus codes: the same position, nearest voxel
+// and draw as sampleAt's.
+inline bool focusSampleCoded(const March& m, const Ray& ray, std::int64_t k, RayState& r,
+                             std::uint64_t& samples) {
+  const double tk = (double(k) + ray.jitter) * m.tab.stepMm;
+  const glm::dvec3 pc = glm::clamp(ray.origin + tk * ray.dir, glm::dvec3(0.0), m.vol.boxHi);
+  ++samples;
+  const Cell c = locate(pc);
+  const std::uint8_t code = focusCodeAt(m.vol, c.nearX, c.nearY, c.nearZ);
+  if (code == 0) {
+    return false;
   }
-  auto kNext = std::max(k + 1, std::int64_t(std::floor(tExit / dt - ray.jitter)));
-  while ((double(kNext) + ray.jitter) * dt < tExit) {
-    ++kNext;
+  if (m.o.ablationOutline && (code & 2U) != 0) {
+    r.crossedAblated = true;
   }
-  return kNext;
+  return drawFocus(m, ray, code, tk, r);
 }
 
-// The samples of a brick segment inside the cut, from k on: only those in an octant of the
-// segment's brick whose positions can round to a tumour or ablated voxel (a focus sample
-// elsewhere draws nothing). Leaves k at the first sample behind the cut or the segment, or,
-// returning true, at the sample where the ray turned opaque.
-inline bool marchFocusSegment(const March& m, const Ray& ray, const BrickSegment& seg,
-                              std::int64_t& k, std::int64_t kEnd, RayState& r,
-                              std::uint64_t& samples) {
+// The samples [kA, kB] of a ray inside the cut, eight at a time: their positions, relative to
+// the code box and offset by half a voxel (so that the nearest voxel is the floor), step
+// along the ray in fixed point with `frac` fraction bits from kA's. The fixed-point position
+// of sample kA + i is off by at most i + 1 units (truncation of the start and of each step),
+// so a lane whose fraction lies within `margin` units of a whole voxel on some axis, where
+// sampleAt's nearest voxel could differ, reads the code box's sentinel and is classified
+// again exactly (focusSampleCoded); every other lane reads the code of sampleAt's nearest
+// voxel (the samples of the clipped ray lie in the grid's box of voxel centres, but for
+// rounding, so sampleAt's clamp does not move their nearest voxel). Returns true, with k at
+// the sample, where the ray turned opaque.
+inline bool marchFocusRun(const March& m, const Ray& ray, std::int64_t kA, std::int64_t kB,
+                          int frac, std::int32_t margin, std::int64_t& k, RayState& r,
+                          std::uint64_t& samples) {
   const MarchVolume& v = m.vol;
-  const unsigned bits = unsigned(v.octAblated[seg.brick]) | unsigned(v.octTumour[seg.brick]);
-  const auto nbx = std::size_t(v.bricks.x), nby = std::size_t(v.bricks.y);
-  const glm::ivec3 lo = BrickWalker::kBrick * glm::ivec3(int(seg.brick % nbx),
-                                                         int(seg.brick / nbx % nby),
-                                                         int(seg.brick / (nbx * nby)));
-  constexpr unsigned kHalfLog2 = AblationState::kBrickLog2 - 1;  // an octant's side, log2
-  for (; k <= kEnd; ++k) {
-    const double tk = (double(k) + ray.jitter) * m.tab.stepMm;
-    if (!(tk < seg.tExit) || !(tk <= ray.tCut)) {
-      return false;
+  const double dt = m.tab.stepMm;
+  const double scale = double(std::int64_t(1) << frac);
+  const std::int32_t fracMask = (std::int32_t(1) << frac) - 1;
+  const I8 lane = {0, 1, 2, 3, 4, 5, 6, 7};
+  const double t0 = (double(kA) + ray.jitter) * dt;
+  I8 pos[3], step8[3];
+  for (int a = 0; a < 3; ++a) {
+    // Offset by the margin too: a fraction within the margin of a whole voxel is then one
+    // below 2 · margin.
+    const double p0 = ray.origin[a] + t0 * ray.dir[a] + 0.5 - double(v.codeLo[a]);
+    const auto start = std::int32_t(p0 * scale) + margin;
+    const auto step = std::int32_t(dt * ray.dir[a] * scale);
+    pos[a] = start + lane * step;
+    step8[a] = I8{} + 8 * step;
+  }
+  const std::int32_t last = v.codeSentinel;
+  for (std::int64_t kg = kA; kg <= kB; kg += 8) {
+    I8 border = I8{};
+    I8 q[3];
+    for (int a = 0; a < 3; ++a) {
+      border |= (pos[a] & fracMask) < 2 * margin;
+      q[a] = (pos[a] - margin) >> frac;  // arithmetic: the floor
+      pos[a] += step8[a];
     }
-    // The position sampleAt takes, in the segment's brick but for rounding (then its own
-    // brick's octant decides).
-    const glm::dvec3 pc = glm::clamp(ray.origin + tk * ray.dir, glm::dvec3(0.0), v.boxHi);
-    const auto rx = unsigned(int(pc.x) - lo.x), ry = unsigned(int(pc.y) - lo.y),
-               rz = unsigned(int(pc.z) - lo.z);
-    const bool may = (rx | ry | rz) < unsigned(BrickWalker::kBrick)
-                         ? ((bits >> ((rx >> kHalfLog2) | (ry >> kHalfLog2) << 1U |
-                                      (rz >> kHalfLog2) << 2U)) &
-                            1U) != 0
-                         : mayBeFocus(v, pc);
-    if (may) {
-      if (sampleAt(m, ray, k, r, samples)) {
+    I8 idx = q[0] + v.codeDim.x * (q[1] + v.codeDim.y * q[2]);
+    idx = (idx & ~border) | (last & border);
+    idx &= ~(idx < 0);  // lanes past kB (ignored) may leave the box: keep their reads inside
+    const I8 over = idx > last;
+    idx = (idx & ~over) | (last & over);
+    std::array<std::int32_t, 8> at{};
+    std::memcpy(at.data(), &idx, sizeof(at));
+    const std::uint8_t* fc = v.focusCode;
+    const std::uint64_t codes03 = std::uint64_t(fc[at[0]]) | std::uint64_t(fc[at[1]]) << 8U |
+                                  std::uint64_t(fc[at[2]]) << 16U | std::uint64_t(fc[at[3]]) << 24U;
+    const std::uint64_t codes47 = std::uint64_t(fc[at[4]]) | std::uint64_t(fc[at[5]]) << 8U |
+                                  std::uint64_t(fc[at[6]]) << 16U | std::uint64_t(fc[at[7]]) << 24U;
+    std::uint64_t codes = codes03 | codes47 << 32U;
+    if (kB - kg < 7) {
+      codes &= ~std::uint64_t(0) >> unsigned(8 * (7 - (kB - kg)));
+    }
+    while (codes != 0) {
+      const int l = std::countr_zero(codes) / 8;
+      const auto code = std::uint8_t(codes >> unsigned(8 * l));
+      codes &= ~(std::uint64_t(0xFF) << unsigned(8 * l));
+      const std::int64_t ks = kg + l;
+      bool opaque = false;
+      if (code == kFocusSentinel) {
+        opaque = focusSampleCoded(m, ray, ks, r, samples);
+      } else {
+        ++samples;
+        if (m.o.ablationOutline && (code & 2U) != 0) {
+          r.crossedAblated = true;
+        }
+        opaque = drawFocus(m, ray, code, (double(ks) + ray.jitter) * dt, r);
+      }
+      if (opaque) {
+        k = ks;
         return true;
       }
-    } else if ((rx | ry | rz) < unsigned(BrickWalker::kBrick)) {
-      k = octantExitSample(ray, m.tab.stepMm, pc, lo, std::min(seg.tExit, ray.tCut), k) - 1;
     }
   }
   return false;
 }
 
-// A brick segment whose first sample k lies inside the cut. Inside it only tumour and ablated
-// voxels are drawn, whatever anatomy the cut removed: a brick holding them is sampled there
-// by marchFocusSegment, another skipped up to the cut's end; behind the cut its samples are
-// the anatomy's (contextVisible). k and the result as marchSegment's.
-inline bool marchCutSegment(const March& m, const Ray& ray, const BrickSegment& seg,
-                            std::int64_t& k, std::int64_t kEnd, RayState& r,
-                            std::uint64_t& samples) {
+// The samples of a ray inside the cut, from k on (the first sample of the clipped ray). Only
+// tumour and ablated voxels are drawn there, and every position whose nearest voxel is one
+// lies in the focus box, so only the samples there are classified (marchFocusRun). Leaves k
+// at the first sample behind the cut or, returning true, at the sample where the ray turned
+// opaque.
+inline bool marchFocus(const March& m, const Ray& ray, std::int64_t& k, std::int64_t kEnd,
+                       RayState& r, std::uint64_t& samples) {
   const MarchVolume& v = m.vol;
   const double dt = m.tab.stepMm;
-  const auto tOf = [&](std::int64_t i) { return (double(i) + ray.jitter) * dt; };
-  if (v.brickAblated[seg.brick] != 0 || v.brickTumour[seg.brick] != 0) {
-    if (marchFocusSegment(m, ray, seg, k, kEnd, r, samples)) {
-      return true;
+  const double j = ray.jitter;
+  const auto tOf = [&](std::int64_t i) { return (double(i) + j) * dt; };
+  // The first sample behind the cut's end, by sampleAt's comparison (a cut that never ends
+  // within the ray holds all its samples).
+  std::int64_t kCut = kEnd + 1;
+  if (ray.tCut < ray.t1 + dt) {
+    kCut = std::max(k, std::int64_t(std::floor(ray.tCut / dt - j)));
+    while (tOf(kCut) <= ray.tCut) {
+      ++kCut;
     }
-  } else if (seg.tExit > ray.tCut) {
-    // The first sample behind the cut's end, by sampleAt's comparison.
-    k = std::max(k, std::int64_t(std::floor(ray.tCut / dt - ray.jitter)));
-    while (tOf(k) <= ray.tCut) {
-      ++k;
-    }
-  } else {
-    return marchSegment(m, ray, seg, false, k, kEnd, r, samples);  // wholly inside the cut
   }
-  return marchSegment(m, ray, seg, contextVisible(m, seg.brick), k, kEnd, r, samples);
-}
-
-// Where the march of a ray that starts inside the cut can begin: a focus sample draws only
-// inside the focus box, so the samples before both that box and the cut's end draw nothing
-// (the air in front, the anatomy the cut removed) and are skipped as a whole. t0 otherwise.
-inline double cutSkipEnd(const MarchVolume& v, const Ray& ray) {
-  if (!(ray.t0 <= ray.tCut)) {
-    return ray.t0;
-  }
-  double t = ray.tCut;
-  if (v.focusLo.x <= v.focusHi.x) {
+  if (v.focusCode != nullptr) {
     if (const std::optional<RayInterval> hit =
             clipRayToBox(ray.origin, ray.dir, v.focusLo, v.focusHi)) {
-      t = std::min(t, hit->tEnterMm);
+      // The samples in the box's interval. One just outside it (its t rounded) lies within
+      // rounding of the box's face, which is half a voxel beyond any position whose nearest
+      // voxel is tumour or zone: it draws nothing.
+      const std::int64_t kA = std::max(k, std::int64_t(std::ceil(hit->tEnterMm / dt - j)));
+      const std::int64_t kB =
+          std::min({kEnd, kCut - 1, std::int64_t(std::floor(hit->tExitMm / dt - j))});
+      if (kA <= kB) {
+        // Fraction bits: the run's positions (up to seven samples past kB) relative to the
+        // code box stay below 2^(30 − frac) voxels, and the error bound (a unit a step) below
+        // 1/64 voxel.
+        const std::int64_t steps = kB - kA + 8;
+        const double stepVoxels =
+            dt * std::max({std::abs(ray.dir.x), std::abs(ray.dir.y), std::abs(ray.dir.z)});
+        const double reach = double(std::max({v.codeDim.x, v.codeDim.y, v.codeDim.z})) +
+                             double(steps) * stepVoxels + 4.0;
+        const int frac =
+            reach < 1e6 ? std::min(20, 30 - int(std::bit_width(std::uint32_t(reach)))) : 0;
+        if (frac >= 12 && steps < (std::int64_t(1) << (frac - 6))) {
+          if (marchFocusRun(m, ray, kA, kB, frac, std::int32_t(steps + 1), k, r, samples)) {
+            return true;
+          }
+        } else {
+          for (std::int64_t ks = kA; ks <= kB; ++ks) {  // a run too long for fixed point
+            if (focusSampleCoded(m, ray, ks, r, samples)) {
+              k = ks;
+              return true;
+            }
+          }
+        }
+      }
     }
   }
-  return std::max(ray.t0, t);
+  k = std::max(k, kCut);
+  return false;
 }
 
 // Marches a clipped ray; returns the index k of the last sample the result depends on (where
 // the ray turned opaque, or its last one in the volume). With empty-space skipping, the
-// samples of bricks with no opacity (and, with the outline, nothing ablated) are skipped: a
-// brick's maximum covers a one-voxel halo, so a sample that rounding puts in a neighbouring
-// brick is still covered.
+// samples inside a cut-away are marchFocus's, and behind it the samples of bricks with no
+// opacity (and, with the outline, nothing ablated) are skipped: a brick's maximum covers a
+// one-voxel halo, so a sample that rounding puts in a neighbouring brick is still covered.
 inline std::int64_t marchRay(const March& m, const Ray& ray, RayState& r, std::uint64_t& samples) {
   const double dt = m.tab.stepMm;
   const double j = ray.jitter;
@@ -527,11 +664,11 @@ inline std::int64_t marchRay(const March& m, const Ray& ray, RayState& r, std::u
     }
     return kEnd;
   }
-  // Inside the cut, up to the focus: from the sample at or before cutSkipEnd (rounding can
-  // take one sample more, never one less).
   double tWalk = ray.t0;
-  if (const double tSkip = std::min(cutSkipEnd(m.vol, ray), ray.t1 + dt); tSkip > ray.t0) {
-    k = std::max(k, std::int64_t(std::floor(tSkip / dt - j)));
+  if (ray.t0 <= ray.tCut) {
+    if (marchFocus(m, ray, k, kEnd, r, samples)) {
+      return k;
+    }
     if (k > kEnd) {
       return kEnd;
     }
@@ -543,11 +680,7 @@ inline std::int64_t marchRay(const March& m, const Ray& ray, RayState& r, std::u
     if (!seg) {
       break;
     }
-    const bool opaque = (double(k) + j) * dt <= ray.tCut
-                            ? marchCutSegment(m, ray, *seg, k, kEnd, r, samples)
-                            : marchSegment(m, ray, *seg, contextVisible(m, seg->brick), k, kEnd,
-                                           r, samples);
-    if (opaque) {
+    if (marchSegment(m, ray, *seg, contextVisible(m, seg->brick), k, kEnd, r, samples)) {
       return k;
     }
   }

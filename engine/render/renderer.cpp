@@ -30,8 +30,6 @@ VolumeRenderer::VolumeRenderer(const HuVolume& ct, const AblationState& state, T
   const glm::ivec3 nb = state.brickCounts();
   brickMax_.assign(std::size_t(nb.x) * std::size_t(nb.y) * std::size_t(nb.z), 0);
   brickAblated_.assign(brickMax_.size(), 0);
-  octAblated_.assign(brickMax_.size(), 0);
-  octStale_.assign(brickMax_.size(), 1);
   focusStale_ = true;
   snapshotSlot_.assign(brickMax_.size(), kNoSnapshot);
 }
@@ -49,7 +47,7 @@ void VolumeRenderer::setTransferFunction(TransferFunction tf) {
 
 std::size_t VolumeRenderer::derivedBytes() const {
   return density_.size() + fill_.size() + brickMax_.size() + brickAblated_.size() +
-         brickTumour_.size() + octAblated_.size() + octTumour_.size() + octStale_.size() +
+         brickTumour_.size() + focusCode_.size() +
          baseLut_.size() + snapshotSlot_.size() * sizeof(std::uint32_t) +
          snapshotF_.size() * sizeof(float) + snapshotD_.size() * sizeof(double);
 }

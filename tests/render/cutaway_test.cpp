@@ -69,7 +69,10 @@ void burnAroundCore(AblationState& st) {
   }
 }
 
-bool sameBits(const glm::vec4& a, const glm::vec4& b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+// Bit identity is the point: a float comparison would let -0 equal 0.
+bool sameBits(const glm::vec4& a, const glm::vec4& b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;  // NOLINT(bugprone-suspicious-memory-comparison)
+}
 
 TEST(RenderCutaway, RaysMissingTheBoxGiveTheFrameWithoutOne) {
   Scene sc = layeredSphere();
@@ -172,8 +175,8 @@ TEST(RenderCutaway, ThreadsAndIncrementalFramesKeepTheBits) {
 }
 
 // Inside the cut the march skips the cut space (the air in front and the anatomy the cut
-// removed) up to the focus, bricks without focus voxels and octants whose positions cannot
-// round to one, and only draws pixels near the box's projection as cut: all of that must give
+// removed) outside the focus box, classifies the samples in it from the focus codes eight at
+// a time, and only draws pixels near the box's projection as cut: all of that must give
 // the bits of a march that takes every sample. Seen in perspective from an oblique eye, with
 // the tumour class, the outline and jitter on, for a box around the zone, a box off to its side
 // and a plane.
@@ -200,6 +203,46 @@ TEST(RenderCutaway, SkippingInsideTheCutKeepsTheBits) {
         << "cut-away kind " << int(o.cutaway.kind);
     EXPECT_EQ(skip.surfaceDepthMm(), every.surfaceDepthMm());
     EXPECT_LT(skipped, every.lastStats().samples);  // the skipping took place
+  }
+}
+
+// The focus march classifies a ray's samples in the focus box eight at a time in fixed point
+// and draws from per-voxel codes: it must draw exactly the samples the every-sample march
+// draws, with the same colours, at steps that do not divide a voxel, in both compilations of
+// the march, and where the focus voxels reach the grid's faces (the code box ends there): the
+// grid's corner class (outside the sphere) taken as the tumour fills every face.
+TEST(RenderCutaway, FocusRunDrawsWhatEverySampleDrawsAtAnyStepAndAtTheGridFaces) {
+  Scene sc = layeredSphere();
+  burnAroundCore(*sc.state);
+  const Camera cam = Camera::lookAt({70.0, -90.0, 50.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, 40.0);
+  const int cornerClass = sc.state->tissueClass()[0];
+  ASSERT_NE(cornerClass, 4);
+  for (const int tumour : {4, cornerClass}) {
+    for (const double step : {1.0, 0.37}) {
+      for (const bool simd : {true, false}) {
+        for (const CutawayKind kind : {CutawayKind::Box, CutawayKind::Plane}) {
+          RenderSettings s = settings(true);
+          s.stepVoxels = step;
+          s.simd = simd;
+          render::Overlays o = focus(kind, 30.0);  // the box holds the whole grid
+          o.tumourClass = tumour;
+          o.ablationOutline = true;
+          s.emptySpaceSkipping = true;
+          VolumeRenderer skip(sc.ct, *sc.state, layerTf());
+          const Image a = skip.render(cam, s, o);
+          s.emptySpaceSkipping = false;
+          VolumeRenderer every(sc.ct, *sc.state, layerTf());
+          const Image& b = every.render(cam, s, o);
+          ASSERT_EQ(a.pixels.size(), b.pixels.size());
+          int differ = 0;
+          for (std::size_t i = 0; i < a.pixels.size(); ++i) {
+            differ += sameBits(a.pixels[i], b.pixels[i]) ? 0 : 1;
+          }
+          EXPECT_EQ(differ, 0) << "tumour class " << tumour << ", step " << step << ", simd "
+                               << simd << ", cut-away kind " << int(kind);
+        }
+      }
+    }
   }
 }
 

@@ -256,11 +256,12 @@ class VolumeRenderer {
   ChangedBox updateBrickVoxels(glm::ivec3 lo, glm::ivec3 hi, const T* energy, T* snapshot,
                                bool onlyChanged, std::uint64_t& voxelsDerived);
   void updateBrickMax(int bx, int by, int bz);
-  // Recomputes brick b's octAblated_ from its fill bytes (after updateBrickMax marked it stale).
-  void updateBrickOctants(int bx, int by, int bz);
-  // Marks, per brick (and its halo), whether it holds a voxel of the tumour class: inside a
-  // cut-away only bricks with tumour or ablated voxels are sampled. Kept while the class stays.
+  // Marks, per brick (and its halo), whether it holds a voxel of the tumour class: with the
+  // ablated bricks they bound the focus codes of a cut-away. Kept while the class stays.
   void updateBrickTumour(int tumourClass);
+  // Remakes focusCode_ over the focus bricks [focusBrickLo_, focusBrickHi_] (render.hpp's
+  // Cutaway classes of their voxels, as a focus sample reads them).
+  void updateFocusCodes(const detail::MarchVolume& vol, int tumourClass);
   // Pixels [x0, x1) × [y0, y1) of one screen tile to render; empty: none.
   struct PixelRect {
     int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
@@ -296,12 +297,6 @@ class VolumeRenderer {
   std::vector<std::uint8_t> brickMax_;  // max density over a brick and its +1 halo
   std::vector<std::uint8_t> brickAblated_;
   std::vector<std::uint8_t> brickTumour_;  // see updateBrickTumour
-  // Per brick, bit x + 2y + 4z: its 4³ octant has sample positions whose nearest voxel is
-  // ablated (kept with brickAblated_) or of the tumour class (with brickTumour_); inside a
-  // cut-away only those are sampled.
-  std::vector<std::uint8_t> octAblated_;
-  std::vector<std::uint8_t> octTumour_;
-  std::vector<std::uint8_t> octStale_;  // per brick: octAblated_ lags its fill bytes
   int brickTumourClass_ = -2;              // the class brickTumour_ marks; -2: not made
   // The bricks holding tumour or ablated voxels span [focusBrickLo_, focusBrickHi_] (empty:
   // lo > hi), as the last cut-away frame found them; stale once brickAblated_ or
@@ -309,6 +304,14 @@ class VolumeRenderer {
   glm::ivec3 focusBrickLo_{0};
   glm::ivec3 focusBrickHi_{-1};
   bool focusStale_ = true;
+  // The focus voxels' codes (detail::MarchVolume::focusCode) over the index box
+  // [focusCodeLo_, focusCodeLo_ + focusCodeDim_), made with the focus box.
+  std::vector<std::uint8_t> focusCode_;
+  glm::ivec3 focusCodeLo_{0};
+  glm::ivec3 focusCodeDim_{0};
+  // The box of the tumour and ablated voxels themselves (empty: lo > hi), from the codes.
+  glm::ivec3 focusVoxelLo_{1 << 30};
+  glm::ivec3 focusVoxelHi_{-1};
   std::vector<std::uint8_t> baseLut_;  // HU + 32768 -> baseline byte
   OpacitySource derivedSource_ = OpacitySource::Energy;
   bool derivedValid_ = false;
