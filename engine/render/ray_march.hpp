@@ -528,26 +528,31 @@ inline bool marchFocusRun(const March& m, const Ray& ray, std::int64_t kA, std::
   const std::int32_t fracMask = (std::int32_t(1) << frac) - 1;
   const I8 lane = {0, 1, 2, 3, 4, 5, 6, 7};
   const double t0 = (double(kA) + ray.jitter) * dt;
-  I8 pos[3], step8[3];
-  for (int a = 0; a < 3; ++a) {
+  // One variable an axis (an array indexed by the axis stays in memory).
+  const auto start = [&](int a) {
     // Offset by the margin too: a fraction within the margin of a whole voxel is then one
     // below 2 · margin.
     const double p0 = ray.origin[a] + t0 * ray.dir[a] + 0.5 - double(v.codeLo[a]);
-    const auto start = std::int32_t(p0 * scale) + margin;
     const auto step = std::int32_t(dt * ray.dir[a] * scale);
-    pos[a] = start + lane * step;
-    step8[a] = I8{} + 8 * step;
-  }
-  const std::int32_t last = v.codeSentinel;
+    return std::pair{std::int32_t(p0 * scale) + margin + lane * step, I8{} + 8 * step};
+  };
+  auto [px, sx] = start(0);
+  auto [py, sy] = start(1);
+  auto [pz, sz] = start(2);
+  const I8 mask = I8{} + fracMask;
+  const I8 twoMargin = I8{} + 2 * margin;
+  const I8 dimX = I8{} + v.codeDim.x;
+  const I8 dimY = I8{} + v.codeDim.y;
+  const I8 last = I8{} + v.codeSentinel;
   for (std::int64_t kg = kA; kg <= kB; kg += 8) {
-    I8 border = I8{};
-    I8 q[3];
-    for (int a = 0; a < 3; ++a) {
-      border |= (pos[a] & fracMask) < 2 * margin;
-      q[a] = (pos[a] - margin) >> frac;  // arithmetic: the floor
-      pos[a] += step8[a];
-    }
-    I8 idx = q[0] + v.codeDim.x * (q[1] + v.codeDim.y * q[2]);
+    const I8 border = ((px & mask) < twoMargin) | ((py & mask) < twoMargin) |
+                      ((pz & mask) < twoMargin);
+    // The floor (an arithmetic shift) of each position: the nearest voxel.
+    I8 idx = ((px - margin) >> frac) +
+             dimX * (((py - margin) >> frac) + dimY * ((pz - margin) >> frac));
+    px += sx;
+    py += sy;
+    pz += sz;
     idx = (idx & ~border) | (last & border);
     idx &= ~(idx < 0);  // lanes past kB (ignored) may leave the box: keep their reads inside
     const I8 over = idx > last;
