@@ -84,8 +84,9 @@ detail::MarchVolume VolumeRenderer::marchVolume(const Overlays& o) {
     for (int bz = 0; bz < nb.z; ++bz) {
       for (int by = 0; by < nb.y; ++by) {
         for (int bx = 0; bx < nb.x; ++bx) {
-          const std::size_t b = std::size_t(bx) + std::size_t(nb.x) *
-                                                      (std::size_t(by) + std::size_t(nb.y) * std::size_t(bz));
+          const std::size_t b =
+              std::size_t(bx) +
+              std::size_t(nb.x) * (std::size_t(by) + std::size_t(nb.y) * std::size_t(bz));
           if (brickAblated_[b] != 0 || brickTumour_[b] != 0) {
             lo = glm::min(lo, glm::ivec3(bx, by, bz));
             hi = glm::max(hi, glm::ivec3(bx, by, bz));
@@ -126,8 +127,8 @@ void VolumeRenderer::updateFocusCodes(const detail::MarchVolume& vol, int tumour
   focusCodeLo_ = glm::max(glm::ivec3(0), focusBrickLo_ * brick - grow);
   const glm::ivec3 hi = glm::min(n_ - 1, (focusBrickHi_ + 1) * brick + grow);
   focusCodeDim_ = hi - focusCodeLo_ + 1;
-  const std::size_t voxels = std::size_t(focusCodeDim_.x) * std::size_t(focusCodeDim_.y) *
-                             std::size_t(focusCodeDim_.z);
+  const std::size_t voxels =
+      std::size_t(focusCodeDim_.x) * std::size_t(focusCodeDim_.y) * std::size_t(focusCodeDim_.z);
   focusCode_.assign(voxels + 1, 0);
   focusCode_[voxels] = detail::kFocusSentinel;
   const std::ptrdiff_t px = p_.x, pxy = std::ptrdiff_t(p_.x) * p_.y;
@@ -168,12 +169,11 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
   const detail::MarchVolume vol = marchVolume(o);
   // Only rays through these pixels can meet a cut-away box (all for a plane, or without
   // empty-space skipping: the march that takes every sample checks every ray).
-  const ScreenRect cutPixels = s.emptySpaceSkipping
-                                   ? cutawayPixels(o.cutaway, state_.grid(), view)
-                                   : ScreenRect{0, 0, s.widthPx, s.heightPx};
-  const std::array<detail::FocusLook, 256> looks =
-      o.cutaway.kind != CutawayKind::None ? detail::focusLooks(o.cutaway, pr)
-                                          : std::array<detail::FocusLook, 256>{};
+  const ScreenRect cutPixels = s.emptySpaceSkipping ? cutawayPixels(o.cutaway, state_.grid(), view)
+                                                    : ScreenRect{0, 0, s.widthPx, s.heightPx};
+  const std::array<detail::FocusLook, 256> looks = o.cutaway.kind != CutawayKind::None
+                                                       ? detail::focusLooks(o.cutaway, pr)
+                                                       : std::array<detail::FocusLook, 256>{};
   const detail::March m{vol, pr, s, o, looks.data()};
   // Rays are clipped to the box of voxel centres [0, n−1]; an axis with |d| < 1e-12 counts as
   // parallel, as in the brick walker.

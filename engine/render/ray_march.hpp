@@ -323,8 +323,8 @@ inline FocusVoxel focusVoxel(const MarchVolume& v, int tumourClass, int x, int y
       fv.tumour ? std::array<float, 6>{tumourAt(x - 1, y, z), tumourAt(x + 1, y, z),
                                        tumourAt(x, y - 1, z), tumourAt(x, y + 1, z),
                                        tumourAt(x, y, z - 1), tumourAt(x, y, z + 1)}
-                : std::array<float, 6>{zoneAt(-1),     zoneAt(1),     zoneAt(-v.px),
-                                       zoneAt(v.px),   zoneAt(-v.pxy), zoneAt(v.pxy)};
+                : std::array<float, 6>{zoneAt(-1),   zoneAt(1),      zoneAt(-v.px),
+                                       zoneAt(v.px), zoneAt(-v.pxy), zoneAt(v.pxy)};
   fv.boundary = std::min({nb[0], nb[1], nb[2], nb[3], nb[4], nb[5]}) == 0.0F;
   fv.gi = glm::vec3(nb[1] - nb[0], nb[3] - nb[2], nb[5] - nb[4]);
   return fv;
@@ -373,8 +373,8 @@ inline std::array<FocusLook, 256> focusLooks(const Cutaway& cut, const MarchTabl
       continue;
     }
     FocusLook& l = looks[std::size_t(code)];
-    l.alpha = f.tumour && !f.zone ? cut.tumourAlpha
-                                  : (f.boundary ? cut.zoneShellAlpha : cut.zoneAlpha);
+    l.alpha =
+        f.tumour && !f.zone ? cut.tumourAlpha : (f.boundary ? cut.zoneShellAlpha : cut.zoneAlpha);
     l.color = !f.tumour ? cut.zoneColor : (f.zone ? cut.ablatedTumourColor : cut.tumourColor);
     l.gw = tab.gradToWorld * f.gi;
     const float glen = glm::length(l.gw);
@@ -385,8 +385,7 @@ inline std::array<FocusLook, 256> focusLooks(const Cutaway& cut, const MarchTabl
 }
 
 // Draws a focus sample of code `code` (tumour or zone) at ray mm tk, as shadePhong shades.
-inline bool drawFocus(const March& m, const Ray& ray, std::uint8_t code, double tk,
-                      RayState& r) {
+inline bool drawFocus(const March& m, const Ray& ray, std::uint8_t code, double tk, RayState& r) {
   const FocusLook& l = m.focus[code];
   glm::vec3 col = l.color;
   std::optional<glm::vec3> normal;
@@ -458,8 +457,7 @@ inline bool contextVisible(const March& m, std::size_t brick) {
 // The samples of a brick segment from k on, all of them (visible) or none; leaves k at the
 // first sample behind the segment, or, returning true, where the ray turned opaque.
 inline bool marchSegment(const March& m, const Ray& ray, const BrickSegment& seg, bool visible,
-                         std::int64_t& k, std::int64_t kEnd, RayState& r,
-                         std::uint64_t& samples) {
+                         std::int64_t& k, std::int64_t kEnd, RayState& r, std::uint64_t& samples) {
   const double dt = m.tab.stepMm;
   const double j = ray.jitter;
   if (visible) {
@@ -487,8 +485,8 @@ inline std::uint8_t focusCodeAt(const MarchVolume& v, int x, int y, int z) {
   const int ry = std::clamp(y - v.codeLo.y, 0, v.codeDim.y - 1);
   const int rz = std::clamp(z - v.codeLo.z, 0, v.codeDim.z - 1);
   return v.focusCode[std::size_t(rx) +
-                     std::size_t(v.codeDim.x) * (std::size_t(ry) + std::size_t(v.codeDim.y) *
-                                                                       std::size_t(rz))];
+                     std::size_t(v.codeDim.x) *
+                         (std::size_t(ry) + std::size_t(v.codeDim.y) * std::size_t(rz))];
 }
 
 // Sample k inside the cut, classified by the focus codes: the same position, nearest voxel
@@ -545,11 +543,11 @@ inline bool marchFocusRun(const March& m, const Ray& ray, std::int64_t kA, std::
   const I8 dimY = I8{} + v.codeDim.y;
   const I8 last = I8{} + v.codeSentinel;
   for (std::int64_t kg = kA; kg <= kB; kg += 8) {
-    const I8 border = ((px & mask) < twoMargin) | ((py & mask) < twoMargin) |
-                      ((pz & mask) < twoMargin);
+    const I8 border =
+        ((px & mask) < twoMargin) | ((py & mask) < twoMargin) | ((pz & mask) < twoMargin);
     // The floor (an arithmetic shift) of each position: the nearest voxel.
-    I8 idx = ((px - margin) >> frac) +
-             dimX * (((py - margin) >> frac) + dimY * ((pz - margin) >> frac));
+    I8 idx =
+        ((px - margin) >> frac) + dimX * (((py - margin) >> frac) + dimY * ((pz - margin) >> frac));
     px += sx;
     py += sy;
     pz += sz;
@@ -622,26 +620,24 @@ inline bool marchFocus(const March& m, const Ray& ray, std::int64_t& k, std::int
       const std::int64_t kB =
           std::min({kEnd, kCut - 1, std::int64_t(std::floor(hit->tExitMm / dt - j))});
       if (kA <= kB) {
-        // Fraction bits: the run's positions (up to seven samples past kB) relative to the
-        // code box stay below 2^(30 − frac) voxels, and the error bound (a unit a step) below
-        // 1/64 voxel.
-        const std::int64_t steps = kB - kA + 8;
+        // Fraction bits: the run's positions relative to the code box (and up to seven
+        // samples past kB, one step at most 8 voxels) stay below 2^(30 − frac) voxels.
         const double stepVoxels =
             dt * std::max({std::abs(ray.dir.x), std::abs(ray.dir.y), std::abs(ray.dir.z)});
-        const double reach = double(std::max({v.codeDim.x, v.codeDim.y, v.codeDim.z})) +
-                             double(steps) * stepVoxels + 4.0;
+        const double reach =
+            double(std::max({v.codeDim.x, v.codeDim.y, v.codeDim.z})) + 8.0 * stepVoxels + 4.0;
         const int frac =
-            reach < 1e6 ? std::min(20, 30 - int(std::bit_width(std::uint32_t(reach)))) : 0;
-        if (frac >= 12 && steps < (std::int64_t(1) << (frac - 6))) {
-          if (marchFocusRun(m, ray, kA, kB, frac, std::int32_t(steps + 1), k, r, samples)) {
+            std::clamp(30 - int(std::bit_width(std::uint32_t(std::min(reach, 1e9)))), 1, 20);
+        // The run is restarted from the exact start every `segment` samples, so the error
+        // bound (a unit a step) stays below 2⁻⁸ voxel; were the bound as large as a voxel (a
+        // grid of more than 2¹⁸ voxels an axis), every lane would be classified exactly.
+        const std::int64_t segment =
+            std::clamp<std::int64_t>(std::int64_t(1) << std::max(0, frac - 8), 8, 1024);
+        for (std::int64_t ka = kA; ka <= kB; ka += segment) {
+          const std::int64_t kb = std::min(kB, ka + segment - 1);
+          const auto margin = std::int32_t(kb - ka + 9);  // steps to the last lane, and one
+          if (marchFocusRun(m, ray, ka, kb, frac, margin, k, r, samples)) {
             return true;
-          }
-        } else {
-          for (std::int64_t ks = kA; ks <= kB; ++ks) {  // a run too long for fixed point
-            if (focusSampleCoded(m, ray, ks, r, samples)) {
-              k = ks;
-              return true;
-            }
           }
         }
       }

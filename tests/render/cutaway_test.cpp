@@ -246,6 +246,63 @@ TEST(RenderCutaway, FocusRunDrawsWhatEverySampleDrawsAtAnyStepAndAtTheGridFaces)
   }
 }
 
+// Renders with and without empty-space skipping and counts the pixels whose bits differ.
+int pixelsSkippingChanges(const Scene& sc, const Camera& cam, RenderSettings s,
+                          const render::Overlays& o) {
+  s.emptySpaceSkipping = true;
+  VolumeRenderer skip(sc.ct, *sc.state, layerTf());
+  const Image a = skip.render(cam, s, o);
+  s.emptySpaceSkipping = false;
+  VolumeRenderer every(sc.ct, *sc.state, layerTf());
+  const Image& b = every.render(cam, s, o);
+  int differ = 0;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i) {
+    differ += sameBits(a.pixels[i], b.pixels[i]) ? 0 : 1;
+  }
+  return differ;
+}
+
+// Rays along the y axis through pixel centres on the half-way points between voxels (x and z
+// at i + 0.5 in index space): every sample's nearest voxel is decided by rounding there, so
+// the focus run hands every lane to the exact classification (its sentinel), and that must
+// still draw what the every-sample march draws.
+TEST(RenderCutaway, FocusRunClassifiesSamplesBetweenTwoVoxelsExactly) {
+  Scene sc = layeredSphere();
+  burnAroundCore(*sc.state);
+  const int n = 49;  // the sphere's grid: index = world mm + 24
+  const Camera cam =
+      Camera::orthographic({0.5, -200.0, 0.5}, {0.5, 0.0, 0.5}, {0.0, 0.0, 1.0}, double(n));
+  RenderSettings s = settings(true);
+  s.widthPx = n;
+  s.heightPx = n;
+  s.jitter = false;
+  s.stepVoxels = 1.0;
+  render::Overlays o = focus(CutawayKind::Box, 30.0);
+  o.ablationOutline = true;
+  EXPECT_EQ(pixelsSkippingChanges(sc, cam, s, o), 0);
+}
+
+// The finest step (0.05 voxel) through a focus box as large as the grid: a ray's run holds
+// more samples than one fixed-point segment (1024), so the run restarts from the exact
+// position, and must still draw what the every-sample march draws.
+TEST(RenderCutaway, FocusRunLongerThanASegmentRestartsExactly) {
+  Scene sc = layeredSphere();
+  burnAroundCore(*sc.state);
+  const Camera cam = Camera::lookAt({70.0, -90.0, 50.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, 40.0);
+  RenderSettings s = settings(true);
+  s.widthPx = 16;
+  s.heightPx = 16;
+  s.stepVoxels = 0.05;  // up to ≈ 1,700 samples across the grid
+  render::Overlays o = focus(CutawayKind::Box, 30.0);
+  o.tumourClass = sc.state->tissueClass()[0];  // the grid's corner class: the whole grid
+  // Nearly clear, so rays run to the grid's far side.
+  o.cutaway.tumourAlpha = 1e-4F;
+  o.cutaway.zoneAlpha = 1e-4F;
+  o.cutaway.zoneShellAlpha = 1e-4F;
+  o.ablationOutline = true;
+  EXPECT_EQ(pixelsSkippingChanges(sc, cam, s, o), 0);
+}
+
 TEST(RenderCutaway, CutEndFollowsTheBoxAndThePlane) {
   Cutaway box;
   box.kind = CutawayKind::Box;
