@@ -3,6 +3,7 @@
 #include "ray_march.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 
@@ -94,9 +95,7 @@ detail::MarchVolume VolumeRenderer::marchVolume(const Overlays& o) {
         }
       }
     }
-    focusBrickLo_ = lo;
-    focusBrickHi_ = hi;
-    updateFocusCodes(vol, o.tumourClass);
+    updateFocusCodes(vol, o.tumourClass, lo, hi);
     focusStale_ = false;
   }
   // Frames whose bricks did not change since (the camera moved, or nothing was deposited)
@@ -108,15 +107,25 @@ detail::MarchVolume VolumeRenderer::marchVolume(const Overlays& o) {
     vol.codeLo = focusCodeLo_;
     vol.codeDim = focusCodeDim_;
     vol.codeSentinel = std::int32_t(focusCode_.size() - 1);
+    // A run's positions relative to the code box (and up to seven samples past its end, a
+    // step at most 8 voxels: render.stepVoxels' bound) stay below 2^(30 − frac) voxels. The
+    // run restarts every `segment` samples, so its error bound (a unit a step) stays below
+    // 2⁻⁸ voxel; were the bound as large as a voxel (a grid of more than 2¹⁸ voxels an axis),
+    // every lane would be classified exactly.
+    const int reach = std::max({focusCodeDim_.x, focusCodeDim_.y, focusCodeDim_.z}) + 68;
+    vol.codeFrac = std::clamp(30 - int(std::bit_width(std::uint32_t(reach))), 1, 20);
+    vol.codeSegment =
+        std::clamp<std::int64_t>(std::int64_t(1) << std::max(0, vol.codeFrac - 8), 8, 1024);
   }
   return vol;
 }
 
-void VolumeRenderer::updateFocusCodes(const detail::MarchVolume& vol, int tumourClass) {
+void VolumeRenderer::updateFocusCodes(const detail::MarchVolume& vol, int tumourClass,
+                                      const glm::ivec3& brickLo, const glm::ivec3& brickHi) {
   focusCode_.clear();
   focusVoxelLo_ = glm::ivec3(1 << 30);
   focusVoxelHi_ = glm::ivec3(-1);
-  if (focusBrickLo_.x > focusBrickHi_.x) {
+  if (brickLo.x > brickHi.x) {
     return;
   }
   // The bricks' box grown by the focus box's margin and two voxels more, within the grid,
@@ -124,8 +133,8 @@ void VolumeRenderer::updateFocusCodes(const detail::MarchVolume& vol, int tumour
   // voxels that are neither tumour nor zone on every side away from the grid's faces.
   const int grow = int(std::ceil(kFocusMarginVoxels)) + 2;
   const int brick = detail::BrickWalker::kBrick;
-  focusCodeLo_ = glm::max(glm::ivec3(0), focusBrickLo_ * brick - grow);
-  const glm::ivec3 hi = glm::min(n_ - 1, (focusBrickHi_ + 1) * brick + grow);
+  focusCodeLo_ = glm::max(glm::ivec3(0), brickLo * brick - grow);
+  const glm::ivec3 hi = glm::min(n_ - 1, (brickHi + 1) * brick + grow);
   focusCodeDim_ = hi - focusCodeLo_ + 1;
   const std::size_t voxels =
       std::size_t(focusCodeDim_.x) * std::size_t(focusCodeDim_.y) * std::size_t(focusCodeDim_.z);

@@ -59,6 +59,10 @@ struct MarchVolume {
   glm::ivec3 codeLo{0};
   glm::ivec3 codeDim{0};
   std::int32_t codeSentinel = 0;  // the entry after the box's voxels: kFocusSentinel
+  // The focus run's fixed point (marchFocusRun): fraction bits, and the samples after which
+  // it restarts from the exact position.
+  int codeFrac = 20;
+  std::int64_t codeSegment = 1024;
 };
 
 // What a ray march reads: the volumes, the tables, the settings and the in-march overlays.
@@ -489,15 +493,11 @@ inline std::uint8_t focusCodeAt(const MarchVolume& v, int x, int y, int z) {
                          (std::size_t(ry) + std::size_t(v.codeDim.y) * std::size_t(rz))];
 }
 
-// Sample k inside the cut, classified by the focus codes: the same position, nearest voxel
-// and draw as sampleAt's.
-inline bool focusSampleCoded(const March& m, const Ray& ray, std::int64_t k, RayState& r,
-                             std::uint64_t& samples) {
-  const double tk = (double(k) + ray.jitter) * m.tab.stepMm;
-  const glm::dvec3 pc = glm::clamp(ray.origin + tk * ray.dir, glm::dvec3(0.0), m.vol.boxHi);
+// A sample inside the cut at ray mm tk whose nearest voxel has code `code`, as sampleAt
+// counts, marks and draws it.
+inline bool focusSampleOfCode(const March& m, const Ray& ray, std::uint8_t code, double tk,
+                              RayState& r, std::uint64_t& samples) {
   ++samples;
-  const Cell c = locate(pc);
-  const std::uint8_t code = focusCodeAt(m.vol, c.nearX, c.nearY, c.nearZ);
   if (code == 0) {
     return false;
   }
@@ -505,6 +505,17 @@ inline bool focusSampleCoded(const March& m, const Ray& ray, std::int64_t k, Ray
     r.crossedAblated = true;
   }
   return drawFocus(m, ray, code, tk, r);
+}
+
+// Sample k inside the cut, classified by the focus codes: the same position, nearest voxel
+// and draw as sampleAt's.
+inline bool focusSampleCoded(const March& m, const Ray& ray, std::int64_t k, RayState& r,
+                             std::uint64_t& samples) {
+  const double tk = (double(k) + ray.jitter) * m.tab.stepMm;
+  const glm::dvec3 pc = glm::clamp(ray.origin + tk * ray.dir, glm::dvec3(0.0), m.vol.boxHi);
+  const Cell c = locate(pc);
+  return focusSampleOfCode(m, ray, focusCodeAt(m.vol, c.nearX, c.nearY, c.nearZ), tk, r,
+                           samples);
 }
 
 // The samples [kA, kB] of a ray inside the cut, eight at a time: their positions, relative to
@@ -571,16 +582,10 @@ inline bool marchFocusRun(const March& m, const Ray& ray, std::int64_t kA, std::
       const auto code = std::uint8_t(codes >> unsigned(8 * l));
       codes &= ~(std::uint64_t(0xFF) << unsigned(8 * l));
       const std::int64_t ks = kg + l;
-      bool opaque = false;
-      if (code == kFocusSentinel) {
-        opaque = focusSampleCoded(m, ray, ks, r, samples);
-      } else {
-        ++samples;
-        if (m.o.ablationOutline && (code & 2U) != 0) {
-          r.crossedAblated = true;
-        }
-        opaque = drawFocus(m, ray, code, (double(ks) + ray.jitter) * dt, r);
-      }
+      const bool opaque =
+          code == kFocusSentinel
+              ? focusSampleCoded(m, ray, ks, r, samples)
+              : focusSampleOfCode(m, ray, code, (double(ks) + ray.jitter) * dt, r, samples);
       if (opaque) {
         k = ks;
         return true;
@@ -620,23 +625,11 @@ inline bool marchFocus(const March& m, const Ray& ray, std::int64_t& k, std::int
       const std::int64_t kB =
           std::min({kEnd, kCut - 1, std::int64_t(std::floor(hit->tExitMm / dt - j))});
       if (kA <= kB) {
-        // Fraction bits: the run's positions relative to the code box (and up to seven
-        // samples past kB, one step at most 8 voxels) stay below 2^(30 − frac) voxels.
-        const double stepVoxels =
-            dt * std::max({std::abs(ray.dir.x), std::abs(ray.dir.y), std::abs(ray.dir.z)});
-        const double reach =
-            double(std::max({v.codeDim.x, v.codeDim.y, v.codeDim.z})) + 8.0 * stepVoxels + 4.0;
-        const int frac =
-            std::clamp(30 - int(std::bit_width(std::uint32_t(std::min(reach, 1e9)))), 1, 20);
-        // The run is restarted from the exact start every `segment` samples, so the error
-        // bound (a unit a step) stays below 2⁻⁸ voxel; were the bound as large as a voxel (a
-        // grid of more than 2¹⁸ voxels an axis), every lane would be classified exactly.
-        const std::int64_t segment =
-            std::clamp<std::int64_t>(std::int64_t(1) << std::max(0, frac - 8), 8, 1024);
+        const std::int64_t segment = v.codeSegment;
         for (std::int64_t ka = kA; ka <= kB; ka += segment) {
           const std::int64_t kb = std::min(kB, ka + segment - 1);
           const auto margin = std::int32_t(kb - ka + 9);  // steps to the last lane, and one
-          if (marchFocusRun(m, ray, ka, kb, frac, margin, k, r, samples)) {
+          if (marchFocusRun(m, ray, ka, kb, v.codeFrac, margin, k, r, samples)) {
             return true;
           }
         }

@@ -206,6 +206,26 @@ TEST(RenderCutaway, SkippingInsideTheCutKeepsTheBits) {
   }
 }
 
+// Renders with and without empty-space skipping and counts the pixels whose bits differ.
+int pixelsSkippingChanges(const Scene& sc, const Camera& cam, RenderSettings s,
+                          const render::Overlays& o) {
+  s.emptySpaceSkipping = true;
+  VolumeRenderer skip(sc.ct, *sc.state, layerTf());
+  const Image a = skip.render(cam, s, o);
+  s.emptySpaceSkipping = false;
+  VolumeRenderer every(sc.ct, *sc.state, layerTf());
+  const Image& b = every.render(cam, s, o);
+  EXPECT_EQ(a.pixels.size(), b.pixels.size());
+  if (a.pixels.size() != b.pixels.size()) {
+    return -1;
+  }
+  int differ = 0;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i) {
+    differ += sameBits(a.pixels[i], b.pixels[i]) ? 0 : 1;
+  }
+  return differ;
+}
+
 // The focus march classifies a ray's samples in the focus box eight at a time in fixed point
 // and draws from per-voxel codes: it must draw exactly the samples the every-sample march
 // draws, with the same colours, at steps that do not divide a voxel, in both compilations of
@@ -227,39 +247,13 @@ TEST(RenderCutaway, FocusRunDrawsWhatEverySampleDrawsAtAnyStepAndAtTheGridFaces)
           render::Overlays o = focus(kind, 30.0);  // the box holds the whole grid
           o.tumourClass = tumour;
           o.ablationOutline = true;
-          s.emptySpaceSkipping = true;
-          VolumeRenderer skip(sc.ct, *sc.state, layerTf());
-          const Image a = skip.render(cam, s, o);
-          s.emptySpaceSkipping = false;
-          VolumeRenderer every(sc.ct, *sc.state, layerTf());
-          const Image& b = every.render(cam, s, o);
-          ASSERT_EQ(a.pixels.size(), b.pixels.size());
-          int differ = 0;
-          for (std::size_t i = 0; i < a.pixels.size(); ++i) {
-            differ += sameBits(a.pixels[i], b.pixels[i]) ? 0 : 1;
-          }
-          EXPECT_EQ(differ, 0) << "tumour class " << tumour << ", step " << step << ", simd "
-                               << simd << ", cut-away kind " << int(kind);
+          EXPECT_EQ(pixelsSkippingChanges(sc, cam, s, o), 0)
+              << "tumour class " << tumour << ", step " << step << ", simd " << simd
+              << ", cut-away kind " << int(kind);
         }
       }
     }
   }
-}
-
-// Renders with and without empty-space skipping and counts the pixels whose bits differ.
-int pixelsSkippingChanges(const Scene& sc, const Camera& cam, RenderSettings s,
-                          const render::Overlays& o) {
-  s.emptySpaceSkipping = true;
-  VolumeRenderer skip(sc.ct, *sc.state, layerTf());
-  const Image a = skip.render(cam, s, o);
-  s.emptySpaceSkipping = false;
-  VolumeRenderer every(sc.ct, *sc.state, layerTf());
-  const Image& b = every.render(cam, s, o);
-  int differ = 0;
-  for (std::size_t i = 0; i < a.pixels.size(); ++i) {
-    differ += sameBits(a.pixels[i], b.pixels[i]) ? 0 : 1;
-  }
-  return differ;
 }
 
 // Rays along the y axis through pixel centres on the half-way points between voxels (x and z

@@ -259,9 +259,10 @@ class VolumeRenderer {
   // Marks, per brick (and its halo), whether it holds a voxel of the tumour class: with the
   // ablated bricks they bound the focus codes of a cut-away. Kept while the class stays.
   void updateBrickTumour(int tumourClass);
-  // Remakes focusCode_ over the focus bricks [focusBrickLo_, focusBrickHi_] (render.hpp's
-  // Cutaway classes of their voxels, as a focus sample reads them).
-  void updateFocusCodes(const detail::MarchVolume& vol, int tumourClass);
+  // Remakes focusCode_ over the bricks [brickLo, brickHi] that hold the tumour and ablated
+  // voxels (empty: lo > hi): the Cutaway classes of their voxels, as a focus sample reads them.
+  void updateFocusCodes(const detail::MarchVolume& vol, int tumourClass, const glm::ivec3& brickLo,
+                        const glm::ivec3& brickHi);
   // Pixels [x0, x1) × [y0, y1) of one screen tile to render; empty: none.
   struct PixelRect {
     int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
@@ -298,11 +299,8 @@ class VolumeRenderer {
   std::vector<std::uint8_t> brickAblated_;
   std::vector<std::uint8_t> brickTumour_;  // see updateBrickTumour
   int brickTumourClass_ = -2;              // the class brickTumour_ marks; -2: not made
-  // The bricks holding tumour or ablated voxels span [focusBrickLo_, focusBrickHi_] (empty:
-  // lo > hi), as the last cut-away frame found them; stale once brickAblated_ or
-  // brickTumour_ changed since.
-  glm::ivec3 focusBrickLo_{0};
-  glm::ivec3 focusBrickHi_{-1};
+  // The focus codes below lag brickAblated_ or brickTumour_: the next cut-away frame makes
+  // them again.
   bool focusStale_ = true;
   // The focus voxels' codes (detail::MarchVolume::focusCode) over the index box
   // [focusCodeLo_, focusCodeLo_ + focusCodeDim_), made with the focus box.
