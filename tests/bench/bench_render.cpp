@@ -2,6 +2,14 @@
 // Argument: thread count. Run e.g. ablate_bench_render --benchmark_min_time=0.5
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <vector>
+
+#include <glm/geometric.hpp>
+#include <glm/trigonometric.hpp>
+
 #include "ablate/beam.hpp"
 #include "render_bench_scenes.hpp"
 
@@ -71,23 +79,119 @@ BenchScene& ct256WithZone() {
   }();
   return s;
 }
-void BM_Ct256_Cutaway(benchmark::State& st) {
-  BenchScene& sc = ct256WithZone();
+// The cut-away box of BM_Ct256_Cutaway: the ablated voxels' box grown by 7 voxels.
+render::Overlays zoneCutaway(const BenchScene& sc) {
   const Grid& g = sc.ct.grid();
   glm::ivec3 lo(g.size), hi(-1);
-  for (int k = 0; k < g.size.z; ++k)
-    for (int j = 0; j < g.size.y; ++j)
-      for (int i = 0; i < g.size.x; ++i)
+  for (int k = 0; k < g.size.z; ++k) {
+    for (int j = 0; j < g.size.y; ++j) {
+      for (int i = 0; i < g.size.x; ++i) {
         if (sc.state->ablated(g.linear(i, j, k))) {
           lo = glm::min(lo, glm::ivec3(i, j, k));
           hi = glm::max(hi, glm::ivec3(i, j, k));
         }
+      }
+    }
+  }
   render::Overlays o;
   o.cutaway.kind = render::CutawayKind::Box;
   o.cutaway.boxLo = glm::dvec3(lo) - 7.0;
   o.cutaway.boxHi = glm::dvec3(hi) + 7.0;
-  st.counters["zone_ml"] = double(sc.state->ablatedCount()) * g.voxelVolumeMl();
-  renderLoop(st, sc, render::TransferFunction::opaqueSurface(), o);
+  return o;
+}
+void BM_Ct256_Cutaway(benchmark::State& st) {
+  BenchScene& sc = ct256WithZone();
+  st.counters["zone_ml"] = double(sc.state->ablatedCount()) * sc.ct.grid().voxelVolumeMl();
+  renderLoop(st, sc, render::TransferFunction::opaqueSurface(), zoneCutaway(sc));
+}
+
+// The cut-away against the opaque frame, frame by frame, from one renderer of the same volumes:
+// each iteration renders one frame of each, in turns (the order swapped every iteration), and
+// keeps the ratio of their times; counter cut_over_opaque is the median of the ratios.
+// Consecutive frames share the VM's speed of the moment, which drifts by several percent
+// between the runs of separate cases, and one renderer's volumes share one memory layout:
+// BM_Ct256_Opaque's, made apart, render the same frame (the same samples) up to ±1 % faster
+// or slower for where they lie in memory.
+void BM_Ct256_CutawayOverOpaque(benchmark::State& st) {
+  BenchScene& sc = ct256WithZone();
+  const render::Camera cam = benchCamera(sc.ct.grid());
+  const render::RenderSettings s = benchSettings(int(st.range(0)));
+  const render::Overlays cut = zoneCutaway(sc);
+  render::VolumeRenderer r(sc.ct, *sc.state, render::TransferFunction::opaqueSurface());
+  r.render(cam, s, cut);  // derive the volumes and the focus codes once, outside the timing
+  using Clock = std::chrono::steady_clock;
+  const auto timed = [&](const render::Overlays& o) {
+    const Clock::time_point t0 = Clock::now();
+    benchmark::DoNotOptimize(r.render(cam, s, o).pixels.data());
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+  };
+  std::vector<double> ratios;
+  for (auto _ : st)  // NOLINT(clang-analyzer-deadcode.DeadStores): benchmark idiom
+  {
+    double opaqueS = 0.0, cutS = 0.0;
+    if (ratios.size() % 2 == 0) {
+      opaqueS = timed({});
+      cutS = timed(cut);
+    } else {
+      cutS = timed(cut);
+      opaqueS = timed({});
+    }
+    ratios.push_back(cutS / opaqueS);
+  }
+  std::sort(ratios.begin(), ratios.end());
+  st.counters["cut_over_opaque"] = ratios.empty() ? 0.0 : ratios[ratios.size() / 2];
+  st.counters["pairs"] = double(ratios.size());
+}
+
+// The cut's region alone: the cut-away frame's rays differ from the opaque frame's only where
+// they pass through the box, about 2.5 % of the 512² frame, so a saving there is lost in the
+// whole frame's noise. This pair renders just those rays, with and without the cut-away, in
+// the same scene: the eye of BM_Ct256_Cutaway looking at the box's centre, the view the
+// smallest square that holds the box's corners, at the 512² frame's angle per pixel.
+void cutRegion(benchmark::State& st, bool cut) {
+  BenchScene& sc = ct256WithZone();
+  const Grid& g = sc.ct.grid();
+  const render::Overlays box = zoneCutaway(sc);
+  const render::Camera frame = benchCamera(g);
+  const glm::dvec3 lo = box.cutaway.boxLo, hi = box.cutaway.boxHi;
+  const glm::dvec3 centreMm = g.indexToWorld(0.5 * (lo + hi));
+  const glm::dvec3 forward = glm::normalize(centreMm - frame.eyeMm);
+  const glm::dvec3 right = glm::normalize(glm::cross(forward, frame.up));
+  const glm::dvec3 up = glm::cross(right, forward);
+  double tanHalf = 0.0;  // of the square's half side, seen from the eye
+  for (int corner = 0; corner < 8; ++corner) {
+    const glm::dvec3 d =
+        g.indexToWorld(glm::dvec3((corner & 1) != 0 ? hi.x : lo.x, (corner & 2) != 0 ? hi.y : lo.y,
+                                  (corner & 4) != 0 ? hi.z : lo.z)) -
+        frame.eyeMm;
+    const double depth = glm::dot(d, forward);
+    tanHalf = std::max(
+        {tanHalf, std::abs(glm::dot(d, right)) / depth, std::abs(glm::dot(d, up)) / depth});
+  }
+  render::RenderSettings s = benchSettings(int(st.range(0)));
+  const double tanHalfFrame = std::tan(glm::radians(0.5 * frame.fovDeg));
+  s.widthPx = s.heightPx = int(std::ceil(double(s.heightPx) * tanHalf / tanHalfFrame));
+  const render::Camera cam = render::Camera::lookAt(frame.eyeMm, centreMm, frame.up,
+                                                    glm::degrees(2.0 * std::atan(tanHalf)));
+  const render::Overlays o = cut ? box : render::Overlays{};
+  render::VolumeRenderer r(sc.ct, *sc.state, render::TransferFunction::opaqueSurface());
+  r.render(cam, s, o);  // derive the volumes (and the focus codes) once, outside the timing
+  std::uint64_t samples = 0;
+  for (auto _ : st)  // NOLINT(clang-analyzer-deadcode.DeadStores): benchmark idiom
+  {
+    benchmark::DoNotOptimize(r.render(cam, s, o).pixels.data());
+    samples += r.lastStats().samples;
+  }
+  st.counters["frames_per_s"] =
+      benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate);
+  st.counters["samples_per_frame"] = double(samples) / double(st.iterations());
+  st.counters["pixels"] = double(s.widthPx) * double(s.heightPx);
+}
+void BM_Ct256_CutRegion_Opaque(benchmark::State& st) {
+  cutRegion(st, false);
+}
+void BM_Ct256_CutRegion_Cutaway(benchmark::State& st) {
+  cutRegion(st, true);
 }
 
 // One local ablation step (an RF needle at the body's front, 1 s at 60 W) per frame, then a
@@ -144,6 +248,9 @@ void BM_Ct256_IncrementalAfterLocalStep(benchmark::State& st) {
 
 BENCHMARK(BM_Ct256_Opaque)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Ct256_Cutaway)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Ct256_CutawayOverOpaque)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Ct256_CutRegion_Opaque)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Ct256_CutRegion_Cutaway)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Ct256_SemiTransparent)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Ct256_NoEarlyTermination)
     ->Arg(1)
