@@ -194,6 +194,11 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
   // with AVX2 and FMA (≈ 15 % fewer instructions per sample). Their colours may differ in the
   // last bits (the compiler's instruction choices), never in which samples are taken.
   const auto tile = [&](const PixelRect& rect, std::uint64_t& samples, std::uint64_t& rendered) {
+    // Whether any of the tile's rays can meet the cut-away: most tiles are tested once here,
+    // not once a ray.
+    const bool tileCut = o.cutaway.kind != CutawayKind::None && rect.x0 < cutPixels.x1 &&
+                         cutPixels.x0 < rect.x1 && rect.y0 < cutPixels.y1 &&
+                         cutPixels.y0 < rect.y1;
     for (int y = rect.y0; y < rect.y1; ++y) {
       for (int x = rect.x0; x < rect.x1; ++x) {
         const std::size_t pi = std::size_t(y) * std::size_t(s.widthPx) + std::size_t(x);
@@ -214,7 +219,7 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
           if (s.jitter) {
             ray.jitter = double(rayJitter(std::uint32_t(x), std::uint32_t(y), s.jitterSeed));
           }
-          if (o.cutaway.kind != CutawayKind::None && cutPixels.contains(x, y)) {
+          if (tileCut && cutPixels.contains(x, y)) {
             ray.tCut = cutEndMm(o.cutaway, ray.origin, ray.dir, ow, dw);
           }
           lastK = detail::marchRay(m, ray, r, samples);

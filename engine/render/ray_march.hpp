@@ -31,6 +31,7 @@ struct MarchTables {
   glm::dvec3 origin{0.0};
   glm::mat3 gradToWorld{1.0F};  // index-space gradient -> world-space gradient
   double stepMm = 1.0;
+  double perStepMm = 1.0;  // 1 / stepMm, where a rounded sample index is only a bound
 };
 
 // The volumes a ray reads: derived bytes padded by one voxel (strides px, pxy), V_O and the
@@ -608,9 +609,12 @@ inline bool marchFocus(const March& m, const Ray& ray, std::int64_t& k, std::int
   const auto tOf = [&](std::int64_t i) { return (double(i) + j) * dt; };
   // The first sample behind the cut's end, by sampleAt's comparison (a cut that never ends
   // within the ray holds all its samples).
+  // A product with 1/dt is off from the quotient by under one sample, so one sample earlier
+  // is a start from which the loop finds it.
+  const double perDt = m.tab.perStepMm;
   std::int64_t kCut = kEnd + 1;
   if (ray.tCut < ray.t1 + dt) {
-    kCut = std::max(k, std::int64_t(std::floor(ray.tCut / dt - j)));
+    kCut = std::max(k, std::int64_t(std::floor(ray.tCut * perDt - j)) - 1);
     while (tOf(kCut) <= ray.tCut) {
       ++kCut;
     }
@@ -621,9 +625,9 @@ inline bool marchFocus(const March& m, const Ray& ray, std::int64_t& k, std::int
       // The samples in the box's interval. One just outside it (its t rounded) lies within
       // rounding of the box's face, which is half a voxel beyond any position whose nearest
       // voxel is tumour or zone: it draws nothing.
-      const std::int64_t kA = std::max(k, std::int64_t(std::ceil(hit->tEnterMm / dt - j)));
+      const std::int64_t kA = std::max(k, std::int64_t(std::ceil(hit->tEnterMm * perDt - j)));
       const std::int64_t kB =
-          std::min({kEnd, kCut - 1, std::int64_t(std::floor(hit->tExitMm / dt - j))});
+          std::min({kEnd, kCut - 1, std::int64_t(std::floor(hit->tExitMm * perDt - j))});
       if (kA <= kB) {
         const std::int64_t segment = v.codeSegment;
         for (std::int64_t ka = kA; ka <= kB; ka += segment) {
@@ -664,6 +668,15 @@ inline std::int64_t marchRay(const March& m, const Ray& ray, RayState& r, std::u
       return k;
     }
     if (k > kEnd) {
+      return kEnd;
+    }
+    // The first sample behind the cut, taken before the brick walk is set up: the cut's walls
+    // are mostly tissue, where a ray ends on it. Were its brick one the walk skips, the sample
+    // would draw nothing (its opacity is zero and, with the outline, nothing there is ablated).
+    if (sampleAt(m, ray, k, r, samples)) {
+      return k;
+    }
+    if (++k > kEnd) {
       return kEnd;
     }
     tWalk = std::max(ray.t0, (double(k) + j) * dt);

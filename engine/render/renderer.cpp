@@ -228,6 +228,7 @@ const detail::MarchTables& VolumeRenderer::prepare(const RenderSettings& s) {
   pr.origin = g.originMm;
   pr.gradToWorld = glm::mat3(glm::transpose(pr.w2i));
   pr.stepMm = s.stepVoxels * g.minSpacingMm();
+  pr.perStepMm = 1.0 / pr.stepMm;
   pr.opacity = opacityTable(tf_, s.stepVoxels);
   pr.color = colorTable(tf_);
   pr.spec = specularTable(s.phong);
