@@ -27,12 +27,13 @@ BenchScene& headLike() {
   return s;
 }
 
+// Times frames of one view; the first frame, outside the timing, derives the volumes (and with
+// a cut-away the focus codes).
 void renderLoop(benchmark::State& st, BenchScene& sc, const render::TransferFunction& tf,
-                const render::Overlays& o = {}) {
+                const render::Overlays& o, const render::Camera& cam,
+                const render::RenderSettings& s) {
   render::VolumeRenderer r(sc.ct, *sc.state, tf);
-  const render::Camera cam = benchCamera(sc.ct.grid());
-  const render::RenderSettings s = benchSettings(int(st.range(0)));
-  r.render(cam, s, o);  // derive the volumes once, outside the timing
+  r.render(cam, s, o);
   std::uint64_t samples = 0;
   for (auto _ : st)  // NOLINT(clang-analyzer-deadcode.DeadStores): benchmark idiom
   {
@@ -42,6 +43,11 @@ void renderLoop(benchmark::State& st, BenchScene& sc, const render::TransferFunc
   st.counters["frames_per_s"] =
       benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate);
   st.counters["samples_per_frame"] = double(samples) / double(st.iterations());
+}
+// The benchmarks' view (benchCamera) at 512².
+void renderLoop(benchmark::State& st, BenchScene& sc, const render::TransferFunction& tf,
+                const render::Overlays& o = {}) {
+  renderLoop(st, sc, tf, o, benchCamera(sc.ct.grid()), benchSettings(int(st.range(0))));
 }
 
 void BM_Ct256_Opaque(benchmark::State& st) {
@@ -173,19 +179,9 @@ void cutRegion(benchmark::State& st, bool cut) {
   s.widthPx = s.heightPx = int(std::ceil(double(s.heightPx) * tanHalf / tanHalfFrame));
   const render::Camera cam = render::Camera::lookAt(frame.eyeMm, centreMm, frame.up,
                                                     glm::degrees(2.0 * std::atan(tanHalf)));
-  const render::Overlays o = cut ? box : render::Overlays{};
-  render::VolumeRenderer r(sc.ct, *sc.state, render::TransferFunction::opaqueSurface());
-  r.render(cam, s, o);  // derive the volumes (and the focus codes) once, outside the timing
-  std::uint64_t samples = 0;
-  for (auto _ : st)  // NOLINT(clang-analyzer-deadcode.DeadStores): benchmark idiom
-  {
-    benchmark::DoNotOptimize(r.render(cam, s, o).pixels.data());
-    samples += r.lastStats().samples;
-  }
-  st.counters["frames_per_s"] =
-      benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate);
-  st.counters["samples_per_frame"] = double(samples) / double(st.iterations());
   st.counters["pixels"] = double(s.widthPx) * double(s.heightPx);
+  renderLoop(st, sc, render::TransferFunction::opaqueSurface(), cut ? box : render::Overlays{}, cam,
+             s);
 }
 void BM_Ct256_CutRegion_Opaque(benchmark::State& st) {
   cutRegion(st, false);
