@@ -622,9 +622,9 @@ inline bool marchFocus(const March& m, const Ray& ray, std::int64_t& k, std::int
   if (v.focusCode != nullptr) {
     if (const std::optional<RayInterval> hit =
             clipRayToBox(ray.origin, ray.dir, v.focusLo, v.focusHi)) {
-      // The samples in the box's interval. One just outside it (its t rounded) lies within
-      // rounding of the box's face, which is half a voxel beyond any position whose nearest
-      // voxel is tumour or zone: it draws nothing.
+      // The samples in the box's interval. One just outside it (its t or its index rounded)
+      // lies within rounding of the box's face, which is half a voxel beyond any position
+      // whose nearest voxel is tumour or zone: it draws nothing.
       const std::int64_t kA = std::max(k, std::int64_t(std::ceil(hit->tEnterMm * perDt - j)));
       const std::int64_t kB =
           std::min({kEnd, kCut - 1, std::int64_t(std::floor(hit->tExitMm * perDt - j))});
