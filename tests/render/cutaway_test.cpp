@@ -297,6 +297,32 @@ TEST(RenderCutaway, FocusRunLongerThanASegmentRestartsExactly) {
   EXPECT_EQ(pixelsSkippingChanges(sc, cam, s, o), 0);
 }
 
+// A cut ray takes its first sample behind the cut before it sets up the brick walk, which
+// would skip that sample were its brick empty. Here the box ends in the grid's corner, beyond
+// the sphere: behind the cut, the rays with x and z at 40 or more start in the empty brick
+// (5, 5, 5) (voxels 39..48 with its halo), where the sample must draw nothing; the others
+// start in bricks that hold the sphere's edge.
+TEST(RenderCutaway, FirstSampleBehindTheCutInAnEmptyBrickDrawsNothing) {
+  Scene sc = layeredSphere();
+  burnAroundCore(*sc.state);
+  render::Overlays o = focus(CutawayKind::Box);
+  o.cutaway.boxLo = {36.0, 10.0, 36.0};
+  o.cutaway.boxHi = {46.0, 41.0, 46.0};
+  o.ablationOutline = true;
+  // World = index − 24: the box's x and z span 12..22 mm.
+  const Camera along =
+      Camera::orthographic({17.0, -200.0, 17.0}, {17.0, 0.0, 17.0}, {0.0, 0.0, 1.0}, 16.0);
+  const Camera oblique =
+      Camera::lookAt({40.0, -90.0, 35.0}, {17.0, 5.0, 17.0}, {0.0, 0.0, 1.0}, 20.0);
+  for (const Camera& cam : {along, oblique}) {
+    for (const bool simd : {true, false}) {
+      RenderSettings s = settings(true);
+      s.simd = simd;
+      EXPECT_EQ(pixelsSkippingChanges(sc, cam, s, o), 0) << "simd " << simd;
+    }
+  }
+}
+
 TEST(RenderCutaway, CutEndFollowsTheBoxAndThePlane) {
   Cutaway box;
   box.kind = CutawayKind::Box;
