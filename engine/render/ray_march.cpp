@@ -26,6 +26,10 @@ constexpr double kFocusMarginVoxels = 1.0;
 struct ScreenRect {
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
   [[nodiscard]] bool contains(int x, int y) const { return x >= x0 && x < x1 && y >= y0 && y < y1; }
+  // Whether it shares a pixel with [xa, xb) × [ya, yb).
+  [[nodiscard]] bool meets(int xa, int ya, int xb, int yb) const {
+    return xa < x1 && x0 < xb && ya < y1 && y0 < yb;
+  }
 };
 
 // The pixels whose rays can meet a cut-away box: a ray meets it only where its pixel centre
@@ -177,9 +181,13 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
 
   const detail::MarchVolume vol = marchVolume(o);
   // Only rays through these pixels can meet a cut-away box (all for a plane, or without
-  // empty-space skipping: the march that takes every sample checks every ray).
-  const ScreenRect cutPixels = s.emptySpaceSkipping ? cutawayPixels(o.cutaway, state_.grid(), view)
-                                                    : ScreenRect{0, 0, s.widthPx, s.heightPx};
+  // empty-space skipping: the march that takes every sample checks every ray; none without a
+  // cut-away).
+  const ScreenRect cutPixels =
+      o.cutaway.kind == CutawayKind::None
+          ? ScreenRect{}
+          : (s.emptySpaceSkipping ? cutawayPixels(o.cutaway, state_.grid(), view)
+                                  : ScreenRect{0, 0, s.widthPx, s.heightPx});
   const std::array<detail::FocusLook, 256> looks = o.cutaway.kind != CutawayKind::None
                                                        ? detail::focusLooks(o.cutaway, pr)
                                                        : std::array<detail::FocusLook, 256>{};
@@ -196,9 +204,7 @@ void VolumeRenderer::renderTiles(const Camera& camera, const RenderSettings& s, 
   const auto tile = [&](const PixelRect& rect, std::uint64_t& samples, std::uint64_t& rendered) {
     // Whether any of the tile's rays can meet the cut-away: most tiles are tested once here,
     // not once a ray.
-    const bool tileCut = o.cutaway.kind != CutawayKind::None && rect.x0 < cutPixels.x1 &&
-                         cutPixels.x0 < rect.x1 && rect.y0 < cutPixels.y1 &&
-                         cutPixels.y0 < rect.y1;
+    const bool tileCut = cutPixels.meets(rect.x0, rect.y0, rect.x1, rect.y1);
     for (int y = rect.y0; y < rect.y1; ++y) {
       for (int x = rect.x0; x < rect.x1; ++x) {
         const std::size_t pi = std::size_t(y) * std::size_t(s.widthPx) + std::size_t(x);

@@ -608,9 +608,8 @@ inline bool marchFocus(const March& m, const Ray& ray, std::int64_t& k, std::int
   const double j = ray.jitter;
   const auto tOf = [&](std::int64_t i) { return (double(i) + j) * dt; };
   // The first sample behind the cut's end, by sampleAt's comparison (a cut that never ends
-  // within the ray holds all its samples).
-  // A product with 1/dt is off from the quotient by under one sample, so one sample earlier
-  // is a start from which the loop finds it.
+  // within the ray holds all its samples). A product with 1/dt is off from the quotient by
+  // under one sample, so the search starts one sample earlier.
   const double perDt = m.tab.perStepMm;
   std::int64_t kCut = kEnd + 1;
   if (ray.tCut < ray.t1 + dt) {
